@@ -1,0 +1,12 @@
+"""Lint (ruff: pyflakes, pycodestyle, docstrings on public functions) is part of the tests."""
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_ruff_clean():
+    r = subprocess.run([sys.executable, '-m', 'ruff', 'check', '--no-cache', str(ROOT)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout + r.stderr

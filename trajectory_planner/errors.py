@@ -1,0 +1,29 @@
+"""Exceptions raised by the core library.
+
+Every error is a ``ValueError`` subclass so that callers can catch bad input in one place; the
+message says what is wrong and where (field, joint, segment).
+"""
+
+
+class PlanningError(ValueError):
+    """A trajectory request that cannot be planned as given."""
+
+
+class InfeasibleError(PlanningError):
+    """The request is well formed but no trajectory satisfies it (e.g. LSPB cruise velocity)."""
+
+
+class LimitError(PlanningError):
+    """Limits that are not usable (non-positive, NaN, wrong length) or a trajectory breaking them."""
+
+
+class SpecError(PlanningError):
+    """A plan spec field is missing or malformed; ``field`` names it (``waypoints[2].positions``)."""
+
+    def __init__(self, field, message):
+        self.field = field
+        super().__init__(f'{field}: {message}' if field else message)
+
+
+class KinematicsError(ValueError):
+    """A robot description or a kinematics query that is not valid."""

@@ -1,0 +1,234 @@
+"""Joint trajectories as piecewise functions of time.
+
+A :class:`Trajectory` wraps a *curve*: any object with a sorted breakpoint array ``x`` and a
+``__call__(t, nu)`` that returns the ``nu``-th time derivative at the times ``t`` as an array of
+shape ``(len(t), n_joints)``. ``scipy.interpolate.PPoly``, ``BPoly`` and ``CubicSpline`` are such
+curves; :class:`CosineCurve` covers the lecture's sinusoidal law and :class:`ConcatCurve` joins
+curves of different kinds. Units: seconds and the joints' units (rad or m).
+
+Outside ``[t0, tf]`` a trajectory holds its end state: the position is the start/end position and
+all derivatives are zero.
+"""
+
+from collections import namedtuple
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from .errors import PlanningError
+
+Samples = namedtuple('Samples', 't q qd qdd')
+Samples.__doc__ = 'Sampled trajectory: times (N,) and q, qd, qdd of shape (N, n_joints).'
+
+
+class CosineCurve:
+    """q(t) = q0 + (qf - q0)/2 (1 - cos(pi (t - t0)/T)), T = tf - t0 (the lecture's sinusoid)."""
+
+    def __init__(self, t0, tf, q0, qf):
+        if not tf > t0:
+            raise PlanningError(f'sinusoidal: tf ({tf}) must be greater than t0 ({t0})')
+        self.x = np.array([t0, tf], dtype=float)
+        self.q0 = np.atleast_1d(np.asarray(q0, dtype=float))
+        self.amp = np.atleast_1d(np.asarray(qf, dtype=float)) - self.q0
+
+    def __call__(self, t, nu=0):
+        """Return the nu-th derivative at times t, shape (len(t), n)."""
+        t = np.asarray(t, dtype=float).reshape(-1, 1)
+        w = np.pi / (self.x[1] - self.x[0])
+        ph = w * (t - self.x[0])
+        if nu == 0:
+            return self.q0 + 0.5 * self.amp * (1.0 - np.cos(ph))
+        # d^k/dt^k of -cos(ph) is -w^k cos(ph + k pi/2)
+        return -0.5 * self.amp * w ** nu * np.cos(ph + nu * np.pi / 2)
+
+
+class ConcatCurve:
+    """Curves laid end to end in time; ``x`` joins their breakpoints."""
+
+    def __init__(self, curves):
+        self.curves = list(curves)
+        self.x = np.concatenate([self.curves[0].x] + [c.x[1:] for c in self.curves[1:]])
+        self._starts = np.array([c.x[0] for c in self.curves[1:]])
+
+    def __call__(self, t, nu=0):
+        """Return the nu-th derivative at times t, shape (len(t), n)."""
+        t = np.asarray(t, dtype=float).ravel()
+        idx = np.searchsorted(self._starts, t, side='right')
+        out = None
+        for i, c in enumerate(self.curves):
+            m = idx == i
+            if not m.any():
+                continue
+            v = c(t[m], nu)
+            if out is None:
+                out = np.empty((t.size, v.shape[1]))
+            out[m] = v
+        return out
+
+
+class Trajectory:
+    """A joint trajectory q(t) on [t0, tf] for n joints.
+
+    Parameters
+    ----------
+    curve : PPoly-like
+        See the module docstring. Its ``x[0]``/``x[-1]`` are t0/tf.
+    joint_names : sequence of str, optional
+        Defaults to ``joint1 .. jointn``.
+    """
+
+    def __init__(self, curve, joint_names=None):
+        self.curve = curve
+        x = np.asarray(curve.x, dtype=float)
+        if x.size < 2 or not np.all(np.diff(x) > 0) or not np.all(np.isfinite(x)):
+            raise PlanningError('trajectory breakpoints must be finite and strictly increasing')
+        self._q_end = curve(x[[0, -1]], 0)
+        n = self._q_end.shape[1]
+        if joint_names is None:
+            joint_names = [f'joint{i + 1}' for i in range(n)]
+        joint_names = list(joint_names)
+        if len(joint_names) != n:
+            raise PlanningError(f'joint_names: expected {n} names, got {len(joint_names)}')
+        self.joint_names = joint_names
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def from_power_coeffs(cls, breakpoints, coeffs, joint_names=None):
+        """Build from polynomial segments in local time.
+
+        ``coeffs[s, k, j]`` is the coefficient of (t - breakpoints[s])**k for segment s and joint j
+        (ascending powers, shape ``(m, k+1, n)``; a 2-D ``(k+1, n)`` array is one segment).
+        """
+        x = np.asarray(breakpoints, dtype=float)
+        c = np.asarray(coeffs, dtype=float)
+        if c.ndim == 2:
+            c = c[None]
+        if c.shape[0] != x.size - 1:
+            raise PlanningError(f'{c.shape[0]} segments need {c.shape[0] + 1} breakpoints, '
+                                f'got {x.size}')
+        # PPoly wants descending powers, shape (k+1, m, n)
+        return cls(PPoly(np.ascontiguousarray(c[:, ::-1, :].transpose(1, 0, 2)), x),
+                   joint_names)
+
+    # -- properties -------------------------------------------------------------------------
+    @property
+    def t0(self):
+        """Start time (s)."""
+        return float(self.curve.x[0])
+
+    @property
+    def tf(self):
+        """End time (s)."""
+        return float(self.curve.x[-1])
+
+    @property
+    def duration(self):
+        """tf - t0 (s)."""
+        return self.tf - self.t0
+
+    @property
+    def breakpoints(self):
+        """Segment boundaries (s), including t0 and tf."""
+        return np.asarray(self.curve.x, dtype=float)
+
+    @property
+    def n_joints(self):
+        """Number of joints."""
+        return len(self.joint_names)
+
+    @property
+    def is_polynomial(self):
+        """True when the curve is a scipy PPoly (exact extrema by root finding are possible)."""
+        return isinstance(self.curve, PPoly)
+
+    # -- evaluation -------------------------------------------------------------------------
+    def evaluate(self, t, order=0):
+        """The ``order``-th time derivative at t: shape (n,) for scalar t, (N, n) for arrays."""
+        scalar = np.ndim(t) == 0
+        t = np.asarray(t, dtype=float).ravel()
+        t0, tf = self.curve.x[0], self.curve.x[-1]
+        tc = np.clip(t, t0, tf)
+        out = np.asarray(self.curve(tc, order), dtype=float).reshape(t.size, -1)
+        if order > 0:
+            out[(t < t0) | (t > tf)] = 0.0
+        return out[0] if scalar else out
+
+    def position(self, t):
+        """q(t)."""
+        return self.evaluate(t, 0)
+
+    def velocity(self, t):
+        """qd(t)."""
+        return self.evaluate(t, 1)
+
+    def acceleration(self, t):
+        """qdd(t)."""
+        return self.evaluate(t, 2)
+
+    def jerk(self, t):
+        """Third derivative of q(t)."""
+        return self.evaluate(t, 3)
+
+    def sample_at(self, t):
+        """Samples (t, q, qd, qdd) at the given times."""
+        t = np.asarray(t, dtype=float).ravel()
+        return Samples(t, self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2))
+
+    def times(self, rate=100.0):
+        """Uniform times at ``rate`` Hz from t0, always including tf as the last time."""
+        if not (np.isfinite(rate) and rate > 0):
+            raise PlanningError(f'rate: must be a positive number of Hz, got {rate}')
+        n = int(np.floor(self.duration * rate + 1e-9))
+        t = self.t0 + np.arange(n + 1) / rate
+        if self.tf - t[-1] > 1e-12:
+            t = np.append(t, self.tf)
+        else:
+            t[-1] = self.tf
+        return t
+
+    def sample(self, rate=100.0):
+        """Sample uniformly at ``rate`` Hz including both ends; returns :data:`Samples`."""
+        return self.sample_at(self.times(rate))
+
+    # -- transformation ---------------------------------------------------------------------
+    def shifted(self, dt):
+        """The same motion started ``dt`` seconds later."""
+        return Trajectory(_ShiftedCurve(self.curve, dt) if not isinstance(self.curve, PPoly)
+                          else PPoly(self.curve.c, self.curve.x + dt), self.joint_names)
+
+    def __repr__(self):
+        return (f'Trajectory({self.n_joints} joints, t0={self.t0:g}, tf={self.tf:g}, '
+                f'{self.breakpoints.size - 1} segments)')
+
+
+class _ShiftedCurve:
+    def __init__(self, curve, dt):
+        self.curve, self.dt = curve, float(dt)
+        self.x = np.asarray(curve.x, dtype=float) + self.dt
+
+    def __call__(self, t, nu=0):
+        return self.curve(np.asarray(t, dtype=float) - self.dt, nu)
+
+
+def concatenate(trajectories):
+    """Join trajectories that follow each other in time (each starts where the previous ends).
+
+    Polynomial pieces are merged into one PPoly; mixed kinds use :class:`ConcatCurve`.
+    """
+    trajs = list(trajectories)
+    if not trajs:
+        raise PlanningError('concatenate: no trajectories given')
+    names = trajs[0].joint_names
+    for i, (a, b) in enumerate(zip(trajs, trajs[1:])):
+        if b.joint_names != names:
+            raise PlanningError(f'concatenate: trajectory {i + 1} has other joint names')
+        if abs(b.t0 - a.tf) > 1e-9:
+            raise PlanningError(f'concatenate: trajectory {i + 1} starts at {b.t0:g}, '
+                                f'the previous one ends at {a.tf:g}')
+    if all(t.is_polynomial for t in trajs):
+        k = max(t.curve.c.shape[0] for t in trajs)
+        cs = [np.concatenate([np.zeros((k - t.curve.c.shape[0],) + t.curve.c.shape[1:]),
+                              t.curve.c]) for t in trajs]
+        x = np.concatenate([trajs[0].curve.x] + [t.curve.x[1:] for t in trajs[1:]])
+        return Trajectory(PPoly(np.concatenate(cs, axis=1), x), names)
+    return Trajectory(ConcatCurve([t.curve for t in trajs]), names)
