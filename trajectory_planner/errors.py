@@ -14,11 +14,11 @@ class InfeasibleError(PlanningError):
 
 
 class LimitError(PlanningError):
-    """Limits that are not usable (non-positive, NaN, wrong length) or a trajectory breaking them."""
+    """Limits that are not usable (non-positive, NaN, wrong length) or a trajectory over them."""
 
 
 class SpecError(PlanningError):
-    """A plan spec field is missing or malformed; ``field`` names it (``waypoints[2].positions``)."""
+    """A plan spec field is missing or malformed; ``field`` names it (``waypoints[2].q``)."""
 
     def __init__(self, field, message):
         self.field = field
