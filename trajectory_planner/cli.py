@@ -1,8 +1,64 @@
-"""The ``trajectory-planner`` command."""
+"""The ``trajectory-planner`` command.
+
+Each subcommand lives in ``trajectory_planner/commands/<name>.py`` with ``add_arguments(parser)``
+and ``run(args) -> int``. Command modules import rclpy inside ``run`` only, so that the offline
+commands (``plan``, ``fk``, ``info``, ``plot``) work without ROS.
+"""
+
+import argparse
+import importlib
 import sys
+
+from .errors import KinematicsError, PlanningError
+
+COMMANDS = {
+    'plan': 'Plan a trajectory offline from a YAML/JSON spec (no ROS needed).',
+    'fk': 'Forward kinematics, Jacobian and singularity measures of a robot at q.',
+    'demo': 'Run the whole graph (planner, sim_arm, kinematics, recorder) on the lab motions.',
+    'send': 'Send a goal or waypoints to the running graph and summarise the result.',
+    'info': 'Summarise an MCAP bag: topics, types, counts, rates, duration, loss.',
+    'plot': 'Plot a bag: q, qd, qdd per joint, commanded vs actual, tracking error, EE path.',
+    'replay': 'Publish a bag\'s messages with their recorded timing.',
+}
+
+
+def _load(name):
+    return importlib.import_module(f'trajectory_planner.commands.{name}')
+
+
+def build_parser(names=None):
+    """The argument parser; ``names`` restricts it to those subcommands."""
+    parser = argparse.ArgumentParser(
+        prog='trajectory-planner',
+        description='Smooth, limit-respecting joint trajectories for ROS 2.')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub.required = True
+    for name, help_text in COMMANDS.items():
+        if names is not None and name not in names:
+            continue
+        try:
+            mod = _load(name)
+        except ImportError:
+            continue
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
 
 
 def main(argv=None):
-    """Entry point."""
-    print('trajectory-planner: nothing yet', file=sys.stderr)
-    return 0
+    """Entry point: parse, dispatch, and turn library errors into one line on stderr."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    wanted = [a for a in argv if a in COMMANDS][:1] or None
+    args = build_parser(wanted).parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except (PlanningError, KinematicsError) as exc:
+        print(f'trajectory-planner {args.command}: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())
