@@ -9,7 +9,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .errors import LimitError
+from .errors import LimitError, PlanningError
 
 LimitReport = namedtuple('LimitReport', 'ok peak_velocity peak_acceleration ratio worst')
 LimitReport.__doc__ = ('Result of :func:`check_limits`: ok, per-joint peaks |qd| and |qdd|, the '
@@ -124,3 +124,213 @@ def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):
             ratio = float(r[j])
             worst = (f'{traj.joint_names[j]} {name} peak {peak[j]:.9g} vs limit {lim[j]:.9g}')
     return LimitReport(ratio <= 1.0 + tol, pv, pa, ratio, worst)
+
+
+# -- minimum times ----------------------------------------------------------------------------
+
+# Rest-to-rest shapes q = q0 + dq s(tau), tau = (t - t0)/T: peak |qd| = CV |dq| / T and
+# peak |qdd| = CA |dq| / T**2. Cubic s = 3tau^2 - 2tau^3: s' peaks at tau = 1/2 (1.5), s'' at the
+# ends (6). Quintic s = 10tau^3 - 15tau^4 + 6tau^5: s'(1/2) = 15/8, s'' peaks at
+# tau = 1/2 - sqrt(3)/6 with 10/sqrt(3). Sinusoid s = (1 - cos(pi tau))/2: pi/2 and pi^2/2.
+REST_TO_REST_PEAKS = {
+    'cubic': (1.5, 6.0),
+    'quintic': (15.0 / 8.0, 10.0 / np.sqrt(3.0)),
+    'sinusoidal': (np.pi / 2.0, np.pi ** 2 / 2.0),
+}
+
+
+def _delta(q0, qf):
+    q0 = np.atleast_1d(np.asarray(q0, dtype=float))
+    qf = np.atleast_1d(np.asarray(qf, dtype=float))
+    if q0.ndim != 1 or q0.shape != qf.shape:
+        raise PlanningError(f'q0 and qf: expected two vectors of equal length, got shapes '
+                            f'{q0.shape} and {qf.shape}')
+    for name, arr in (('q0', q0), ('qf', qf)):
+        if not np.all(np.isfinite(arr)):
+            j = int(np.argmax(~np.isfinite(arr)))
+            raise PlanningError(f'{name}[{j}]: must be finite, got {arr[j]}')
+    return qf - q0
+
+
+def min_times_rest_to_rest(q0, qf, vmax, amax, profile='cubic'):
+    """Per-joint shortest durations (s) of a rest-to-rest ``profile`` within vmax and amax.
+
+    ``profile`` is 'cubic', 'quintic' or 'sinusoidal'; a joint needs
+    T >= CV |dq| / vmax and T >= sqrt(CA |dq| / amax) with the constants of
+    :data:`REST_TO_REST_PEAKS`.
+    """
+    if profile not in REST_TO_REST_PEAKS:
+        raise PlanningError(f'profile: unknown rest-to-rest profile {profile!r} '
+                            f'(use one of {", ".join(REST_TO_REST_PEAKS)})')
+    d = np.abs(_delta(q0, qf))
+    vmax = as_limit(vmax, d.size, 'vmax')
+    amax = as_limit(amax, d.size, 'amax')
+    cv, ca = REST_TO_REST_PEAKS[profile]
+    return np.maximum(cv * d / vmax, np.sqrt(ca * d / amax))
+
+
+def min_time_cubic(q0, qf, vmax, amax):
+    """Shortest synchronized duration (s) of the rest-to-rest cubic: the lab's rule.
+
+    T = max over joints of max(3|qf - q0| / (2 vmax), sqrt(6 |qf - q0| / amax)): the cubic's
+    velocity peaks at mid-time with 3 dq / (2T), its acceleration at the ends with 6 dq / T^2.
+    """
+    return float(np.max(min_times_rest_to_rest(q0, qf, vmax, amax, 'cubic'), initial=0.0))
+
+
+def trapezoid_min_times(q0, qf, vmax, amax):
+    """Per-joint durations (s) of the time-optimal rest-to-rest trapezoid (LSPB).
+
+    T = |dq|/vmax + vmax/amax when the joint reaches vmax (|dq| >= vmax^2/amax), otherwise the
+    triangular profile's T = 2 sqrt(|dq|/amax).
+    """
+    d = np.abs(_delta(q0, qf))
+    vmax = as_limit(vmax, d.size, 'vmax')
+    amax = as_limit(amax, d.size, 'amax')
+    return _trap_times(d, vmax, amax)
+
+
+def _trap_times(d, vmax, amax):
+    reach = d * amax >= vmax * vmax
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(reach, d / vmax + vmax / amax, 2.0 * np.sqrt(d / amax))
+
+
+def _sync_cruise(d, T, amax):
+    """Cruise speed v <= vmax so that a trapezoid with acceleration amax covers d in T.
+
+    Solves v (T - v/amax) = d for its smaller root in the cancellation-free form
+    v = 2d / (T + sqrt(T^2 - 4 d/amax)); the discriminant is clipped at 0 (triangular binding
+    joint, where it vanishes up to rounding).
+    """
+    disc = np.maximum(T * T - 4.0 * d / amax, 0.0)
+    den = T + np.sqrt(disc)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(d > 0, 2.0 * d / np.where(den > 0, den, 1.0), 0.0)
+
+
+# -- time scaling -----------------------------------------------------------------------------
+
+def time_scale(traj, s):
+    """The same path ``s`` times slower (s > 1) or faster (s < 1), starting at the same t0.
+
+    Velocities scale by 1/s, accelerations by 1/s^2, jerk by 1/s^3; see
+    :meth:`Trajectory.scaled`.
+    """
+    return traj.scaled(s)
+
+
+def stretch_to_limits(traj, vmax=None, amax=None, jmax=None):
+    """Uniformly slow ``traj`` down by the smallest factor s >= 1 that keeps it within the limits.
+
+    Peaks are the exact ones of :func:`peak_abs`; the result satisfies peak <= limit without
+    tolerance (the factor carries a few ulps of margin for the rounding of the rescaled
+    coefficients). A trajectory already within its limits is returned unchanged.
+    """
+    n = traj.n_joints
+    lims = [(as_limit(lim, n, name), order) for lim, name, order in
+            ((vmax, 'vmax', 1), (amax, 'amax', 2), (jmax, 'jmax', 3)) if lim is not None]
+    for _ in range(4):
+        s = 1.0
+        for lim, order in lims:
+            r = float(np.max(peak_abs(traj, order) / lim))
+            if r > 1.0:
+                s = max(s, r ** (1.0 / order))
+        if s == 1.0:
+            return traj
+        traj = traj.scaled(s * (1.0 + 8 * np.finfo(float).eps))
+    raise LimitError('stretch_to_limits: could not bring the trajectory within its limits')
+
+
+# -- batched time-optimal synchronized trapezoids ----------------------------------------------
+
+class TrapezoidBatch:
+    """N rest-to-rest, time-optimal, synchronized n-joint trapezoids (see :func:`trapezoid_batch`).
+
+    Attributes (arrays, N plans x n joints): ``q0``, ``qf``; ``duration`` (N,) common to all joints
+    of a plan; ``t_accel`` (N, n) acceleration (= deceleration) phase length; ``v_cruise`` and
+    ``accel`` (N, n) signed cruise velocity and acceleration of the first phase; ``t0`` start time.
+    """
+
+    def __init__(self, q0, qf, duration, t_accel, v_cruise, accel, t0=0.0):
+        self.q0, self.qf, self.duration = q0, qf, duration
+        self.t_accel, self.v_cruise, self.accel, self.t0 = t_accel, v_cruise, accel, float(t0)
+
+    def __len__(self):
+        return self.duration.shape[0]
+
+    def evaluate(self, t, order=0):
+        """Derivative ``order`` (0..2) at times t: (M,) common to all plans or (N, M) per plan.
+
+        Returns (N, M, n). Times are absolute (plans start at ``t0``); outside a plan's
+        [t0, t0 + duration] it holds its end state.
+        """
+        if order not in (0, 1, 2):
+            raise PlanningError(f'order: expected 0, 1 or 2, got {order}')
+        t = np.asarray(t, dtype=float)
+        if t.ndim == 1:
+            t = t[None, :]
+        if t.ndim != 2 or t.shape[0] not in (1, len(self)):
+            raise PlanningError(f't: expected (M,) or ({len(self)}, M) times, got {t.shape}')
+        tau = (t - self.t0)[:, :, None]                        # (N|1, M, 1)
+        T = self.duration[:, None, None]
+        ta = self.t_accel[:, None, :]
+        v = self.v_cruise[:, None, :]
+        a = self.accel[:, None, :]
+        tc = np.clip(tau, 0.0, T)
+        r = T - tc
+        acc, dec = tc < ta, tc > T - ta
+        if order == 0:
+            q0, qf = self.q0[:, None, :], self.qf[:, None, :]
+            return np.where(acc, q0 + 0.5 * a * tc * tc,
+                            np.where(dec, qf - 0.5 * a * r * r, q0 + v * (tc - 0.5 * ta)))
+        inside = (tau >= 0.0) & (tau <= T)
+        if order == 1:
+            out = np.where(acc, a * tc, np.where(dec, a * r, v))
+        else:
+            out = np.where(acc, a, np.where(dec, -a, 0.0))
+        return np.where(inside, out, 0.0)
+
+    def trajectory(self, i, joint_names=None):
+        """Plan ``i`` as a :class:`~trajectory_planner.trajectory.Trajectory` (exact PPoly)."""
+        from .profiles import trapezoid_from_params
+        return trapezoid_from_params(self.q0[i], self.qf[i], self.t0, self.duration[i],
+                                     self.t_accel[i], np.abs(self.v_cruise[i]),
+                                     np.abs(self.accel[i]), joint_names)
+
+
+def trapezoid_batch(q0, qf, vmax, amax, t0=0.0):
+    """Plan N rest-to-rest time-optimal synchronized trapezoids at once (no loop over N).
+
+    q0, qf: (N, n) start/goal configurations; vmax, amax: (n,) or (N, n) positive limits.
+    Each plan lasts the longest per-joint minimum time (:func:`trapezoid_min_times`); the other
+    joints keep the full acceleration amax and cruise slower, v = 2d / (T + sqrt(T^2 - 4d/amax)),
+    so that they finish together. Returns a :class:`TrapezoidBatch`.
+    """
+    q0 = np.asarray(q0, dtype=float)
+    qf = np.asarray(qf, dtype=float)
+    if q0.ndim != 2 or q0.shape != qf.shape:
+        raise PlanningError(f'q0, qf: expected two (N, n) arrays, got {q0.shape} and {qf.shape}')
+    fin = np.isfinite(q0) & np.isfinite(qf)
+    if not fin.all():
+        i, j = np.argwhere(~fin)[0]
+        raise PlanningError(f'plan {i}, joint {j}: q0/qf must be finite')
+    lim = []
+    for name, val in (('vmax', vmax), ('amax', amax)):
+        arr = np.broadcast_to(np.asarray(val, dtype=float), q0.shape)
+        bad = ~(np.isfinite(arr) & (arr > 0))
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise LimitError(f'{name}: limits must be positive and finite, got {arr[i, j]} '
+                             f'(plan {i}, joint {j})')
+        lim.append(arr)
+    vmax, amax = lim
+    dq = qf - q0
+    d = np.abs(dq)
+    T = _trap_times(d, vmax, amax).max(axis=1, initial=0.0)
+    v = _sync_cruise(d, T[:, None], amax)
+    sgn = np.sign(dq)
+    a = np.where(d > 0, amax, 0.0)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        ta = np.where(d > 0, v / amax, 0.0)
+    return TrapezoidBatch(q0, qf, T, ta, sgn * v, sgn * a, t0)

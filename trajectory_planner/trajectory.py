@@ -196,6 +196,23 @@ class Trajectory:
         return Trajectory(_ShiftedCurve(self.curve, dt) if not isinstance(self.curve, PPoly)
                           else PPoly(self.curve.c, self.curve.x + dt), self.joint_names)
 
+    def scaled(self, s):
+        """The same path traversed ``s`` times slower, starting at the same t0.
+
+        q_new(t) = q(t0 + (t - t0)/s): the duration is multiplied by s, velocities divided by s,
+        accelerations by s**2 and jerk by s**3. ``s`` must be positive and finite.
+        """
+        s = float(s)
+        if not (np.isfinite(s) and s > 0):
+            raise PlanningError(f'time scale: must be a positive finite factor, got {s}')
+        t0 = self.t0
+        if isinstance(self.curve, PPoly):
+            c = self.curve.c
+            powers = np.arange(c.shape[0] - 1, -1, -1, dtype=float)
+            c = c / s ** powers.reshape((-1,) + (1,) * (c.ndim - 1))
+            return Trajectory(PPoly(c, t0 + (self.curve.x - t0) * s), self.joint_names)
+        return Trajectory(_ScaledCurve(self.curve, t0, s), self.joint_names)
+
     def __repr__(self):
         return (f'Trajectory({self.n_joints} joints, t0={self.t0:g}, tf={self.tf:g}, '
                 f'{self.breakpoints.size - 1} segments)')
@@ -208,6 +225,17 @@ class _ShiftedCurve:
 
     def __call__(self, t, nu=0):
         return self.curve(np.asarray(t, dtype=float) - self.dt, nu)
+
+
+class _ScaledCurve:
+    def __init__(self, curve, t0, s):
+        self.curve, self.t0, self.s = curve, float(t0), float(s)
+        self.x = self.t0 + (np.asarray(curve.x, dtype=float) - self.t0) * self.s
+        self.x[0] = self.t0
+
+    def __call__(self, t, nu=0):
+        tau = self.t0 + (np.asarray(t, dtype=float) - self.t0) / self.s
+        return np.asarray(self.curve(tau, nu)) / self.s ** nu
 
 
 def concatenate(trajectories):
