@@ -1,0 +1,399 @@
+"""Conversions between the core types and trajectory_msgs / sensor_msgs / builtin_interfaces.
+
+Outgoing (fast): :func:`trajectory_to_msg` / :func:`samples_to_msg` build a JointTrajectory from
+numpy arrays without per-element checks (a 1000-point, 6-joint trajectory in about 2 ms, see
+:func:`bench_conversion`); :func:`command_to_msg` builds the single-point ``joint_command``;
+:func:`joint_state_msg` a JointState.
+
+Incoming (validated): :func:`msg_to_waypoints`, :func:`msg_to_command` and
+:func:`joint_state_to_arrays` reorder the message's joints to the robot's ``joint_names`` and
+raise :class:`~trajectory_planner.errors.PlanningError` with what is wrong and where (NaN/inf,
+array lengths, missing/duplicate/unknown names, non-increasing times, positions outside the
+limits, too many points).
+
+Times: ``time_from_start`` is a builtin_interfaces/Duration; :func:`duration_to_sec` and
+:func:`sec_to_duration` convert. A ``stamp`` argument may be None (zero stamp), a
+builtin_interfaces/Time, an ``rclpy.time.Time`` or float seconds.
+"""
+
+import array
+import functools
+import math
+import time
+from collections import namedtuple
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..errors import PlanningError
+
+Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
+Waypoints.__doc__ = """Waypoints read from a JointTrajectory, columns in the robot's joint order.
+
+times: (N,) seconds from start, or None when every time_from_start is zero (untimed: time them
+from the limits). q: (N, n). qd / qdd: (N, n) or None when no point gives them; rows of points that
+do not give them are NaN and qd_given / qdd_given (N,) bool mark the rows that do (None with qd).
+"""
+
+JointStateArrays = namedtuple('JointStateArrays', 'q qd effort stamp')
+JointStateArrays.__doc__ = ('A JointState in the robot joint order: q (n,), qd and effort (n,) or '
+                            'None when the message leaves them empty, stamp in seconds.')
+
+Command = namedtuple('Command', 'q qd qdd')
+Command.__doc__ = 'A single-point joint command: q, qd, qdd (n,) (qd/qdd zero when not given).'
+
+_A = array.array
+_new = object.__new__
+# The generated message classes keep fields in '_<name>' slots; building points through them
+# skips the per-element Python checks of the property setters (the hot path of conversion).
+_FAST = (set(JointTrajectoryPoint.__slots__) >= {'_positions', '_velocities', '_accelerations',
+                                                  '_effort', '_time_from_start', '_check_fields'}
+         and set(Duration.__slots__) >= {'_sec', '_nanosec', '_check_fields'})
+
+
+# -- time ------------------------------------------------------------------------------------
+def duration_to_sec(d):
+    """builtin_interfaces/Duration (or Time) -> float seconds."""
+    return d.sec + d.nanosec * 1e-9
+
+
+def sec_to_duration(t):
+    """Float seconds -> builtin_interfaces/Duration (nanosec in [0, 1e9), sec may be negative)."""
+    sec, ns = _split_seconds(float(t))
+    return Duration(sec=sec, nanosec=ns)
+
+
+def time_to_sec(stamp):
+    """builtin_interfaces/Time -> float seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def to_time_msg(stamp):
+    """None / builtin Time / rclpy Time / float seconds -> builtin_interfaces/Time."""
+    if stamp is None:
+        return Time()
+    if isinstance(stamp, Time):
+        return stamp
+    if hasattr(stamp, 'to_msg'):
+        return stamp.to_msg()
+    sec, ns = _split_seconds(float(stamp))
+    return Time(sec=sec, nanosec=ns)
+
+
+def _split_seconds(t):
+    if not math.isfinite(t):
+        raise PlanningError(f'time: not finite ({t})')
+    sec = math.floor(t)
+    ns = int(round((t - sec) * 1e9))
+    if ns >= 1_000_000_000:
+        sec, ns = sec + 1, ns - 1_000_000_000
+    return int(sec), ns
+
+
+def _split_seconds_array(t):
+    sec = np.floor(t)
+    ns = np.rint((t - sec) * 1e9).astype(np.int64)
+    carry = ns >= 1_000_000_000
+    sec = sec.astype(np.int64) + carry
+    ns[carry] -= 1_000_000_000
+    return sec.tolist(), ns.tolist()
+
+
+# -- outgoing --------------------------------------------------------------------------------
+def _flat(a, N, n, name):
+    """(N, n) float array -> one flat array.array('d') (row-major), or None."""
+    if a is None:
+        return None
+    a = np.asarray(a, dtype=float)
+    if a.shape != (N, n):
+        raise PlanningError(f'{name}: expected shape ({N}, {n}), got {a.shape}')
+    return _A('d', np.ascontiguousarray(a).tobytes())
+
+
+def _points_fast(sec, ns, n, q, qd, qdd):
+    # slicing one flat array.array per field is a C-level copy: no per-element Python work
+    empty = _A('d')
+
+    def point(s, nsec, o):
+        pt = _new(JointTrajectoryPoint)
+        pt._check_fields = False
+        pt._positions = q[o:o + n]
+        pt._velocities = qd[o:o + n] if qd is not None else empty[:]
+        pt._accelerations = qdd[o:o + n] if qdd is not None else empty[:]
+        pt._effort = empty[:]
+        d = _new(Duration)
+        d._check_fields = False
+        d._sec = s
+        d._nanosec = nsec
+        pt._time_from_start = d
+        return pt
+
+    return list(map(point, sec, ns, range(0, len(sec) * n, n)))
+
+
+def _points_checked(sec, ns, n, q, qd, qdd):
+    pts = []
+    for i, (s, nsec) in enumerate(zip(sec, ns)):
+        o = i * n
+        pt = JointTrajectoryPoint()
+        pt.positions = q[o:o + n]
+        if qd is not None:
+            pt.velocities = qd[o:o + n]
+        if qdd is not None:
+            pt.accelerations = qdd[o:o + n]
+        pt.time_from_start = Duration(sec=s, nanosec=nsec)
+        pts.append(pt)
+    return pts
+
+
+def samples_to_msg(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''):
+    """JointTrajectory from arrays: t (N,) seconds from start, q/qd/qdd (N, n); qd/qdd optional."""
+    t = np.asarray(t, dtype=float).ravel()
+    N, n = t.size, len(joint_names)
+    if not np.all(np.isfinite(t)):
+        raise PlanningError('times: not finite')
+    qs = _flat(q, N, n, 'positions')
+    qds = _flat(qd, N, n, 'velocities')
+    qdds = _flat(qdd, N, n, 'accelerations')
+    sec, ns = _split_seconds_array(t)
+    msg = JointTrajectory(check_fields=False)
+    msg.header.stamp = to_time_msg(stamp)
+    msg.header.frame_id = frame_id
+    msg.joint_names = [str(x) for x in joint_names]
+    msg.points = (_points_fast if _FAST else _points_checked)(sec, ns, n, qs, qds, qdds)
+    return msg
+
+
+def trajectory_to_msg(traj, rate=None, times=None, stamp=None, frame_id='',
+                      velocities=True, accelerations=True):
+    """Sample a Trajectory into a JointTrajectory.
+
+    ``times`` (absolute trajectory times) or ``rate`` (Hz, uniform incl. both ends; default 100)
+    choose the samples; ``time_from_start = t - traj.t0``. ``stamp`` goes into the header.
+    """
+    if times is not None and rate is not None:
+        raise PlanningError('give either rate or times, not both')
+    t = traj.times(100.0 if rate is None else rate) if times is None else \
+        np.asarray(times, dtype=float).ravel()
+    q = traj.evaluate(t, 0)
+    qd = traj.evaluate(t, 1) if velocities else None
+    qdd = traj.evaluate(t, 2) if accelerations else None
+    return samples_to_msg(traj.joint_names, t - traj.t0, q, qd, qdd, stamp, frame_id)
+
+
+def command_to_msg(joint_names, q, qd=None, qdd=None, stamp=None):
+    """The single-point JointTrajectory of ``joint_command`` (time_from_start = 0)."""
+    n = len(joint_names)
+    row = [np.asarray(v, dtype=float).reshape(1, n) if v is not None else None
+           for v in (q, qd, qdd)]
+    return samples_to_msg(joint_names, [0.0], *row, stamp=stamp)
+
+
+def joint_state_msg(joint_names, q, qd=None, effort=None, stamp=None):
+    """sensor_msgs/JointState from arrays (qd/effort optional)."""
+    msg = JointState(check_fields=False)
+    msg.header.stamp = to_time_msg(stamp)
+    msg.name = list(joint_names)
+    msg.position = _A('d', np.asarray(q, dtype=float).tolist())
+    if qd is not None:
+        msg.velocity = _A('d', np.asarray(qd, dtype=float).tolist())
+    if effort is not None:
+        msg.effort = _A('d', np.asarray(effort, dtype=float).tolist())
+    return msg
+
+
+# -- incoming --------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=64)
+def _order(msg_names, robot_names, where):
+    """Index array idx with robot_value[k] = msg_value[idx[k]]; validates the names."""
+    if not msg_names:
+        raise PlanningError(f'{where}: no joint names')
+    seen = set()
+    for name in msg_names:
+        if name in seen:
+            raise PlanningError(f'{where}: duplicate joint name {name!r}')
+        seen.add(name)
+    if robot_names is None:
+        return None
+    unknown = [x for x in msg_names if x not in robot_names]
+    if unknown:
+        raise PlanningError(f'{where}: unknown joint name(s) {unknown}; the robot has '
+                            f'{list(robot_names)}')
+    missing = [x for x in robot_names if x not in seen]
+    if missing:
+        raise PlanningError(f'{where}: missing joint(s) {missing}')
+    pos = {name: i for i, name in enumerate(msg_names)}
+    idx = np.array([pos[name] for name in robot_names], dtype=np.intp)
+    return None if np.array_equal(idx, np.arange(idx.size)) else idx
+
+
+def _finite(a, where, names):
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        if a.ndim == 2:
+            raise PlanningError(f'{where}[{bad[0]}]: {names[bad[1]]} is not finite '
+                                f'({a[tuple(bad)]})')
+        raise PlanningError(f'{where}: {names[bad[0]]} is not finite ({a[bad[0]]})')
+
+
+def check_position_limits(q, joint_names, position_limits, where='positions'):
+    """Raise PlanningError when q (n,) or (N, n) leaves ``position_limits`` (n, 2)."""
+    if position_limits is None:
+        return
+    lim = np.asarray(position_limits, dtype=float)
+    Q = np.atleast_2d(q)
+    bad = (Q < lim[:, 0]) | (Q > lim[:, 1])
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        at = f'{where}[{i}]' if np.ndim(q) == 2 else where
+        raise PlanningError(f'{at}: {joint_names[j]} = {Q[i, j]:g} is outside its position '
+                            f'limits [{lim[j, 0]:g}, {lim[j, 1]:g}]')
+
+
+def msg_to_waypoints(msg, joint_names=None, position_limits=None, max_points=None,
+                     where='waypoints'):
+    """Validated :data:`Waypoints` from a JointTrajectory (columns in ``joint_names`` order).
+
+    ``joint_names`` None keeps the message's order (names still must be unique). Raises
+    PlanningError for: no points, more than ``max_points``, NaN/inf, array lengths that differ
+    from the names, negative or non-increasing times (unless all are zero: untimed), positions
+    outside ``position_limits`` (n, 2, robot order).
+    """
+    names = tuple(msg.joint_names)
+    robot = tuple(joint_names) if joint_names is not None else None
+    idx = _order(names, robot, where + '.joint_names')
+    out_names = list(robot if robot is not None else names)
+    points = msg.points
+    N, n = len(points), len(names)
+    if N == 0:
+        raise PlanningError(f'{where}: no points')
+    if max_points is not None and N > max_points:
+        raise PlanningError(f'{where}: {N} points, more than the maximum of {max_points}')
+    q = np.empty((N, n))
+    t = np.empty(N)
+    qd_rows, qdd_rows = [], []
+    for i, p in enumerate(points):
+        if len(p.positions) != n:
+            raise PlanningError(f'{where}.points[{i}].positions: expected {n} values (one per '
+                                f'joint name), got {len(p.positions)}')
+        q[i] = p.positions
+        for field, rows in (('velocities', qd_rows), ('accelerations', qdd_rows)):
+            v = getattr(p, field)
+            if len(v):
+                if len(v) != n:
+                    raise PlanningError(f'{where}.points[{i}].{field}: expected {n} values or '
+                                        f'none, got {len(v)}')
+                rows.append((i, v))
+        t[i] = p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+    _finite(q, f'{where}.points.positions', names)
+
+    def stack(rows, field):
+        if not rows:
+            return None, None
+        a = np.full((N, n), np.nan)
+        given = np.zeros(N, dtype=bool)
+        for i, v in rows:
+            a[i] = v
+            given[i] = True
+        _finite(a[given], f'{where}.points.{field}', names)
+        return a, given
+
+    qd, qd_given = stack(qd_rows, 'velocities')
+    qdd, qdd_given = stack(qdd_rows, 'accelerations')
+    if np.any(t < 0):
+        i = int(np.argmax(t < 0))
+        raise PlanningError(f'{where}.points[{i}].time_from_start: negative ({t[i]:g} s)')
+    if np.all(t == 0):
+        times = None
+    else:
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            i = int(np.argmax(dt <= 0)) + 1
+            raise PlanningError(f'{where}.points[{i}].time_from_start: times must increase '
+                                f'({t[i - 1]:g} s then {t[i]:g} s)')
+        times = t
+    if idx is not None:
+        q = q[:, idx]
+        qd = qd[:, idx] if qd is not None else None
+        qdd = qdd[:, idx] if qdd is not None else None
+    check_position_limits(q, out_names, position_limits, f'{where}.points')
+    return Waypoints(out_names, times, q, qd, qdd, qd_given, qdd_given)
+
+
+def msg_to_command(msg, joint_names, position_limits=None, where='joint_command'):
+    """Validated single-point :data:`Command` (robot order) from a ``joint_command`` message."""
+    names = tuple(msg.joint_names)
+    idx = _order(names, tuple(joint_names), where + '.joint_names')
+    if len(msg.points) != 1:
+        raise PlanningError(f'{where}: expected exactly one point, got {len(msg.points)}')
+    p = msg.points[0]
+    n = len(names)
+    out = []
+    for field in ('positions', 'velocities', 'accelerations'):
+        v = getattr(p, field)
+        if len(v) == 0 and field != 'positions':
+            out.append(np.zeros(n))
+            continue
+        if len(v) != n:
+            raise PlanningError(f'{where}.points[0].{field}: expected {n} values, got {len(v)}')
+        a = np.frombuffer(v, dtype=float) if isinstance(v, array.array) else \
+            np.asarray(v, dtype=float)
+        _finite(a, f'{where}.points[0].{field}', names)
+        out.append(a[idx] if idx is not None else a.copy())
+    check_position_limits(out[0], list(joint_names), position_limits, f'{where}.points[0]')
+    return Command(*out)
+
+
+def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, position_limits=None,
+                          where='joint_states'):
+    """Validated :data:`JointStateArrays` (robot order) from a sensor_msgs/JointState.
+
+    Positions are required; velocity/effort may be empty (None) unless ``require_velocity``.
+    """
+    names = tuple(msg.name)
+    robot = tuple(joint_names) if joint_names is not None else None
+    idx = _order(names, robot, where + '.name')
+    out_names = list(robot if robot is not None else names)
+    n = len(names)
+    out = []
+    for field in ('position', 'velocity', 'effort'):
+        v = getattr(msg, field)
+        if len(v) == 0 and (field == 'effort' or (field == 'velocity' and not require_velocity)):
+            out.append(None)
+            continue
+        if len(v) != n:
+            raise PlanningError(f'{where}.{field}: expected {n} values (one per name), '
+                                f'got {len(v)}')
+        a = np.frombuffer(v, dtype=float) if isinstance(v, array.array) else \
+            np.asarray(v, dtype=float)
+        _finite(a, f'{where}.{field}', names)
+        out.append(a[idx] if idx is not None else a.copy())
+    check_position_limits(out[0], out_names, position_limits, f'{where}.position')
+    return JointStateArrays(out[0], out[1], out[2], time_to_sec(msg.header.stamp))
+
+
+# -- benchmark -------------------------------------------------------------------------------
+def bench_conversion(n_points=1000, n_joints=6, repeat=50):
+    """Median wall time (ms) of :func:`trajectory_to_msg` for an n_points x n_joints trajectory.
+
+    The trajectory is a quintic per joint; the timing includes evaluating q, qd, qdd.
+    """
+    from ..trajectory import Trajectory
+    rng = np.random.default_rng(0)
+    T = 5.0
+    q0, qf = rng.uniform(-1, 1, n_joints), rng.uniform(-1, 1, n_joints)
+    d = qf - q0
+    coeffs = np.zeros((6, n_joints))
+    coeffs[0], coeffs[3], coeffs[4], coeffs[5] = q0, 10 * d / T ** 3, -15 * d / T ** 4, \
+        6 * d / T ** 5
+    traj = Trajectory.from_power_coeffs([0.0, T], coeffs)
+    times = np.linspace(0.0, T, n_points)
+    samples = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        msg = trajectory_to_msg(traj, times=times)
+        samples.append(time.perf_counter() - t0)
+    assert len(msg.points) == n_points
+    return float(np.median(samples) * 1e3)
