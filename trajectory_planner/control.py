@@ -70,6 +70,7 @@ def critically_damped_gains(omega):
 
 
 def _vector(value, n, name, default=None, positive=False):
+    # positive=True: a limit, > 0, +inf allowed (unbounded); else finite values
     if value is None:
         if default is None:
             return None
@@ -79,7 +80,7 @@ def _vector(value, n, name, default=None, positive=False):
         a = np.full(n, float(a))
     if a.shape != (n,):
         raise LimitError(f'{name}: expected {n} values, got {a.size}')
-    if not np.all(np.isfinite(a)):
+    if np.any(np.isnan(a)) or (not positive and not np.all(np.isfinite(a))):
         raise LimitError(f'{name}: values must be finite, got {a.tolist()}')
     if positive and np.any(a <= 0):
         j = int(np.argmax(a <= 0))

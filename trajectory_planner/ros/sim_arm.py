@@ -1,0 +1,442 @@
+"""``sim_arm`` node: a simulated arm that tracks ``joint_command`` and publishes ``joint_states``.
+
+The arm (:class:`trajectory_planner.control.SimArm`, joint-space PD tracking
+``qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q)`` with the joint limits enforced) is integrated at
+``control_rate`` in a dedicated thread with absolute ``time.perf_counter`` deadlines: it sleeps
+until ``busy_wait_us`` before each deadline and spins the rest (rclpy timers at 1 kHz cost about
+twice the CPU here and drift). Every ``round(control_rate / publish_rate)``-th step publishes
+``joint_states`` (position, velocity) from that thread.
+
+Topics: ``joint_command`` (trajectory_msgs/JointTrajectory with one point: positions, optional
+velocities/accelerations, joints in any order) in; ``joint_states`` and ``/diagnostics`` out.
+Service ``~/reset`` (std_srvs/Trigger): back to the initial state.
+
+Diagnostics (``/diagnostics``, name ``'sim_arm: <what>'``):
+
+* ``joint_command`` ERROR: a rejected command (the arm keeps its last setpoint);
+* ``joint_command`` WARN: no command for ``command_timeout`` s while moving: decelerating to rest;
+* ``limits`` WARN: which joint limits changed the commanded motion;
+* ``loop`` OK every ``stats_period`` s: achieved ``rate_hz``, ``period_mean_us``,
+  ``period_std_us``, ``period_p99_us`` (|period - nominal| 99th percentile), ``period_max_us``,
+  ``late_max_us``, ``overruns``, counts of commands/rejections/limited steps. benchmarks read it.
+"""
+
+import sys
+import threading
+import time
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from ..control import DECELERATE, REST, TRACK, JointPD, SimArm, describe_limits
+from ..errors import PlanningError
+from .convert import joint_state_msg, msg_to_command
+from .diagnostics import OK, WARN, Diagnostics
+
+DEFAULT_ROBOT = 'lab_3dof'
+SWITCH_INTERVAL = 2e-4   # s, sys.setswitchinterval for the control thread
+
+
+def _descriptor(description, read_only=False, fmin=None, fmax=None, imin=None, imax=None,
+                type_=None):
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if type_ is not None:
+        d.type = type_.value
+    if fmin is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(fmin),
+                                                     to_value=float(fmax), step=0.0)]
+    if imin is not None:
+        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
+    return d
+
+
+class LoopStats:
+    """Rolling record of loop step start times: achieved rate and period jitter."""
+
+    def __init__(self, period, size):
+        self.period = period
+        self.starts = np.zeros(size)
+        self.late = np.zeros(size)
+        self.k = 0
+        self.overruns = 0
+
+    def add(self, start, lateness):
+        """Record one step that started at ``start`` (s), ``lateness`` after its deadline."""
+        i = self.k % self.starts.size
+        self.starts[i] = start
+        self.late[i] = lateness
+        self.k += 1
+
+    def summary(self):
+        """Dict of rate_hz, period_mean_us, period_std_us, period_p99_us, period_max_us,
+        late_max_us, overruns over the window (steps in order)."""
+        m = min(self.k, self.starts.size)
+        if m < 3:
+            return {}
+        i = self.k % self.starts.size
+        s = np.roll(self.starts, -i)[-m:] if self.k > self.starts.size else self.starts[:m]
+        late = self.late[:m] if self.k <= self.late.size else self.late
+        dt = np.diff(s)
+        return {'rate_hz': float((m - 1) / (s[-1] - s[0])),
+                'period_mean_us': float(dt.mean() * 1e6),
+                'period_std_us': float(dt.std() * 1e6),
+                'period_p99_us': float(np.percentile(np.abs(dt - self.period), 99) * 1e6),
+                'period_max_us': float(dt.max() * 1e6), 'late_max_us': float(late.max() * 1e6),
+                'overruns': self.overruns, 'steps': self.k}
+
+
+class SimArmNode(Node):
+    """The ``sim_arm`` node (see the module docstring)."""
+
+    def __init__(self, node_name='sim_arm', **kwargs):
+        super().__init__(node_name, **kwargs)
+        P = Parameter.Type
+        self.declare_parameter('robot', DEFAULT_ROBOT, _descriptor(
+            "builtin robot name or robot file; '' = use joint_names and the limit parameters",
+            read_only=True))
+        self.declare_parameter('joint_names', P.STRING_ARRAY, _descriptor(
+            'joint names when robot is empty', read_only=True, type_=P.STRING_ARRAY))
+        for name, what in (('position_limits', 'lower/upper pairs, flat [lo1, hi1, lo2, ...]'),
+                           ('velocity_limits', 'rad/s (or m/s) per joint'),
+                           ('acceleration_limits', 'rad/s^2 (or m/s^2) per joint')):
+            self.declare_parameter(name, P.DOUBLE_ARRAY, _descriptor(
+                f'{what}; overrides the robot file when given', read_only=True,
+                type_=P.DOUBLE_ARRAY))
+        self.declare_parameter('control_rate', 1000.0, _descriptor(
+            'integration and control loop rate (Hz)', read_only=True, fmin=10.0, fmax=5000.0))
+        self.declare_parameter('publish_rate', 100.0, _descriptor(
+            'joint_states rate (Hz): every round(control_rate/publish_rate)-th step',
+            fmin=1.0, fmax=5000.0))
+        self.declare_parameter('kp', [400.0], _descriptor(
+            'position gain(s) 1/s^2: one value for all joints or one per joint'))
+        self.declare_parameter('kv', [40.0], _descriptor(
+            'velocity gain(s) 1/s: one value for all joints or one per joint'))
+        self.declare_parameter('initial_positions', P.DOUBLE_ARRAY, _descriptor(
+            'initial (and ~/reset) positions; default zeros', type_=P.DOUBLE_ARRAY))
+        self.declare_parameter('initial_velocities', P.DOUBLE_ARRAY, _descriptor(
+            'initial (and ~/reset) velocities; default zeros', type_=P.DOUBLE_ARRAY))
+        self.declare_parameter('command_timeout', 0.5, _descriptor(
+            's without joint_command before decelerating to rest (0 = never)',
+            fmin=0.0, fmax=60.0))
+        self.declare_parameter('stats_period', 1.0, _descriptor(
+            's between loop statistics on /diagnostics', fmin=0.05, fmax=60.0))
+        self.declare_parameter('busy_wait_us', 100, _descriptor(
+            'spin this long before each deadline instead of sleeping (jitter vs CPU)',
+            imin=0, imax=1000))
+
+        self.diag = Diagnostics(self)
+        self._lock = threading.Lock()
+        self._setup_robot()
+        self.control_rate = self._param('control_rate')
+        self.dt = 1.0 / self.control_rate
+        kp, kv = self._gains(self._param('kp'), self._param('kv'))
+        self._q0, self._qd0 = self._initial(self._param('initial_positions'),
+                                            self._param('initial_velocities'))
+        self.arm = SimArm(self.n, self.dt, self.position_limits, self.velocity_limits,
+                          self.acceleration_limits, q0=self._q0, qd0=self._qd0,
+                          controller=JointPD(kp, kv))
+        self._apply_rates(self._param('publish_rate'))
+        self.command_timeout = self._param('command_timeout')
+        self.stats_period = self._param('stats_period')
+        self.busy_wait = self._param('busy_wait_us') * 1e-6
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.counts = {'commands': 0, 'rejected': 0, 'limited_steps': 0, 'published': 0}
+        self._last_command = None     # monotonic time of the last accepted command
+        self._timed_out = False
+        self.stats = LoopStats(self.dt, max(int(self.control_rate * 2), 16))
+        self.last_summary = {}
+
+        self.pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.create_subscription(JointTrajectory, 'joint_command', self._on_command, 10)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        # the control thread must get the GIL back promptly from the executor thread: the
+        # default 5 ms switch interval would show up as 5 ms period jitter (process-wide setting)
+        if sys.getswitchinterval() > SWITCH_INTERVAL:
+            sys.setswitchinterval(SWITCH_INTERVAL)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name='sim_arm_loop', daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f'sim_arm: {self.robot_name} {self.joint_names} at {self.control_rate:g} Hz, '
+            f'joint_states every {self.publish_every} steps')
+
+    # -- set-up -----------------------------------------------------------------------------
+    def _param(self, name):
+        """The parameter's value, None when declared without a value."""
+        try:
+            return self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return None
+
+    def _setup_robot(self):
+        robot_name = self._param('robot')
+        lim_pos = lim_vel = lim_acc = None
+        if robot_name:
+            from ..kinematics import load_robot
+            robot = load_robot(robot_name)
+            self.robot_name = robot.name
+            self.joint_names = list(robot.joint_names)
+            lim = robot.limits
+            lim_pos, lim_vel, lim_acc = lim.position, lim.velocity, lim.acceleration
+        else:
+            names = self._param('joint_names')
+            if not names:
+                raise PlanningError("sim_arm: robot is '' and joint_names is empty")
+            self.robot_name = 'custom'
+            self.joint_names = list(names)
+        self.n = n = len(self.joint_names)
+
+        def override(name, shape):
+            v = self._param(name)
+            if v is None or len(v) == 0:
+                return None
+            a = np.asarray(v, dtype=float)
+            if a.size != int(np.prod(shape)):
+                raise PlanningError(f'{name}: expected {int(np.prod(shape))} values, got {a.size}')
+            return a.reshape(shape)
+
+        p = override('position_limits', (n, 2))
+        v = override('velocity_limits', (n,))
+        a = override('acceleration_limits', (n,))
+        self.position_limits = p if p is not None else _limits_array(lim_pos, (n, 2))
+        self.velocity_limits = v if v is not None else _limits_array(lim_vel, (n,))
+        self.acceleration_limits = a if a is not None else _limits_array(lim_acc, (n,))
+
+    def _gains(self, kp, kv):
+        out = []
+        for name, g in (('kp', kp), ('kv', kv)):
+            a = np.asarray(g, dtype=float).ravel()
+            if a.size not in (1, self.n):
+                raise PlanningError(f'{name}: expected 1 or {self.n} values, got {a.size}')
+            if not np.all(np.isfinite(a)) or np.any(a < 0):
+                raise PlanningError(f'{name}: gains must be finite and >= 0, got {a.tolist()}')
+            out.append(np.broadcast_to(a, (self.n,)).copy())
+        return out
+
+    def _initial(self, q0, qd0):
+        out = []
+        for name, v in (('initial_positions', q0), ('initial_velocities', qd0)):
+            if v is None or len(v) == 0:
+                out.append(np.zeros(self.n))
+                continue
+            a = np.asarray(v, dtype=float)
+            if a.size != self.n:
+                raise PlanningError(f'{name}: expected {self.n} values, got {a.size}')
+            if not np.all(np.isfinite(a)):
+                raise PlanningError(f'{name}: values must be finite, got {a.tolist()}')
+            out.append(a)
+        if self.position_limits is not None:
+            lim = self.position_limits
+            bad = (out[0] < lim[:, 0]) | (out[0] > lim[:, 1])
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise PlanningError(f'initial_positions: {self.joint_names[j]} = {out[0][j]:g} '
+                                    f'is outside [{lim[j, 0]:g}, {lim[j, 1]:g}]')
+        if self.velocity_limits is not None and np.any(np.abs(out[1]) > self.velocity_limits):
+            j = int(np.argmax(np.abs(out[1]) > self.velocity_limits))
+            raise PlanningError(f'initial_velocities: {self.joint_names[j]} = {out[1][j]:g} is '
+                                f'above the velocity limit {self.velocity_limits[j]:g}')
+        return out
+
+    def _apply_rates(self, publish_rate):
+        if publish_rate > self.control_rate:
+            raise PlanningError(f'publish_rate: {publish_rate:g} Hz is above control_rate '
+                                f'{self.control_rate:g} Hz')
+        self.publish_every = max(1, int(round(self.control_rate / publish_rate)))
+
+    def _on_set_parameters(self, params):
+        changes = {p.name: p.value for p in params}
+        try:
+            kp, kv = self._gains(changes.get('kp', self._param('kp')),
+                                 changes.get('kv', self._param('kv')))
+            q0, qd0 = self._initial(
+                changes.get('initial_positions', self._param('initial_positions')),
+                changes.get('initial_velocities',
+                            self._param('initial_velocities')))
+            rate = changes.get('publish_rate', self._param('publish_rate'))
+            if rate > self.control_rate:
+                raise PlanningError(f'publish_rate: {rate:g} Hz is above control_rate '
+                                    f'{self.control_rate:g} Hz')
+        except (PlanningError, TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        with self._lock:
+            self.arm.controller.kp, self.arm.controller.kv = kp, kv
+            self._q0, self._qd0 = q0, qd0
+            self.arm._q0, self.arm._qd0 = q0, qd0
+            self._apply_rates(rate)
+            self.command_timeout = changes.get('command_timeout', self.command_timeout)
+            self.stats_period = changes.get('stats_period', self.stats_period)
+            if 'busy_wait_us' in changes:
+                self.busy_wait = changes['busy_wait_us'] * 1e-6
+        return SetParametersResult(successful=True)
+
+    # -- callbacks --------------------------------------------------------------------------
+    def _on_command(self, msg):
+        try:
+            cmd = msg_to_command(msg, self.joint_names, self.position_limits)
+        except PlanningError as exc:
+            self.counts['rejected'] += 1
+            self.diag.reject('joint_command', str(exc), holding='last setpoint')
+            return
+        with self._lock:
+            resumed = self._timed_out
+            self.arm.command(cmd)
+            self._last_command = time.monotonic()
+            self._timed_out = False
+            self.counts['commands'] += 1
+        if resumed:
+            self.diag.ok('joint_command', 'commands resumed: tracking', log=True)
+
+    def _on_reset(self, request, response):
+        with self._lock:
+            self.arm.reset()
+            self._last_command = None
+            self._timed_out = False
+        response.success = True
+        response.message = f'reset to q={self._q0.tolist()} qd={self._qd0.tolist()}'
+        self.diag.ok('reset', response.message, log=True)
+        return response
+
+    # -- control loop -----------------------------------------------------------------------
+    def _loop(self):
+        perf = time.perf_counter
+        deadline = perf()
+        next_stats = deadline + self.stats_period
+        k = 0
+        while not self._stop.is_set():
+            start = perf()
+            self.stats.add(start, start - deadline)
+            with self._lock:
+                self._check_timeout()
+                result = self.arm.step()
+                q, qd = self.arm.q, self.arm.qd
+                publish = k % self.publish_every == 0
+            k += 1
+            try:
+                if result.flags.any():
+                    self.counts['limited_steps'] += 1
+                    self.diag.warn('limits', describe_limits(result.flags, self.joint_names))
+                if result.stopped:
+                    self.diag.warn('joint_command', f'at rest after the command timeout, '
+                                   f'holding q={np.round(q, 6).tolist()}')
+                if publish:
+                    self.pub.publish(joint_state_msg(self.joint_names, q, qd,
+                                                     stamp=self.get_clock().now()))
+                    self.counts['published'] += 1
+                if start >= next_stats:
+                    next_stats = start + self.stats_period
+                    self._report_stats()
+            except Exception as exc:  # noqa: BLE001 - context shut down under the thread
+                if self._stop.is_set() or not rclpy.ok(context=self.context):
+                    return
+                self.get_logger().error(f'control loop: {exc!r}')
+            deadline += self.dt
+            now = perf()
+            if now - deadline > 0.05:   # fell far behind (suspended): resynchronize
+                self.stats.overruns += 1
+                deadline = now
+                continue
+            remaining = deadline - now
+            if remaining > self.busy_wait:
+                self._stop.wait(remaining - self.busy_wait)
+            while perf() < deadline:
+                pass
+
+    def _check_timeout(self):
+        if (self.arm.mode != TRACK or self.command_timeout <= 0 or self._last_command is None
+                or self._timed_out):
+            return
+        idle = time.monotonic() - self._last_command
+        if idle < self.command_timeout:
+            return
+        self._timed_out = True
+        sp = self.arm.setpoint
+        if not np.any(sp.qd) and not np.any(sp.qdd):
+            # the stream ended on a rest setpoint: keep holding it
+            self.arm.mode = REST
+            self.diag.ok('joint_command', f'no command for {idle:.3f} s; holding the last '
+                         'setpoint (at rest)')
+            return
+        self.arm.decelerate()
+        self.diag.warn('joint_command', f'no command for {idle:.3f} s (command_timeout '
+                       f'{self.command_timeout:g} s): decelerating to rest within the '
+                       'acceleration limits')
+
+    def _report_stats(self):
+        s = self.stats.summary()
+        if not s:
+            return
+        self.last_summary = s
+        values = {k: (f'{v:.3f}' if isinstance(v, float) else v) for k, v in s.items()}
+        values.update(self.counts, mode=self.arm.mode, target_hz=self.control_rate)
+        self.diag.report(self.diag_ok_level, 'loop', f'{s["rate_hz"]:.1f} Hz', log=False,
+                         throttle=False, **values)
+
+    @property
+    def diag_ok_level(self):
+        """OK when the loop keeps at least 98% of control_rate, WARN otherwise."""
+        s = self.last_summary
+        return OK if not s or s['rate_hz'] >= 0.98 * self.control_rate else WARN
+
+    def loop_stats(self):
+        """Current loop statistics (dict, see :class:`LoopStats.summary`)."""
+        return self.stats.summary()
+
+    @property
+    def mode(self):
+        """'track', 'decelerate' or 'rest'."""
+        return self.arm.mode
+
+    def destroy_node(self):
+        """Stop the control thread, then destroy the node."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        return super().destroy_node()
+
+
+def _limits_array(v, shape):
+    """Robot limits -> float array; None entries -> unbounded (+-inf)."""
+    if v is None:
+        return None
+    if len(shape) == 2:
+        rows = [(-np.inf, np.inf) if r is None else
+                (-np.inf if r[0] is None else r[0], np.inf if r[1] is None else r[1]) for r in v]
+        return np.asarray(rows, dtype=float).reshape(shape)
+    return np.asarray([np.inf if x is None else x for x in v], dtype=float).reshape(shape)
+
+
+__all__ = ['SimArmNode', 'main', 'DECELERATE', 'REST', 'TRACK']
+
+
+def main(args=None):
+    """Run the sim_arm node until Ctrl-C / SIGTERM."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimArmNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
