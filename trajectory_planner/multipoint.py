@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly, make_interp_spline
+from scipy.linalg import solve_banded
 
 from .errors import InfeasibleError, LimitError, PlanningError
 from .timing import as_limit, check_limits
@@ -497,20 +498,71 @@ def _piece_peaks(c, h):
 
 
 # -- 6. plan_via: limit-driven timing --------------------------------------------------------
+def _spline_velocities(h, q, v0, vf):
+    """Knot velocities (N, n) of the clamped C2 cubic spline for durations h (m,)."""
+    N = q.shape[0]
+    v = np.empty_like(q)
+    v[0], v[-1] = v0, vf
+    if N == 2:
+        return v
+    s = np.diff(q, axis=0) / h[:, None]
+    rhs = 3 * (h[1:, None] * s[:-1] + h[:-1, None] * s[1:])
+    rhs[0] -= h[1] * v0
+    rhs[-1] -= h[-2] * vf
+    ab = np.zeros((3, N - 2))
+    ab[0, 1:] = h[:-2]                          # super-diagonal: h_{k-1} multiplies v_{k+1}
+    ab[1] = 2 * (h[:-1] + h[1:])
+    ab[2, :-1] = h[2:]                          # sub-diagonal: h_k multiplies v_{k-1}
+    v[1:-1] = solve_banded((1, 1), ab, rhs, check_finite=False)
+    return v
+
+
+def _hermite_ratios(h, q, v, vmax, amax):
+    """Per segment max over joints of max(peak|qd|/vmax, sqrt(peak|qdd|/amax)) for the cubic
+    Hermite segments with knot velocities v (closed form: qd is quadratic, qdd linear)."""
+    hh = h[:, None]
+    s = np.diff(q, axis=0) / hh
+    va, vb = v[:-1], v[1:]
+    c2 = (3 * s - 2 * va - vb) / hh
+    c3 = (va + vb - 2 * s) / (hh * hh)
+    f = np.zeros(h.size)
+    if vmax is not None:
+        pv = np.maximum(np.abs(va), np.abs(vb))
+        with np.errstate(divide='ignore', invalid='ignore'):
+            tau = -c2 / (3 * c3)
+            vert = va - c2 * c2 / (3 * c3)
+        inside = (c3 != 0) & (tau > 0) & (tau < hh)
+        pv = np.where(inside, np.maximum(pv, np.abs(vert)), pv)
+        f = (pv / vmax).max(axis=1)
+    if amax is not None:
+        pa = np.maximum(np.abs(2 * c2), np.abs(2 * c2 + 6 * c3 * hh))
+        f = np.maximum(f, np.sqrt((pa / amax).max(axis=1)))
+    return f
+
+
 def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
-    """(build(times) -> Trajectory, blend acceleration or None) for a method name."""
+    """(build(times) -> Trajectory, blend acceleration or None, fast ratios(h) or None)."""
     who = 'plan_via'
     if method == 'polynomial':
-        return (lambda t: polynomial(t, q, v0, vf, a0, af, names)), None
+        return (lambda t: polynomial(t, q, v0, vf, a0, af, names)), None, None
     if method == 'cubic':
         vel = kwargs.pop('velocities', 'heuristic')
-        return (lambda t: piecewise_cubic(t, q, vel, v0, vf, names)), None
+        fast = None
+        if isinstance(vel, str) and vel in ('heuristic', 'zero', 'spline', 'continuous'):
+            def fast(h, vmax, amax):
+                tk = np.concatenate([[0.0], np.cumsum(h)])
+                return _hermite_ratios(h, q, _via_velocities(vel, tk, q, v0, vf, who), vmax,
+                                       amax)
+        return (lambda t: piecewise_cubic(t, q, vel, v0, vf, names)), None, fast
     if method == 'spline':
-        return (lambda t: cubic_spline(t, q, v0, vf, names)), None
+        def fast(h, vmax, amax):
+            return _hermite_ratios(h, q, _spline_velocities(h, q, v0, vf), vmax, amax)
+        return (lambda t: cubic_spline(t, q, v0, vf, names)), None, fast
     if method == 'quintic':
         vel = kwargs.pop('velocities', 'spline')
         accs = kwargs.pop('accelerations', None)
-        return (lambda t: piecewise_quintic(t, q, v0, vf, a0, af, vel, accs, names)), None
+        return ((lambda t: piecewise_quintic(t, q, v0, vf, a0, af, vel, accs, names)), None,
+                None)
     if method == 'lspb':
         acc = kwargs.pop('acceleration', amax)
         if acc is None:
@@ -518,7 +570,7 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
                                 f"(acceleration=... or amax=...)")
         if v0.any() or vf.any() or a0.any() or af.any():
             raise PlanningError(f"{who}: method 'lspb' is rest to rest; v0, vf, a0, af must be 0")
-        return (lambda t: lspb_via(t, q, acc, names)), acc
+        return (lambda t: lspb_via(t, q, acc, names)), acc, None
     raise PlanningError(f'{who}: unknown method {method!r}; expected one of {", ".join(METHODS)}')
 
 
@@ -551,7 +603,7 @@ def _limit_violation(traj, times, vmax, amax, tol=1e-9):
 
 
 def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.0, a0=0.0,
-             af=0.0, t0=0.0, joint_names=None, max_iter=30, **method_kwargs):
+             af=0.0, t0=0.0, joint_names=None, max_iter=30, rtol=1e-4, **method_kwargs):
     """Plan through waypoints ``q`` (N, n) with ``method``; choose the times from limits if omitted.
 
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
@@ -566,7 +618,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     per-segment stretching from the exact peaks (all joints share the times, so they are
     synchronized), then scaled uniformly so the binding limit is met exactly (peak/limit = 1 for
     the binding joint; every peak/limit <= 1 + 1e-9, checked with
-    :func:`~trajectory_planner.timing.check_limits` before returning).
+    :func:`~trajectory_planner.timing.check_limits` before returning). The stretching stops when
+    an iteration shortens the total duration by less than ``rtol`` (relative) or after
+    ``max_iter`` iterations; the result is a local optimum of the segment durations.
     """
     who = 'plan_via'
     given, qq = _as_waypoints(times, q, who=who)
@@ -576,7 +630,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     vmax = None if vmax is None else as_limit(vmax, n, 'vmax')
     amax = None if amax is None else as_limit(amax, n, 'amax')
     kwargs = dict(method_kwargs)
-    build, blend_acc = _builder(method, qq, v0, vf, a0, af, joint_names, kwargs, amax)
+    build, blend_acc, fast = _builder(method, qq, v0, vf, a0, af, joint_names, kwargs, amax)
     if kwargs:
         raise PlanningError(f'{who}: unexpected arguments for method {method!r}: '
                             f'{", ".join(sorted(kwargs))}')
@@ -602,11 +656,16 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         h = _initial_lspb(qq, vmax, blend_acc)
     h_floor = 1e-9 * max(h.sum(), 1e-3)
     best_h, best_total = None, np.inf
-    for _ in range(max_iter):
+
+    def ratios(h):
+        if fast is not None:
+            return fast(h, vmax, amax)
         times_k = t0 + np.concatenate([[0.0], np.cumsum(h)])
+        return _ratios(build(times_k), times_k, vmax, amax)
+
+    for _ in range(max_iter):
         try:
-            traj = build(times_k)
-            f = _ratios(traj, times_k, vmax, amax)
+            f = ratios(h)
         except InfeasibleError:
             h = h * 1.5
             continue
@@ -615,21 +674,26 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
             best_h, best_total = h, h.sum()
             break
         if covariant:
+            # uniform scaling by s makes this candidate exactly binding
             total = s * h.sum()
-            if total < best_total * (1 - 1e-6):
+            if total < best_total:
+                improved = total < best_total * (1 - rtol)
                 best_h, best_total = h * s, total
-            elif total >= best_total * (1 - 1e-6) and best_h is not None:
+                if not improved:
+                    break
+            else:
                 break
-        else:
-            if s <= 1 and h.sum() < best_total:
-                best_h, best_total = h.copy(), h.sum()
-        # equalize: segments with slack shrink, violating ones stretch (at most 4x either way)
+        elif s <= 1 and h.sum() < best_total:
+            best_h, best_total = h.copy(), h.sum()
+        # equalize: segments with slack shrink, violating ones stretch (at most 4x either way);
+        # for an isolated segment peak|qd| ~ 1/h and sqrt(peak|qdd|) ~ 1/h, so h * f is binding
         g = np.clip(f / s, 0.25, 1.0) if covariant else np.clip(f, 0.25, 4.0)
-        h = np.maximum(h * g ** 0.8, h_floor)
+        h = np.maximum(h * g, h_floor)
     if best_h is None:
         best_h = h
-    traj, times_k = _final_scale(build, best_h, t0, vmax, amax, covariant)
-    rep = check_limits(traj, vmax, amax)
+    traj, _ = _final_scale(build, best_h, t0, vmax, amax, covariant)
+    rep = traj.limit_report                          # check_limits of the returned trajectory
+    del traj.limit_report
     if not rep.ok:
         raise InfeasibleError(f'{who}: could not meet the limits: {rep.worst}')
     return traj
@@ -662,14 +726,27 @@ def _initial_lspb(q, vmax, acc):
 
 
 def _final_scale(build, h, t0, vmax, amax, covariant):
-    """Smallest uniform scale s of the durations h with all ratios <= 1 (binding one == 1)."""
+    """Smallest uniform scale s of the durations h with every limit ratio <= 1.
+
+    Ratios come from :func:`timing.check_limits` (exact peaks), as
+    R = max(peak|qd|/vmax, sqrt(peak|qdd|/amax)). Scale-covariant methods (rest ends) divide qd by
+    s and qdd by s^2 when the times are stretched by s, so s = R is exact; the others bisect.
+    Returns (trajectory, times).
+    """
     def evaluate(s):
         tk = t0 + np.concatenate([[0.0], np.cumsum(h * s)])
         try:
             tr = build(tk)
         except InfeasibleError:
             return np.inf, None, tk
-        return _ratios(tr, tk, vmax, amax).max(), tr, tk
+        rep = check_limits(tr, vmax, amax)
+        R = 0.0
+        if vmax is not None:
+            R = (rep.peak_velocity / vmax).max()
+        if amax is not None:
+            R = max(R, np.sqrt((rep.peak_acceleration / amax).max()))
+        tr.limit_report = rep
+        return R, tr, tk
 
     s = 1.0
     R, tr, tk = evaluate(s)
@@ -677,39 +754,39 @@ def _final_scale(build, h, t0, vmax, amax, covariant):
         return tr, tk
     if covariant:
         for _ in range(4):
-            s = s * R
-            R, tr, tk = evaluate(s)
-            if R <= 1.0:
+            if 1.0 - 1e-10 <= R <= 1.0:
                 return tr, tk
-            s *= 1 + 1e-14
-        return tr, tk
+            s = s * R * (1 + 1e-15)
+            R, tr, tk = evaluate(s)
+        if R <= 1.0:
+            return tr, tk
     # not scale-covariant (end velocities/accelerations, LSPB blends): bracket and bisect
-    lo, hi = None, None
     if R <= 1:
         hi, best = s, (tr, tk)
         lo = s * 0.5
-        while evaluate(lo)[0] <= 1 and lo > 1e-9:
-            hi, best = lo, evaluate(lo)[1:]
+        while lo > 1e-9:
+            R, tr, tk = evaluate(lo)
+            if R > 1:
+                break
+            hi, best = lo, (tr, tk)
             lo *= 0.5
     else:
         lo = s
         hi = s * (R if np.isfinite(R) else 2.0)
         for _ in range(60):
-            Rh, trh, tkh = evaluate(hi)
-            if Rh <= 1:
-                best = (trh, tkh)
+            R, tr, tk = evaluate(hi)
+            if R <= 1:
+                best = (tr, tk)
                 break
             lo, hi = hi, hi * 2
         else:
             raise InfeasibleError('plan_via: no uniform time scaling meets the limits '
                                   '(end conditions too close to the limits?)')
-    for _ in range(50):
-        if hi - lo <= 1e-12 * hi:
-            break
+    while hi - lo > 1e-10 * hi:
         mid = 0.5 * (lo + hi)
-        Rm, trm, tkm = evaluate(mid)
-        if Rm <= 1:
-            hi, best = mid, (trm, tkm)
+        R, tr, tk = evaluate(mid)
+        if R <= 1:
+            hi, best = mid, (tr, tk)
         else:
             lo = mid
     return best
