@@ -503,7 +503,8 @@ class Robot:
 
     # -- input checks ------------------------------------------------------------------------
 
-    def _check_q(self, q):
+    def check_q(self, q):
+        """Validate one configuration (n finite values); returns it as a list of floats."""
         try:
             qa = np.asarray(q, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -511,7 +512,8 @@ class Robot:
         if qa.shape != (self.n,):
             raise KinematicsError(
                 f'{self.name}: expected {self.n} joint values '
-                f'({", ".join(self.joint_names)}), got shape {qa.shape}')
+                f'({", ".join(self.joint_names)}), got '
+                f'{qa.size if qa.ndim == 1 else "shape " + str(qa.shape)}')
         if not np.all(np.isfinite(qa)):
             bad = [self.joint_names[i] for i in np.flatnonzero(~np.isfinite(qa))]
             raise KinematicsError(f'{self.name}: q is not finite at joint(s) {", ".join(bad)}')
@@ -536,13 +538,13 @@ class Robot:
         elif type(q) in (list, tuple) and len(q) == self.n:
             ql = q
         else:
-            return self._check_q(q)
+            return self.check_q(q)
         try:
             s = math.fsum(ql)
         except TypeError:
-            return self._check_q(q)
+            return self.check_q(q)
         if s - s != 0.0:
-            return self._check_q(q)
+            return self.check_q(q)
         return ql
 
     # -- forward kinematics ------------------------------------------------------------------
@@ -553,7 +555,7 @@ class Robot:
 
     def fk_frames(self, q):
         """All frames at ``q``: (n + 2, 4, 4) = base (identity), link 1..n, tool."""
-        f = np.array(self._scalar['frames'](self._check_q(q))).reshape(self.n + 1, 4, 4)
+        f = np.array(self._scalar['frames'](self.check_q(q))).reshape(self.n + 1, 4, 4)
         return np.concatenate([np.eye(4)[None], f])
 
     def _run_batch(self, fname, Q, shapes):
@@ -685,8 +687,8 @@ class Robot:
         hi = np.where(np.isfinite(hi), hi, lo + 2 * span)
         return lo, hi
 
-    def ik(self, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=10, rng=0,
-           orientation_weight=1.0, damping=1e-3):
+    def ik(self, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=50, rng=0,
+           orientation_weight=1.0, damping=1e-3, stall_iter=10):
         """Inverse kinematics by damped least squares (Levenberg-Marquardt), with restarts.
 
         ``target``: a 4x4 pose (``mode='pose'``, default for 4x4), a position (3,)
@@ -696,7 +698,8 @@ class Robot:
         otherwise) and every step projected onto the position limits. Starts from ``q0`` (or
         the middle of the limits) then from up to ``seeds - 1`` random configurations within
         the limits (``rng``: seed or Generator). Stops at the first seed whose residual is
-        ``<= tol``. Orientation error is weighted by ``orientation_weight`` (m per rad) in the
+        ``<= tol``; a seed is abandoned after ``max_iter`` iterations or when ``stall_iter``
+        iterations lower the squared error by less than 1 %. Orientation error is weighted by ``orientation_weight`` (m per rad) in the
         step; the reported residual is unweighted. Returns an :class:`IKResult`.
         """
         target = np.asarray(target, dtype=float)
@@ -745,7 +748,7 @@ class Robot:
         blo, bhi = self._seed_box()
         if q0 is None:
             q0 = 0.5 * (blo + bhi)
-        q0 = np.asarray(self._check_q(q0))
+        q0 = np.asarray(self.check_q(q0))
         best = None
         total = 0
         eye = np.eye(self.n)
@@ -755,11 +758,24 @@ class Robot:
             f = float(np.dot(w * e, w * e))
             lam = damping
             it = 0
+            f_ref, it_ref = f, 0
             while it < max_iter and math.sqrt(float(np.dot(e, e))) > tol:
                 it += 1
+                if it - it_ref >= stall_iter:
+                    if f > 0.99 * f_ref:
+                        break  # stalled (local minimum or pinned at a limit): next seed
+                    f_ref, it_ref = f, it
                 Jw = J * w[:, None]
                 A = Jw.T @ Jw
-                dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), Jw.T @ (w * e))
+                g = Jw.T @ (w * e)
+                dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), g)
+                pinned = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
+                if pinned.any():
+                    # joints at a limit that the step pushes outward: solve without them
+                    Jf = Jw * ~pinned
+                    A = Jf.T @ Jf
+                    dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), Jf.T @ (w * e))
+                    dq[pinned] = 0.0
                 qn = np.clip(q + dq, lo, hi)
                 en, Jn = error(qn)
                 fn = float(np.dot(w * en, w * en))
