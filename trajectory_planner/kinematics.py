@@ -693,14 +693,16 @@ class Robot:
 
         ``target``: a 4x4 pose (``mode='pose'``, default for 4x4), a position (3,)
         (``mode='position'``, default for 3 values) or, for planar arms, ``(x, y, phi)``
-        (``mode='planar'``). Iterates ``dq = (Jt^T Jt + lam I)^-1 Jt^T e`` with ``lam`` adapted
-        (halved after a step that lowers the error, quadrupled and the step rejected
-        otherwise) and every step projected onto the position limits. Starts from ``q0`` (or
-        the middle of the limits) then from up to ``seeds - 1`` random configurations within
-        the limits (``rng``: seed or Generator). Stops at the first seed whose residual is
-        ``<= tol``; a seed is abandoned after ``max_iter`` iterations or when ``stall_iter``
-        iterations lower the squared error by less than 1 %. Orientation error is weighted by ``orientation_weight`` (m per rad) in the
-        step; the reported residual is unweighted. Returns an :class:`IKResult`.
+        (``mode='planar'``). Iterates ``dq = (A + lam (I + diag A))^-1 Jt^T e``, ``A = Jt^T Jt``,
+        with ``lam`` adapted (halved after a step that lowers the error, quadrupled and the
+        step rejected otherwise); every step is projected onto the position limits, and joints
+        pinned at a limit by the step are left out of it. Starts from ``q0`` (or the middle of
+        the limits), then from up to ``seeds - 1`` random configurations within the limits
+        (``rng``: seed or Generator); stops at the first seed whose residual is ``<= tol``. A
+        seed is abandoned after ``max_iter`` iterations or when ``stall_iter`` iterations lower
+        the squared error by less than 1 %. The orientation error is weighted by
+        ``orientation_weight`` (m per rad) in the step; the reported residual is unweighted.
+        Returns an :class:`IKResult`.
         """
         target = np.asarray(target, dtype=float)
         if mode is None:
