@@ -154,6 +154,7 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     nonzero start acceleration at the velocity limit cannot be kept C2 within the limits).
     """
     q0, v0, a0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, a0, qf))
+    vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
     D = qf - q0
     if kind == 'cubic':
         a0 = np.zeros_like(q0)
@@ -198,7 +199,7 @@ def brake_from_state(q0, v0, amax, t0=0.0, joint_names=None):
     T = max_j |v0_j| / amax_j, qdd_j = -v0_j / T (within amax, the direction of motion is kept).
     """
     q0, v0 = np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
-    T = float((np.abs(v0) / amax).max())
+    T = float((np.abs(v0) / np.asarray(amax, dtype=float)).max())
     if T < MIN_DURATION:
         T = MIN_DURATION
     acc = -v0 / T

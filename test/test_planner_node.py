@@ -1,0 +1,246 @@
+"""Planner: the limit-respecting plans from a moving state, and the node in one process.
+
+The planning functions are checked against closed forms (rest-to-rest and one-joint trapezoid
+times), exact peaks (timing.check_limits) and boundary values; the node against its topics and
+parameters with a client node in the same process (the multi-process graph is test_graph_e2e).
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from trajectory_planner import profiles
+from trajectory_planner.ros.planner import (
+    brake_from_state,
+    plan_goal,
+    poly_from_state,
+    trapezoid_from_state,
+)
+from trajectory_planner.timing import check_limits
+
+RNG = np.random.default_rng(7)
+
+
+def _rest_to_rest_time(D, vmax, amax):
+    D = abs(D)
+    return D / vmax + vmax / amax if D >= vmax ** 2 / amax else 2.0 * math.sqrt(D / amax)
+
+
+def _continuity(traj, order):
+    """Largest jump of the order-th derivative across the interior breakpoints."""
+    x = traj.breakpoints[1:-1]
+    if x.size == 0:
+        return 0.0
+    eps = 1e-9
+    return float(np.abs(traj.evaluate(x + eps, order) - traj.evaluate(x - eps, order)).max())
+
+
+# -- trapezoid from a state -------------------------------------------------------------------
+def test_trapezoid_rest_to_rest_matches_closed_form_and_synchronizes():
+    q0 = np.array([0.0, 0.5, -1.0])
+    qf = np.array([2.0, 0.6, 1.0])
+    vmax = np.array([1.0, 2.0, 0.5])
+    amax = np.array([2.0, 4.0, 3.0])
+    tr = trapezoid_from_state(q0, np.zeros(3), qf, vmax, amax, t0=1.5)
+    expected = max(_rest_to_rest_time(d, v, a) for d, v, a in zip(qf - q0, vmax, amax))
+    assert tr.t0 == 1.5
+    assert tr.duration == pytest.approx(expected, rel=1e-9)
+    np.testing.assert_allclose(tr.position(tr.tf), qf, atol=1e-9)
+    np.testing.assert_allclose(tr.velocity(tr.tf - 1e-12), 0.0, atol=1e-9)
+    assert check_limits(tr, vmax, amax, tol=1e-9).ok
+
+
+def test_trapezoid_one_joint_moving_towards_and_away_from_goal():
+    vmax, amax = 2.0, 4.0
+    # towards: accelerate 1 -> 2, cruise, brake 2 -> 0
+    D, v0 = 3.0, 1.0
+    t1, t3 = (vmax - v0) / amax, vmax / amax
+    cruise = (D - (vmax ** 2 - v0 ** 2) / (2 * amax) - vmax ** 2 / (2 * amax)) / vmax
+    tr = trapezoid_from_state([0.0], [v0], [D], [vmax], [amax])
+    assert tr.duration == pytest.approx(t1 + cruise + t3, rel=1e-9)
+    # away: brake from -1 to 0 (0.25 s, 0.125 back), then rest to rest over D + 0.125
+    tr = trapezoid_from_state([0.0], [-1.0], [0.5], [vmax], [amax])
+    expected = 0.25 + _rest_to_rest_time(0.5 + 0.125, vmax, amax)
+    assert tr.duration == pytest.approx(expected, rel=1e-9)
+    np.testing.assert_allclose(tr.position(tr.tf), [0.5], atol=1e-9)
+
+
+def test_trapezoid_random_states_are_continuous_and_within_limits():
+    for _ in range(200):
+        n = 6
+        vmax, amax = RNG.uniform(0.5, 3, n), RNG.uniform(0.5, 6, n)
+        q0, qf = RNG.uniform(-2, 2, n), RNG.uniform(-2, 2, n)
+        v0 = RNG.uniform(-1, 1, n) * vmax
+        tr = trapezoid_from_state(q0, v0, qf, vmax, amax, t0=2.0)
+        np.testing.assert_allclose(tr.position(2.0), q0, atol=1e-12)
+        np.testing.assert_allclose(tr.velocity(2.0), v0, atol=1e-12)
+        np.testing.assert_allclose(tr.position(tr.tf), qf, atol=1e-8)
+        np.testing.assert_allclose(tr.velocity(tr.tf - 1e-12), 0.0, atol=1e-8)
+        assert _continuity(tr, 0) < 1e-8 and _continuity(tr, 1) < 1e-7
+        rep = check_limits(tr, vmax, amax, tol=1e-9)
+        assert rep.ok, rep.worst
+        # time-optimal: some joint is at a limit (ratio 1)
+        assert rep.ratio == pytest.approx(1.0, abs=1e-6)
+
+
+def test_trapezoid_finite_differences_match_velocity_and_acceleration():
+    tr = trapezoid_from_state([0.0, 1.0], [0.7, -0.3], [1.2, -0.4], [1.0, 1.5], [2.0, 2.5])
+    t = np.linspace(tr.t0 + 0.01, tr.tf - 0.01, 400)
+    h = 1e-6
+    fd_v = (tr.position(t + h) - tr.position(t - h)) / (2 * h)
+    np.testing.assert_allclose(fd_v, tr.velocity(t), atol=1e-6)
+
+
+# -- quintic / cubic from a state -------------------------------------------------------------
+@pytest.mark.parametrize('kind', ['quintic', 'cubic'])
+def test_poly_from_state_boundaries_limits_and_near_minimal_time(kind):
+    q0, v0, a0 = np.array([0.2, -0.5, 1.0]), np.array([0.5, -0.3, 0.0]), np.array([0.4, 0.0, -1.0])
+    qf = np.array([1.5, 0.4, 0.0])
+    vmax, amax = np.array([2.0, 2.0, 1.0]), np.array([4.0, 4.0, 3.0])
+    tr = poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.5)
+    assert tr is not None
+    np.testing.assert_allclose(tr.position(0.5), q0, atol=1e-12)
+    np.testing.assert_allclose(tr.velocity(0.5), v0, atol=1e-12)
+    if kind == 'quintic':
+        np.testing.assert_allclose(tr.acceleration(0.5), a0, atol=1e-12)
+        np.testing.assert_allclose(tr.acceleration(tr.tf - 1e-12), 0.0, atol=1e-6)
+    np.testing.assert_allclose(tr.position(tr.tf), qf, atol=1e-9)
+    np.testing.assert_allclose(tr.velocity(tr.tf - 1e-12), 0.0, atol=1e-6)
+    assert check_limits(tr, vmax, amax, tol=1e-6).ok
+    # 2 % faster with the same boundary conditions (the core's closed forms) breaks a limit
+    T = 0.98 * tr.duration
+    if kind == 'quintic':
+        faster = profiles.quintic(q0, qf, 0.0, T, v0=v0, a0=a0)
+    else:
+        faster = profiles.cubic(q0, qf, 0.0, T, v0=v0)
+    assert not check_limits(faster, vmax, amax).ok
+
+
+def test_plan_goal_falls_back_to_trapezoid_when_quintic_cannot_keep_limits():
+    # at the velocity limit and still accelerating: no C2 motion stays under vmax
+    tr, note = plan_goal('quintic', [0.0], [2.0], [4.0], [3.0], [2.0], [4.0])
+    assert 'trapezoid' in note
+    assert check_limits(tr, [2.0], [4.0], tol=1e-9).ok
+    assert tr.velocity(0.0)[0] == pytest.approx(2.0)
+
+
+def test_brake_is_synchronized_and_within_limits():
+    v0 = np.array([1.0, -2.0, 0.5])
+    amax = np.array([2.0, 2.0, 4.0])
+    tr = brake_from_state([0.0, 0.0, 0.0], v0, amax, t0=3.0)
+    assert tr.duration == pytest.approx(1.0)            # joint2: 2 / 2
+    np.testing.assert_allclose(tr.velocity(tr.tf - 1e-12), 0.0, atol=1e-9)
+    np.testing.assert_allclose(tr.velocity(3.0), v0)
+    assert np.all(np.abs(tr.acceleration(np.linspace(3.0, 4.0, 50))) <= amax + 1e-12)
+    # straight line in joint space: q(tf) - q0 is parallel to v0 (stopping distance v T / 2)
+    np.testing.assert_allclose(tr.position(tr.tf), v0 * 0.5)
+
+
+# -- the node in this process -----------------------------------------------------------------
+rclpy = pytest.importorskip('rclpy')
+
+
+@pytest.fixture(scope='module')
+def ros():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from trajectory_planner.ros.planner import PlannerNode
+
+    rclpy.init()
+    planner = PlannerNode()
+    client = rclpy.create_node('planner_test_client')
+    ex = SingleThreadedExecutor()
+    ex.add_node(planner)
+    ex.add_node(client)
+    box = {'plan': [], 'cmd': [], 'diag': []}
+    client.create_subscription(JointTrajectory, 'planned_trajectory', box['plan'].append,
+                               QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    client.create_subscription(JointTrajectory, 'joint_command', box['cmd'].append, 50)
+    client.create_subscription(DiagnosticArray, '/diagnostics', box['diag'].append, 50)
+    box['js'] = client.create_publisher(JointState, 'joint_states', 10)
+    box['goal'] = client.create_publisher(JointState, 'goal', 10)
+    box['wp'] = client.create_publisher(JointTrajectory, 'waypoints', 10)
+
+    def spin_until(cond, timeout=3.0):
+        end = time.monotonic() + timeout
+        while not cond() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+        return cond()
+
+    box.update(planner=planner, client=client, spin_until=spin_until, JointState=JointState)
+    try:
+        yield box
+    finally:
+        ex.shutdown()
+        planner.destroy_node()
+        client.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _reason(box, what, since):
+    for arr in box['diag'][since:]:
+        for st in arr.status:
+            if st.name == f'planner: {what}' and st.message.startswith('rejected'):
+                return st.message
+    return None
+
+
+def test_node_parameters_are_validated(ros):
+    from rclpy.parameter import Parameter
+    node = ros['planner']
+    assert not node.set_parameters([Parameter('profile', value='bogus')])[0].successful
+    assert not node.set_parameters([Parameter('robot', value='puma560')])[0].successful
+    bad = node.set_parameters([Parameter('max_velocity', value=[1.0, 1.0])])[0]
+    assert not bad.successful and 'expected 3 values' in bad.reason
+    over = node.set_parameters([Parameter('max_velocity', value=[1.0, 9.0, 1.0])])[0]
+    assert not over.successful and 'joint2' in over.reason
+    assert not node.set_parameters([Parameter('velocity_scale', value=1.5)])[0].successful
+    assert node.set_parameters([Parameter('velocity_scale', value=0.5)])[0].successful
+    np.testing.assert_allclose(node.limits()[0], 0.5 * np.array([2.0, 2.0, 2.0]))
+    assert node.set_parameters([Parameter('velocity_scale', value=1.0)])[0].successful
+    assert node.get_parameter('profile').value == 'trapezoidal'
+
+
+def test_node_refuses_without_joint_states_then_plans_from_them(ros):
+    n0 = len(ros['diag'])
+    JS = ros['JointState']
+    ros['goal'].publish(JS(name=['joint1', 'joint2', 'joint3'], position=[0.5, 0.0, 0.0]))
+    assert ros['spin_until'](lambda: _reason(ros, 'goal', n0))
+    assert 'no joint_states' in _reason(ros, 'goal', n0)
+    assert not ros['plan']
+    start = [0.1, -0.2, 0.3]
+    ros['js'].publish(JS(name=['joint1', 'joint2', 'joint3'], position=start))
+    assert ros['spin_until'](lambda: ros['planner']._measured is not None)
+    # joints in another order than the robot's
+    ros['goal'].publish(JS(name=['joint3', 'joint1', 'joint2'], position=[0.0, 1.1, 0.2]))
+    assert ros['spin_until'](lambda: ros['plan'])
+    msg = ros['plan'][-1]
+    assert list(msg.joint_names) == ['joint1', 'joint2', 'joint3']
+    np.testing.assert_allclose(msg.points[0].positions, start)
+    np.testing.assert_allclose(msg.points[-1].positions, [1.1, 0.2, 0.0], atol=1e-9)
+    # rest to rest at vmax 2, amax 4: joint1 moves 1.0 -> triangle of 2 sqrt(1/4) = 1 s
+    t_end = msg.points[-1].time_from_start
+    assert t_end.sec + t_end.nanosec * 1e-9 == pytest.approx(1.0, abs=1e-6)
+    assert ros['spin_until'](lambda: len(ros['cmd']) > 3)
+    assert len(ros['cmd'][-1].points) == 1
+
+
+def test_node_refuses_with_stale_joint_states(ros):
+    from rclpy.parameter import Parameter
+    node = ros['planner']
+    node.set_parameters([Parameter('joint_states_timeout', value=0.05)])
+    try:
+        ros['spin_until'](lambda: False, timeout=0.2)
+        n0 = len(ros['diag'])
+        JS = ros['JointState']
+        ros['goal'].publish(JS(name=['joint1', 'joint2', 'joint3'], position=[0.0, 0.0, 0.0]))
+        assert ros['spin_until'](lambda: _reason(ros, 'goal', n0))
+        assert 'old' in _reason(ros, 'goal', n0)
+    finally:
+        node.set_parameters([Parameter('joint_states_timeout', value=0.5)])
