@@ -401,3 +401,19 @@ def test_bad_points_rejected():
         profiles.quintic([0.0, float('nan')], [1.0, 1.0], tf=1.0)
     with pytest.raises(PlanningError):
         profiles.trapezoidal([1.0], [1.0], 1.0, 1.0)        # nothing to time
+
+
+@settings(max_examples=40, deadline=None)
+@given(q0=vec(3), qf=vec(3), t0=start_time, T=duration,
+       k=st.lists(st.floats(1.001, 2.0), min_size=3, max_size=3).map(np.array))
+def test_lspb_random_feasible_velocity(q0, qf, t0, T, k):
+    qf = np.where(np.abs(qf - q0) < 1e-3, q0 + 0.5, qf)
+    d = np.abs(qf - q0)
+    V = k * d / T                                   # inside (d/T, 2d/T]
+    traj = profiles.lspb(q0, qf, t0, t0 + T, V=V)
+    tb = T - d / V                                  # the lecture's (q0 - qf + V tf)/V, t0 = 0
+    np.testing.assert_allclose(np.abs(np.diag(traj.velocity(t0 + tb))), V, rtol=1e-9)
+    np.testing.assert_allclose(np.abs(traj.velocity(t0 + T / 2)), V, rtol=1e-9)
+    np.testing.assert_allclose(timing.peak_abs(traj, 1), V, rtol=1e-9)
+    np.testing.assert_allclose(timing.peak_abs(traj, 2), V / tb, rtol=1e-9)
+    np.testing.assert_allclose(traj.position(t0 + T / 2), (q0 + qf) / 2, atol=1e-9)

@@ -294,6 +294,8 @@ class TrapezoidBatch:
     def trajectory(self, i, joint_names=None):
         """Plan ``i`` as a :class:`~trajectory_planner.trajectory.Trajectory` (exact PPoly)."""
         from .profiles import trapezoid_from_params
+        if not self.duration[i] > 0:
+            raise PlanningError(f'plan {i}: q0 equals qf, there is no motion to build')
         return trapezoid_from_params(self.q0[i], self.qf[i], self.t0, self.duration[i],
                                      self.t_accel[i], np.abs(self.v_cruise[i]),
                                      np.abs(self.accel[i]), joint_names)
