@@ -30,6 +30,7 @@ import json
 import math
 import operator
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -406,7 +407,7 @@ class SpecContext:
                     vmax = arr
                 else:
                     amax = arr
-                self.limit_source[key] = f'robot {_robot_name(robot)} {key} limits'
+                self.limit_source[key] = f'{_robot_name(robot)} {key} limits'
         return vmax, amax
 
 
@@ -535,14 +536,15 @@ def _check_ends(profile, wp, rules):
                             f'(quintic and polynomial can)')
 
 
-def _via_method(profile, spec, wp, v0, vf, a0, af):
+def _via_method(profile, spec, wp, v0, vf, a0, af, ctx):
     """The plan_via method and its kwargs for the via points (validates via_velocities)."""
     mode = spec.get('via_velocities')
     if mode is not None:
         choice(mode, 'via_velocities', VIA_VELOCITY_MODES)
         if profile not in ('cubic', 'quintic'):
-            raise SpecError('via_velocities', f'only used by the cubic and quintic profiles '
-                                              f'(piecewise), not by {profile}')
+            ctx.warn(f'via_velocities: ignored: only the cubic and quintic profiles use it, '
+                     f'not {profile}')
+            mode = None
     if mode is None and profile in ('cubic', 'quintic'):
         mode = 'heuristic' if profile == 'cubic' else 'continuous'
     vias = list(range(1, wp.m - 1))
@@ -574,7 +576,7 @@ def _via_method(profile, spec, wp, v0, vf, a0, af):
                             'missing; give accelerations at every via point or at none')
         kw['accelerations'] = np.array([a0] + [wp.qdd[i] for i in vias] + [af])
     if profile == 'cubic':
-        if kw.get('velocities') == 'spline':
+        if isinstance(kw.get('velocities'), str) and kw['velocities'] == 'spline':
             return 'spline', {}
         return 'cubic', kw
     if profile == 'quintic':
@@ -635,7 +637,7 @@ def parse_joint_request(spec, ctx):
     rules = _JOINT_RULES[profile]
     if spec.get('waypoints') is None:
         raise SpecError('waypoints', 'missing (a list of at least 2 waypoints)')
-    wp = parse_waypoints(spec['waypoints'], ctx.n_joints())
+    wp = parse_waypoints(spec['waypoints'], _common_length(spec['waypoints'], ctx))
     n = wp.q.shape[1]
     names = ctx.joint_names(n)
     vmax, amax = ctx.limits(n)
@@ -647,13 +649,19 @@ def parse_joint_request(spec, ctx):
                                      f'lspb for via points')
     v0, vf = _zeros_if_none(wp.qd[0], n), _zeros_if_none(wp.qd[-1], n)
     a0, af = _zeros_if_none(wp.qdd[0], n), _zeros_if_none(wp.qdd[-1], n)
-    method, kw = _via_method(profile, spec, wp, v0, vf, a0, af)
+    method, kw = _via_method(profile, spec, wp, v0, vf, a0, af, ctx)
     cruise = spec.get('cruise_velocity')
     if cruise is not None:
-        if profile != 'lspb' or wp.m != 2:
-            raise SpecError('cruise_velocity', "only used by the lspb profile with 2 waypoints "
-                                               "(the lecture's V)")
         cruise = vector(cruise, 'cruise_velocity', n, broadcast=True)
+        if profile != 'lspb':
+            ctx.warn(f"cruise_velocity: ignored: only the lspb profile uses it (the lecture's "
+                     f"V), not {profile}")
+            cruise = None
+        elif wp.m != 2:
+            raise SpecError('cruise_velocity', f'lspb through {wp.m} waypoints blends at the '
+                                               f'acceleration limits; cruise_velocity is for 2 '
+                                               f'waypoints')
+    if cruise is not None:
         if wp.times is None:
             raise SpecError('cruise_velocity', 'needs waypoint times (V and tf together fix '
                                                'the blend time); without times the limits set '
@@ -667,11 +675,23 @@ def parse_joint_request(spec, ctx):
                                                       'give times')
     if profile == 'trapezoidal' and wp.m == 2:
         _need_limits(vmax, amax, 'the trapezoidal profile')
-    if method == 'lspb':
+    if method == 'lspb' and wp.m > 2:
         _need_limits(vmax, amax, f'the {profile} profile through via points (blend '
                                  f'acceleration)', need=('acceleration',))
     return JointRequest(profile, names, wp, vmax, amax, v0, vf, a0, af, method, kw, cruise,
                         guarded)
+
+
+def _common_length(waypoints, ctx):
+    """Joint count: the most common positions length (so the odd field out gets the error)."""
+    if not isinstance(waypoints, (list, tuple)):
+        return ctx.n_joints()
+    lengths = [len(w['positions']) for w in waypoints if isinstance(w, dict)
+               and isinstance(w.get('positions'), (list, tuple)) and w['positions']]
+    if not lengths:
+        return ctx.n_joints()
+    counts = {k: lengths.count(k) for k in lengths}
+    return max(counts, key=lambda k: (counts[k], -lengths.index(k)))
 
 
 def _zeros_if_none(value, n):
@@ -885,7 +905,9 @@ def plan_spec(spec, allow_violations=False):
     check_fields(spec, set(COMMON_FIELDS) | set(entry.fields))
     ctx = SpecContext(spec, allow_violations=allow_violations)
     try:
-        result = entry.handler(spec, ctx)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter('always')
+            result = entry.handler(spec, ctx)
     except SpecError:
         raise
     except InfeasibleError as exc:
@@ -896,7 +918,8 @@ def plan_spec(spec, allow_violations=False):
         raise SpecError('waypoints', str(exc)) from None
     if not isinstance(result, PlanResult):
         result = PlanResult(result)
-    result.warnings = ctx.warnings + list(result.warnings)
+    result.warnings = (ctx.warnings + [str(w.message) for w in caught]
+                       + list(result.warnings))
     return result
 
 

@@ -1,0 +1,573 @@
+"""Plan specs: parsing, validation (one error line naming the field), planning and output.
+
+Most cases run the command in-process through ``cli.main`` (fast); test_plan_cli.py runs the
+real executable in a subprocess. Expected numbers are closed forms computed here by hand.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from trajectory_planner import cli, spec
+from trajectory_planner.errors import SpecError
+
+PI = math.pi
+QA = np.array([0.0, 0.0, 0.0])
+QB = np.array([-PI / 4, PI / 2, 0.0])
+QC = np.array([-PI / 2, PI / 4, 0.0])
+
+TASK_B = {
+    'joint_names': ['joint1', 'joint2', 'joint3'],
+    'profile': 'cubic',
+    'via_velocities': 'heuristic',
+    'waypoints': [
+        {'time': 0.0, 'positions': [0, 0, 0], 'velocities': [0, 0, 0]},
+        {'time': 2.5, 'positions': ['-pi/4', 'pi/2', 0]},
+        {'time': 5.0, 'positions': ['-pi/2', 'pi/4', 0], 'velocities': [0, 0, 0]},
+    ],
+}
+
+# The DESIGN.md example, verbatim.
+DESIGN_EXAMPLE = """
+joint_names: [joint1, joint2, joint3]   # optional: from the robot when omitted
+robot: lab_3dof                          # optional: builtin name or robot file path (limits)
+profile: cubic        # cubic | quintic | sinusoidal | lspb | trapezoidal | spline | polynomial | ...
+waypoints:            # 2 = point-to-point, more = via points
+  - {time: 0.0, positions: [0, 0, 0], velocities: [0, 0, 0]}
+  - {time: 2.5, positions: [-0.785398, 1.570796, 0]}
+  - {time: 5.0, positions: [-1.570796, 0.785398, 0], velocities: [0, 0, 0]}
+via_velocities: heuristic   # heuristic | zero | continuous (C2) | given  (piecewise methods)
+limits: {velocity: [1, 1, 1], acceleration: [2, 2, 2]}   # per joint; used when times are omitted
+cruise_velocity: [0.6, 0.6, 0.6]                          # lspb: the lecture's V, when given
+"""
+
+DESIGN_CIRCLE = """
+robot: lab_3dof
+profile: circle
+center: [0.6, 0.2, 0.0]
+normal: [0, 0, 1]
+turns: 3
+time_law: lspb
+path_velocity: 1.2566
+path_acceleration: 0.2513
+start: {positions: [0.0, 1.2, 0.3]}
+"""
+
+
+def task_b_closed_form(t):
+    """The lab's two cubics (coefficients derived by hand, see the module docstring of spec)."""
+    a2 = np.array([-2 * PI / 25, 6 * PI / 25, 0.0])
+    a3 = np.array([2 * PI / 125, -8 * PI / 125, 0.0])
+    vvia = np.array([-PI / 10, 0.0, 0.0])
+    b3 = np.array([-PI / 25, -3 * PI / 25, 0.0])
+    b4 = np.array([2 * PI / 125, 4 * PI / 125, 0.0])
+    if t < 2.5:
+        return (a2 * t ** 2 + a3 * t ** 3, 2 * a2 * t + 3 * a3 * t ** 2, 2 * a2 + 6 * a3 * t)
+    s = t - 2.5
+    return (QB + vvia * s + b3 * s ** 2 + b4 * s ** 3, vvia + 2 * b3 * s + 3 * b4 * s ** 2,
+            2 * b3 + 6 * b4 * s)
+
+
+def write(tmp_path, data, name='spec.yaml'):
+    path = tmp_path / name
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return str(path)
+
+
+def run(capsys, tmp_path, data, *args):
+    rc = cli.main(['plan', write(tmp_path, data), *args])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def plan_json(capsys, tmp_path, data, *args):
+    rc, out, err = run(capsys, tmp_path, data, *args)
+    assert rc == 0, err
+    return json.loads(out), err
+
+
+def arrays(doc):
+    pts = doc['points']
+    return (np.array([p['time_from_start'] for p in pts]),
+            np.array([p['positions'] for p in pts]),
+            np.array([p['velocities'] for p in pts]),
+            np.array([p['accelerations'] for p in pts]))
+
+
+# ------------------------------------------------------------------------------------------------
+# planning and output
+# ------------------------------------------------------------------------------------------------
+
+def test_task_b_matches_the_lab_closed_form(capsys, tmp_path):
+    doc, _ = plan_json(capsys, tmp_path, TASK_B, '--at', '0,1.25,2.5,5')
+    t, q, qd, qdd = arrays(doc)
+    assert t.tolist() == [0.0, 1.25, 2.5, 5.0]
+    assert doc['joint_names'] == ['joint1', 'joint2', 'joint3']
+    assert doc['duration'] == 5.0
+    for i, ti in enumerate(t):
+        eq, ev, ea = task_b_closed_form(ti)
+        np.testing.assert_allclose(q[i], eq, atol=1e-12)
+        np.testing.assert_allclose(qd[i], ev, atol=1e-12)
+        if ti != 2.5:           # acceleration jumps at the via point (C1 only)
+            np.testing.assert_allclose(qdd[i], ea, atol=1e-12)
+    np.testing.assert_allclose(q[2], QB, atol=1e-12)
+    np.testing.assert_allclose(q[3], QC, atol=1e-12)
+    np.testing.assert_allclose(qd[2], [-PI / 10, 0, 0], atol=1e-12)
+    left = task_b_closed_form(2.5 - 1e-15)[2]
+    right = task_b_closed_form(2.5)[2]
+    assert np.allclose(qdd[2], left, atol=1e-9) or np.allclose(qdd[2], right, atol=1e-9)
+
+
+def test_task_b_example_file(capsys):
+    rc = cli.main(['plan', 'config/task_b.yaml', '--at', '1.25,3.75'])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    _, q, qd, _ = arrays(json.loads(out))
+    for i, ti in enumerate((1.25, 3.75)):
+        np.testing.assert_allclose(q[i], task_b_closed_form(ti)[0], atol=1e-12)
+        np.testing.assert_allclose(qd[i], task_b_closed_form(ti)[1], atol=1e-12)
+
+
+def test_design_example_parses_and_plans(capsys, tmp_path):
+    doc, err = plan_json(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
+    # cruise_velocity is listed in the example but only lspb uses it: ignored with a warning
+    assert 'cruise_velocity: ignored' in err
+    _, q, _, _ = arrays(doc)
+    np.testing.assert_allclose(q[0], task_b_closed_form(1.25)[0], atol=1e-5)
+
+
+def test_design_circle_example(capsys, tmp_path):
+    if 'circle' not in spec.known_profiles():
+        pytest.skip('task-space profiles not registered yet')
+    doc, _ = plan_json(capsys, tmp_path, DESIGN_CIRCLE, '--rate', '10')
+    assert 'ee_position' in doc['points'][0]
+    assert len(doc['points'][0]['ee_position']) == 3
+
+
+def test_at_evaluates_exactly_at_the_given_times(capsys, tmp_path):
+    doc, _ = plan_json(capsys, tmp_path, TASK_B, '--at', '3.3, 0.1,pi/2,-1,7')
+    t, q, qd, _ = arrays(doc)
+    assert t.tolist() == [3.3, 0.1, PI / 2, -1.0, 7.0]
+    np.testing.assert_allclose(q[0], task_b_closed_form(3.3)[0], atol=1e-12)
+    np.testing.assert_allclose(q[2], task_b_closed_form(PI / 2)[0], atol=1e-12)
+    # outside [t0, tf] the trajectory holds its end state
+    np.testing.assert_allclose(q[3], QA, atol=0)
+    np.testing.assert_allclose(q[4], QC, atol=1e-12)
+    np.testing.assert_allclose(qd[3:], 0.0, atol=0)
+
+
+@pytest.mark.parametrize('rate, count', [(3.0, 16), (100.0, 501), (0.3, 3)])
+def test_rate_includes_both_ends(capsys, tmp_path, rate, count):
+    doc, _ = plan_json(capsys, tmp_path, TASK_B, '--rate', str(rate))
+    t = arrays(doc)[0]
+    assert t.size == count
+    assert t[0] == 0.0 and t[-1] == 5.0
+    k = int(np.floor(5.0 * rate + 1e-9))
+    np.testing.assert_allclose(t[:k + 1], np.arange(k + 1) / rate, atol=1e-12)
+
+
+def test_default_rate_is_100_hz(capsys, tmp_path):
+    doc, _ = plan_json(capsys, tmp_path, TASK_B)
+    t = arrays(doc)[0]
+    assert t.size == 501
+    np.testing.assert_allclose(np.diff(t), 0.01, atol=1e-12)
+
+
+def test_json_shape(capsys, tmp_path):
+    doc, _ = plan_json(capsys, tmp_path, TASK_B, '--rate', '1')
+    assert set(doc) == {'joint_names', 'duration', 'points'}
+    assert len(doc['points']) == 6
+    for p in doc['points']:
+        assert set(p) == {'time_from_start', 'positions', 'velocities', 'accelerations'}
+        assert all(len(p[k]) == 3 for k in ('positions', 'velocities', 'accelerations'))
+
+
+def test_csv_shape_and_agreement_with_json(capsys, tmp_path):
+    rc, out, err = run(capsys, tmp_path, TASK_B, '--rate', '4', '--format', 'csv')
+    assert rc == 0, err
+    lines = out.strip().splitlines()
+    assert lines[0] == ('t,joint1_q,joint1_qd,joint1_qdd,joint2_q,joint2_qd,joint2_qdd,'
+                        'joint3_q,joint3_qd,joint3_qdd')
+    data = np.array([[float(x) for x in ln.split(',')] for ln in lines[1:]])
+    assert data.shape == (21, 10)
+    doc, _ = plan_json(capsys, tmp_path, TASK_B, '--rate', '4')
+    t, q, qd, qdd = arrays(doc)
+    np.testing.assert_array_equal(data[:, 0], t)
+    np.testing.assert_array_equal(data[:, 1::3], q)
+    np.testing.assert_array_equal(data[:, 2::3], qd)
+    np.testing.assert_array_equal(data[:, 3::3], qdd)
+
+
+def test_json_spec_file_and_output_file(capsys, tmp_path):
+    src = write(tmp_path, json.dumps(TASK_B), 'spec.json')
+    dest = tmp_path / 'out.json'
+    rc = cli.main(['plan', src, '--at', '1.25', '-o', str(dest)])
+    out, err = capsys.readouterr()
+    assert rc == 0 and out == '', err
+    _, q, _, _ = arrays(json.loads(dest.read_text()))
+    np.testing.assert_allclose(q[0], task_b_closed_form(1.25)[0], atol=1e-12)
+
+
+def test_nonzero_start_time(capsys, tmp_path):
+    data = yaml.safe_load(yaml.safe_dump(TASK_B))
+    for wp, t in zip(data['waypoints'], (10.0, 12.5, 15.0)):
+        wp['time'] = t
+    doc, _ = plan_json(capsys, tmp_path, data, '--rate', '2')
+    t, q, _, _ = arrays(doc)
+    assert doc['duration'] == 5.0 and t[0] == 10.0 and t[-1] == 15.0
+    np.testing.assert_allclose(q[3], task_b_closed_form(1.5)[0], atol=1e-12)   # t = 11.5
+
+
+def test_point_to_point_profiles_closed_forms():
+    """Two waypoints: the lecture's laws, checked at the midpoint."""
+    base = {'joint_names': ['a'], 'waypoints': [{'time': 1.0, 'positions': ['10*pi/180']},
+                                                {'time': 2.0, 'positions': ['-20*pi/180']}]}
+    d = math.radians(-30)
+    q0 = math.radians(10)
+    mid = {'cubic': q0 + d / 2, 'quintic': q0 + d / 2, 'sinusoidal': q0 + d / 2}
+    vmid = {'cubic': 1.5 * d, 'quintic': 15 / 8 * d, 'sinusoidal': PI / 2 * d}
+    for name in mid:
+        res = spec.plan_spec(dict(base, profile=name))
+        assert res.trajectory.position(1.5)[0] == pytest.approx(mid[name], abs=1e-12)
+        assert res.trajectory.velocity(1.5)[0] == pytest.approx(vmid[name], abs=1e-12)
+    # lspb with V = 0.75 rad/s over T = 1 s, |dq| = pi/6: tb = T - |dq|/V
+    res = spec.plan_spec(dict(base, profile='lspb', cruise_velocity=0.75))
+    tb = 1.0 - (PI / 6) / 0.75
+    assert res.trajectory.acceleration(1.0 + tb / 2)[0] == pytest.approx(-0.75 / tb, rel=1e-12)
+    assert res.trajectory.velocity(1.5)[0] == pytest.approx(-0.75, rel=1e-12)
+
+
+def test_via_velocity_modes():
+    wps = [{'time': 0, 'positions': [0]}, {'time': 1, 'positions': [1]},
+           {'time': 3, 'positions': [2]}, {'time': 4, 'positions': [0]}]
+    base = {'profile': 'cubic', 'waypoints': wps}
+    heur = spec.plan_spec(dict(base, via_velocities='heuristic')).trajectory
+    # slopes 1, 0.5, -2: mean 0.75 at t=1, sign change -> 0 at t=3
+    assert heur.velocity(1.0)[0] == pytest.approx(0.75, abs=1e-12)
+    assert heur.velocity(3.0)[0] == pytest.approx(0.0, abs=1e-12)
+    zero = spec.plan_spec(dict(base, via_velocities='zero')).trajectory
+    np.testing.assert_allclose(zero.velocity([1.0, 3.0]), 0.0, atol=1e-12)
+    given = [dict(w) for w in wps]
+    given[1]['velocities'] = [0.3]
+    given[2]['velocities'] = [-0.2]
+    tg = spec.plan_spec(dict(base, via_velocities='given', waypoints=given)).trajectory
+    np.testing.assert_allclose(tg.velocity([1.0, 3.0])[:, 0], [0.3, -0.2], atol=1e-12)
+    c2 = spec.plan_spec(dict(base, via_velocities='continuous')).trajectory
+    eps = 1e-7
+    for tv in (1.0, 3.0):     # continuous acceleration at the vias
+        assert c2.acceleration(tv - eps)[0] == pytest.approx(c2.acceleration(tv + eps)[0],
+                                                             abs=1e-5)
+    # heuristic cubic is only C1: its acceleration jumps at t=1
+    assert abs(heur.acceleration(1 - eps)[0] - heur.acceleration(1 + eps)[0]) > 0.1
+
+
+@pytest.mark.parametrize('profile', ['cubic', 'quintic', 'spline', 'polynomial', 'lspb'])
+def test_via_profiles_plan_through_the_points(profile):
+    wps = [{'time': 0, 'positions': [0, 1]}, {'time': 1, 'positions': [1, 0.5]},
+           {'time': 2.5, 'positions': [0.5, 0.0]}, {'time': 4, 'positions': [2, 1]}]
+    data = {'profile': profile, 'waypoints': wps}
+    if profile == 'lspb':
+        data['limits'] = {'velocity': 10, 'acceleration': 20}
+    tr = spec.plan_spec(data).trajectory
+    q = tr.position([0, 1, 2.5, 4])
+    want = np.array([w['positions'] for w in wps], dtype=float)
+    # ends exactly; vias exactly except lspb, which passes near them (blends cut corners)
+    np.testing.assert_allclose(q[[0, -1]], want[[0, -1]], atol=1e-12)
+    if profile != 'lspb':
+        np.testing.assert_allclose(q, want, atol=1e-9)
+    np.testing.assert_allclose(tr.velocity([0.0, 4.0]), 0.0, atol=1e-9)
+
+
+def _dense_check(doc, vmax, amax):
+    t, q, qd, qdd = arrays(doc)
+    assert np.all(np.abs(qd) <= np.asarray(vmax) * (1 + 1e-9))
+    assert np.all(np.abs(qdd) <= np.asarray(amax) * (1 + 1e-9))
+    # the samples are consistent: velocities are the derivative of the positions
+    fd = np.gradient(q, t, axis=0)
+    np.testing.assert_allclose(fd[1:-1], qd[1:-1], atol=5e-3 * max(np.max(vmax), 1))
+    return t, q, qd, qdd
+
+
+def test_limit_timed_goal_is_time_optimal_and_within_limits(capsys):
+    rc = cli.main(['plan', 'config/limits_goal.yaml', '--rate', '1000'])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    doc = json.loads(out)
+    vmax, amax = np.array([1.0, 0.8, 1.5]), np.full(3, 2.0)
+    t, q, qd, _ = _dense_check(doc, vmax, amax)
+    # joint1 binds: |dq| = pi/2 reaches vmax = 1, so T = |dq|/v + v/a = pi/2 + 0.5
+    assert doc['duration'] == pytest.approx(PI / 2 + 0.5, rel=1e-12)
+    assert np.max(np.abs(qd[:, 0])) == pytest.approx(1.0, rel=1e-9)
+    np.testing.assert_allclose(q[-1], [-PI / 2, PI / 4, 0.5], atol=1e-12)
+
+
+@pytest.mark.parametrize('profile', ['cubic', 'quintic', 'sinusoidal', 'spline', 'lspb'])
+def test_limit_timed_specs_respect_limits(capsys, tmp_path, profile):
+    wps = [{'positions': [0, 0]}, {'positions': [1.0, -0.5]}]
+    if profile not in ('sinusoidal',):
+        wps = [{'positions': [0, 0]}, {'positions': [1.0, -0.5]}, {'positions': [0.2, 0.4]},
+               {'positions': [1.5, 1.0]}]
+    data = {'profile': profile, 'waypoints': wps,
+            'limits': {'velocity': [0.7, 1.1], 'acceleration': [1.5, 3]}}
+    doc, _ = plan_json(capsys, tmp_path, data, '--rate', '2000')
+    t, q, qd, qdd = _dense_check(doc, [0.7, 1.1], [1.5, 3])
+    # and tight: some joint reaches a limit (the shortest times, not merely safe ones)
+    ratio = max(np.max(np.abs(qd) / [0.7, 1.1]), np.max(np.abs(qdd) / [1.5, 3]))
+    assert ratio > 0.99
+
+
+def test_rest_to_rest_cubic_min_time_is_the_lab_formula():
+    data = {'profile': 'cubic', 'limits': {'velocity': [1, 2], 'acceleration': [4, 1]},
+            'waypoints': [{'positions': [0, 0]}, {'positions': [1, 0.5]}]}
+    T = spec.plan_spec(data).trajectory.duration
+    want = max(3 * 1 / (2 * 1), 3 * 0.5 / (2 * 2), math.sqrt(6 * 1 / 4), math.sqrt(6 * 0.5 / 1))
+    assert T == pytest.approx(want, rel=1e-9)
+
+
+def test_limit_violation_names_the_joint_unless_allowed(capsys, tmp_path):
+    data = dict(TASK_B, limits={'velocity': [1, 0.5, 1], 'acceleration': 10})
+    rc, out, err = run(capsys, tmp_path, data)
+    assert rc == 2 and out == ''
+    assert err.count('\n') == 1
+    assert err.startswith('trajectory-planner plan: error: limits.velocity: joint2 velocity')
+    # joint2's peak is 3 pi / 10 (at t = 1.25 s), by hand
+    assert f'{0.3 * PI:.6g}' in err
+    rc, out, err = run(capsys, tmp_path, data, '--allow-violations', '--at', '1')
+    assert rc == 0 and json.loads(out)['points']
+    assert 'warning: limits.velocity: joint2 velocity' in err
+
+
+def test_robot_supplies_names_and_limits(capsys, tmp_path):
+    data = {'robot': 'lab_3dof', 'profile': 'trapezoidal',
+            'waypoints': [{'positions': [0, 0, 0]}, {'positions': [1, -2, 0.5]}]}
+    doc, _ = plan_json(capsys, tmp_path, data, '--rate', '500')
+    assert doc['joint_names'] == ['joint1', 'joint2', 'joint3']
+    # lab_3dof: 2 rad/s, 4 rad/s^2; joint2 binds: |dq| = 2 -> T = 2/2 + 2/4
+    assert doc['duration'] == pytest.approx(1.5, rel=1e-12)
+    _dense_check(doc, 2.0, 4.0)
+
+
+def test_robot_limits_are_enforced_on_timed_specs(capsys, tmp_path):
+    data = {'robot': 'lab_3dof', 'profile': 'cubic',
+            'waypoints': [{'time': 0, 'positions': [0, 0, 0]},
+                          {'time': 1, 'positions': [2, 0, 0]}]}
+    rc, _, err = run(capsys, tmp_path, data)
+    assert rc == 2
+    assert "error: robot: joint1 acceleration peaks at 12," in err        # 6 |dq| / T^2
+    assert "robot 'lab_3dof'" in err
+
+
+def test_guarded_motion(tmp_path):
+    data = {'profile': 'trapezoidal', 'guarded': {'fraction': 0.1, 'slow': 0.25},
+            'limits': {'velocity': 1.0, 'acceleration': 2.0},
+            'waypoints': [{'positions': [0, 0]}, {'positions': [2.0, -1.0]}]}
+    tr = spec.plan_spec(data).trajectory
+    t = np.linspace(tr.t0, tr.tf, 20001)
+    q, qd = tr.position(t), tr.velocity(t)
+    assert np.all(np.abs(qd) <= 1.0 + 1e-9)
+    np.testing.assert_allclose(q[-1], [2.0, -1.0], atol=1e-12)
+    # until joint1 passes 10 % of its move it goes at most a quarter of the speed limit
+    lift = t <= t[np.argmax(q[:, 0] >= 0.2 - 1e-12)]
+    assert np.max(np.abs(qd[lift])) <= 0.25 + 1e-9
+    assert np.max(np.abs(qd[~lift])) > 0.9
+
+
+def test_guarded_true_uses_defaults():
+    data = {'profile': 'cubic', 'guarded': True, 'limits': {'velocity': 1, 'acceleration': 1},
+            'waypoints': [{'positions': [0]}, {'positions': [1]}]}
+    tr = spec.plan_spec(data).trajectory
+    assert tr.position(tr.tf)[0] == pytest.approx(1.0, abs=1e-12)
+    assert tr.breakpoints.size >= 4            # three legs
+
+
+def test_load_spec_sources(tmp_path, monkeypatch):
+    import io
+    assert spec.load_spec(TASK_B) is TASK_B
+    monkeypatch.setattr('sys.stdin', io.StringIO(json.dumps(TASK_B)))
+    assert spec.load_spec('-') == TASK_B
+    path = write(tmp_path, TASK_B)
+    assert spec.load_spec(path) == TASK_B
+
+
+def test_plugin_profiles_register_and_add_point_fields(capsys, tmp_path):
+    """The hook task-space profiles use: a handler, its own fields, extra per-point data."""
+    def handler(data, ctx):
+        n = ctx.n_joints(default=2)
+        ctx.joint_names(n)
+        from trajectory_planner.profiles import cubic
+        tr = cubic(np.zeros(n), np.ones(n), 0.0, spec.number(data['duration'], 'duration',
+                                                             positive=True))
+        return spec.PlanResult(tr, extra={'ee_position': lambda t: np.stack(
+            [t, 2 * t, np.zeros_like(t)], axis=1)})
+
+    spec.register_profile('test_path', handler, fields=('duration',))
+    try:
+        doc, _ = plan_json(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
+                           '--at', '0.5,1')
+        assert doc['points'][1]['ee_position'] == [1.0, 2.0, 0.0]
+        rc, out, _ = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
+                         '--at', '0.5', '--format', 'csv')
+        header, row = out.strip().splitlines()
+        assert header.endswith('ee_position_x,ee_position_y,ee_position_z')
+        assert row.endswith('0.5,1.0,0.0')
+        rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2,
+                                            'waypoints': []})
+        assert rc == 2 and 'error: waypoints: unknown field' in err
+        rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': -1})
+        assert rc == 2 and 'error: duration: must be positive' in err
+    finally:
+        del spec.PROFILES['test_path']
+
+
+# ------------------------------------------------------------------------------------------------
+# bad specs: exit 2, one stderr line that starts with the field path
+# ------------------------------------------------------------------------------------------------
+
+def with_(**changes):
+    data = yaml.safe_load(yaml.safe_dump(TASK_B))
+    for path, value in changes.items():
+        keys = path.split('__')
+        obj = data
+        for k in keys[:-1]:
+            obj = obj[int(k)] if k.isdigit() else obj[k]
+        last = int(keys[-1]) if keys[-1].isdigit() else keys[-1]
+        if value is DELETE:
+            del obj[last]
+        else:
+            obj[last] = value
+    return data
+
+
+DELETE = object()
+P2P = {'profile': 'lspb', 'joint_names': ['a', 'b'],
+       'waypoints': [{'time': 0, 'positions': [0, 0]}, {'time': 2, 'positions': [1, -2]}]}
+
+BAD = [
+    (with_(waypoints__2__positions=[0, 1]), 'waypoints[2].positions',
+     'expected 3 values, got 2'),
+    (with_(waypoints__0__velocities=[0, 0, 0, 0]), 'waypoints[0].velocities',
+     'expected 3 values, got 4'),
+    (with_(joint_names=['a', 'b']), 'joint_names', 'expected 3 names, got 2'),
+    (with_(joint_names=['a', 'b', 'a']), 'joint_names', "duplicate name 'a'"),
+    (with_(waypoints__1__positions=[float('nan'), 0, 0]), 'waypoints[1].positions[0]',
+     'must be finite'),
+    (with_(waypoints__1__positions=['inf', 0, 0]), 'waypoints[1].positions[0]',
+     'must be finite'),
+    (with_(waypoints__1__time=float('inf')), 'waypoints[1].time', 'must be finite'),
+    (with_(waypoints__1__positions=['abc', 0, 0]), 'waypoints[1].positions[0]',
+     'expected a number'),
+    (with_(waypoints__1__positions=[True, 0, 0]), 'waypoints[1].positions[0]',
+     'expected a number'),
+    (with_(waypoints__1__positions=3), 'waypoints[1].positions', 'expected a list'),
+    (with_(waypoints__2__time=2.5), 'waypoints[2].time', 'times must increase'),
+    (with_(waypoints__1__time=6.0), 'waypoints[2].time', 'times must increase'),
+    (dict(P2P, waypoints=[{'time': 1, 'positions': [0, 0]}, {'time': 1, 'positions': [1, 1]}]),
+     'waypoints[1].time', 'duration 0 s must be positive'),
+    (dict(P2P, waypoints=[{'time': 1, 'positions': [0, 0]}, {'time': 0, 'positions': [1, 1]}]),
+     'waypoints[1].time', 'duration -1 s must be positive'),
+    (with_(waypoints__1__time=DELETE), 'waypoints[1].time', 'give a time for every waypoint'),
+    (with_(waypoints__0__time=DELETE), 'waypoints[1].time', 'waypoints[0].time is not'),
+    (with_(waypoints=[{'time': 0, 'positions': [0, 0, 0]}]), 'waypoints',
+     'expected at least 2 waypoints, got 1'),
+    (with_(waypoints={'a': 1}), 'waypoints', 'expected a list'),
+    (with_(waypoints=5), 'waypoints', 'expected a list'),
+    (with_(joint_names='joint1'), 'joint_names', 'expected a list of names'),
+    (with_(joint_names=['a', '', 'c']), 'joint_names[1]', 'expected a non-empty name'),
+    (with_(waypoints=DELETE), 'waypoints', 'missing'),
+    (with_(waypoints__1=[1, 2, 3]), 'waypoints[1]', 'expected a mapping'),
+    (with_(waypoints__1__positions=DELETE), 'waypoints[1].positions', 'missing'),
+    (with_(profile='cubik'), 'profile', "unknown profile 'cubik' (did you mean 'cubic'?)"),
+    (with_(profile='zigzag'), 'profile', 'known profiles: cubic, lspb, polynomial'),
+    (with_(profile=DELETE), 'profile', 'missing; one of'),
+    (dict(P2P, cruise_velocity=[2.0, 1.5]), 'cruise_velocity', '(0.5, 1]'),
+    (dict(P2P, cruise_velocity=[0.4, 1.5]), 'cruise_velocity', 'feasible |V| per joint'),
+    (dict(P2P, cruise_velocity=0.75), 'cruise_velocity', 'outside the feasible range'),
+    (with_(limits={'velocity': [1, 0, 1], 'acceleration': 1}), 'limits.velocity[1]',
+     'must be positive'),
+    (with_(limits={'velocity': 1, 'acceleration': -2}), 'limits.acceleration',
+     'must be positive'),
+    (with_(limits={'velocity': [1, 1], 'acceleration': 2}), 'limits.velocity',
+     'expected 3 values, got 2'),
+    (with_(limits={'velocity': 'nan', 'acceleration': 2}), 'limits.velocity', 'must be finite'),
+    (with_(limits={'velocity': 1, 'jerk': 2}), 'limits.jerk', 'unknown field'),
+    (with_(limits=[1, 2]), 'limits', 'expected a mapping'),
+    (with_(profle='cubic'), 'profle', "unknown field (did you mean 'profile'?)"),
+    (with_(waypoints__0__velocity=[0, 0, 0]), 'waypoints[0].velocity',
+     "unknown field (did you mean 'velocities'?)"),
+    (with_(via_velocities='smooth'), 'via_velocities', "unknown value 'smooth'"),
+    (with_(via_velocities='given'), 'waypoints[1].velocities', "'given'"),
+    (with_(waypoints__1__velocities=[0, 0, 0]), 'waypoints[1].velocities',
+     'set via_velocities: given'),
+    (with_(waypoints__0__accelerations=[0, 0, 0]), 'waypoints[0].accelerations',
+     'cannot prescribe accelerations'),
+    (with_(profile='sinusoidal'), 'waypoints', 'point-to-point'),
+    (with_(profile='lspb', waypoints__0__velocities=[1, 0, 0]), 'waypoints[0].velocities',
+     'starts and ends at rest'),
+    (with_(waypoints__0__time=DELETE, waypoints__1__time=DELETE, waypoints__2__time=DELETE),
+     'limits', 'limit-driven timing'),
+    (dict(P2P, profile='trapezoidal'), 'limits', 'needs velocity and acceleration limits'),
+    (dict(P2P, profile='trapezoidal', limits={'velocity': 1, 'acceleration': 1}),
+     'waypoints[1].time', 'shorter than the minimum'),
+    (with_(robot='no_such_robot'), 'robot', "unknown robot 'no_such_robot'"),
+    (with_(robot=5), 'robot', 'expected a builtin robot name'),
+    (with_(robot='lab_3dof', waypoints__1__positions=[4, 0, 0]), 'waypoints[1].positions[0]',
+     'outside the position limits'),
+    (dict(P2P, profile='cubic', guarded={'fraction': 0.7}), 'guarded', 'omit the waypoint'),
+    (dict(P2P, profile='cubic', guarded={'fraction': 0.7}, waypoints=[
+        {'positions': [0, 0]}, {'positions': [1, 1]}], limits={'velocity': 1, 'acceleration': 1}),
+     'guarded.fraction', 'must be in [0, 0.5)'),
+    (dict(P2P, profile='cubic', guarded={'slower': 0.2}, waypoints=[
+        {'positions': [0, 0]}, {'positions': [1, 1]}]), 'guarded.slower', 'unknown field'),
+    ('profile: cubic\nwaypoints: [\n  - {time: 0\n', 'spec', 'malformed YAML'),
+    ('[1, 2, 3]\n', 'spec', 'expected a mapping of fields'),
+    ('', 'spec', 'is empty'),
+]
+
+
+@pytest.mark.parametrize('data, field, text', BAD, ids=[f'{i}-{b[1]}' for i, b in enumerate(BAD)])
+def test_bad_spec_exits_2_with_one_line_naming_the_field(capsys, tmp_path, data, field, text):
+    rc, out, err = run(capsys, tmp_path, data)
+    assert rc == 2
+    assert out == ''
+    assert err.endswith('\n') and err.count('\n') == 1, err
+    prefix = f'trajectory-planner plan: error: {field}: '
+    assert err.startswith(prefix), err
+    assert text in err, err
+
+
+def test_missing_file(capsys, tmp_path):
+    rc = cli.main(['plan', str(tmp_path / 'nope.yaml')])
+    _, err = capsys.readouterr()
+    assert rc == 2
+    assert err == f'trajectory-planner plan: error: spec: file not found: {tmp_path}/nope.yaml\n'
+
+
+@pytest.mark.parametrize('args, field, text', [
+    (['--at', '1,x'], '--at[1]', 'expected a number'),
+    (['--at', '1,nan'], '--at[1]', 'must be finite'),
+    (['--at', ','], '--at', 'expected comma-separated times'),
+    (['--rate', '0'], '--rate', 'must be a positive number'),
+    (['--rate', '-5'], '--rate', 'must be a positive number'),
+    (['--rate', 'inf'], '--rate', 'must be a positive number'),
+])
+def test_bad_sampling_options(capsys, tmp_path, args, field, text):
+    rc, out, err = run(capsys, tmp_path, TASK_B, *args)
+    assert rc == 2 and out == ''
+    assert err.startswith(f'trajectory-planner plan: error: {field}: ') and text in err, err
+    assert err.count('\n') == 1
+
+
+def test_spec_error_carries_the_field():
+    with pytest.raises(SpecError) as info:
+        spec.plan_spec(with_(waypoints__2__positions=[0, 1]))
+    assert info.value.field == 'waypoints[2].positions'
+
+
+def test_numbers_accept_pi_expressions_only():
+    assert spec.number('-pi/4', 'x') == -PI / 4
+    assert spec.number('2*(pi - 1)**2', 'x') == pytest.approx(2 * (PI - 1) ** 2)
+    for bad in ('__import__("os")', 'pi.real', 'e', '1/0', '[1]'):
+        with pytest.raises(SpecError):
+            spec.number(bad, 'x')
