@@ -1,0 +1,117 @@
+"""``trajectory-planner replay BAG``: publish a bag's messages with their recorded timing.
+
+Runs the ``replay`` node (see :mod:`trajectory_planner.ros.replay`) in this process, with a
+plain-text progress bar on stderr. Needs ROS (rclpy is imported inside ``run``).
+"""
+
+import sys
+import time
+
+
+def add_arguments(parser):
+    """Declare the options of ``replay``."""
+    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory or .mcap file')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='F',
+                        help='playback speed factor (default 1.0)')
+    parser.add_argument('--loop', action='store_true', help='start over at the end')
+    parser.add_argument('--start-offset', type=float, default=0.0, metavar='S',
+                        help='skip the first S seconds of the bag')
+    parser.add_argument('--topics', nargs='+', default=[], metavar='TOPIC',
+                        help='play only these topics')
+    parser.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                        help='publish bag topic FROM on TO (repeatable)')
+    parser.add_argument('--clock', action='store_true',
+                        help='publish /clock (rosgraph_msgs/Clock) with the bag time')
+    parser.add_argument('--clock-rate', type=float, default=100.0, metavar='HZ',
+                        help='/clock rate (default 100)')
+    parser.add_argument('--delay', type=float, default=0.0, metavar='S',
+                        help='wait S seconds before playing (discovery)')
+    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                        help='wait (at most --wait-timeout s) until each topic has N subscribers')
+    parser.add_argument('--wait-timeout', type=float, default=10.0, metavar='S',
+                        help='longest wait for subscribers (default 10)')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+
+class ProgressBar:
+    """A one-line text progress bar on a stream, redrawn at most ``max_hz`` times a second."""
+
+    def __init__(self, stream=sys.stderr, width=30, max_hz=10.0):
+        self.stream = stream
+        self.width = width
+        self.min_dt = 1.0 / max_hz
+        self._last = 0.0
+
+    def __call__(self, done, total, elapsed, duration, force=False):
+        """Draw the bar for ``done`` of ``total`` messages, ``elapsed`` of ``duration`` s."""
+        now = time.monotonic()
+        if not force and now - self._last < self.min_dt and done < total:
+            return
+        self._last = now
+        frac = min(done / total, 1.0) if total else 1.0
+        filled = int(round(frac * self.width))
+        bar = '#' * filled + '-' * (self.width - filled)
+        self.stream.write(f'\r[{bar}] {100 * frac:5.1f}%  {elapsed:7.2f}/{duration:.2f} s  '
+                          f'{done}/{total} msgs')
+        self.stream.flush()
+
+    def close(self):
+        """End the bar's line."""
+        self.stream.write('\n')
+        self.stream.flush()
+
+
+def run(args):
+    """Play the bag; exit code 0 when done, 2 on a bad bag or option."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from ..bag import BagError
+    from ..ros.replay import Replay, parse_remaps, spin_in_background
+
+    if args.rate <= 0:
+        print('trajectory-planner replay: error: --rate must be positive', file=sys.stderr)
+        return 2
+    try:
+        parse_remaps(args.remap)
+    except BagError as exc:
+        print(f'trajectory-planner replay: error: {exc}', file=sys.stderr)
+        return 2
+    overrides = [
+        Parameter('bag', value=str(args.bag)),
+        Parameter('rate', value=float(args.rate)),
+        Parameter('loop', value=bool(args.loop)),
+        Parameter('start_offset', value=float(args.start_offset)),
+        Parameter('topics', value=list(args.topics) or ['']),
+        Parameter('remap', value=list(args.remap) or ['']),
+        Parameter('clock', value=bool(args.clock)),
+        Parameter('clock_rate', value=float(args.clock_rate)),
+        Parameter('delay', value=float(args.delay)),
+        Parameter('wait_for_subscribers', value=int(args.wait_for_subscribers)),
+        Parameter('wait_timeout', value=float(args.wait_timeout)),
+    ]
+    rclpy.init(signal_handler_options=SignalHandlerOptions.ALL)
+    node = None
+    executor = None
+    bar = None
+    try:
+        node = Replay(parameter_overrides=overrides)
+        executor = spin_in_background(node)
+        bar = None if args.no_progress else ProgressBar()
+        node.play(progress=bar)
+        return 0
+    except BagError as exc:
+        print(f'trajectory-planner replay: error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        if bar is not None:
+            bar.close()
+        if executor is not None:
+            executor.stop()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

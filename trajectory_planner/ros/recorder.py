@@ -1,0 +1,378 @@
+"""``recorder`` node: raw subscriptions written to a rosbag2-compatible MCAP bag.
+
+Topics are subscribed as soon as a publisher for them shows up in the graph (polled on a
+timer), with a QoS that matches every publisher's offer (transient local when they all offer
+it, so a latched ``planned_trajectory`` is recorded too); the offers themselves go into the bag
+as ``offered_qos_profiles``. Messages are written as received (CDR bytes, log time = receive
+time, publish time = source time). ``~/stop`` (std_srvs/Trigger), SIGINT and SIGTERM finish the
+file; chunks are written out at least every ``flush_interval`` seconds, so after a SIGKILL the
+bag still reads up to the last flush.
+
+Loss accounting: ``received`` counts callbacks, ``written`` successful writes; on a topic with
+a single publisher, gaps in the DDS publication sequence numbers count messages published but
+never received. ``lost = (received - written) + gaps``. The counts go into a metadata record
+(``trajectory_planner.recorder``, refreshed on every flush) and the rosbag2 ``custom_data``.
+"""
+
+import importlib
+import json
+import os
+import signal
+import sys
+import time
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
+
+from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriter
+from trajectory_planner.ros.qos import profile_to_dict, request_for_offers
+
+DEFAULT_TOPICS = ['joint_states', 'joint_command', 'planned_trajectory', 'goal', 'waypoints',
+                  'ee_pose', 'jacobian', 'robot_markers', '/diagnostics']
+_SKIP_ALL = {'/rosout', '/parameter_events'}
+
+
+def import_message(type_name):
+    """The rclpy message class of ``pkg/msg/Type``."""
+    parts = type_name.split('/')
+    if len(parts) != 3:
+        raise BagError(f'message type {type_name!r}: expected pkg/msg/Type')
+    module = importlib.import_module(f'{parts[0]}.{parts[1]}')
+    return getattr(module, parts[2])
+
+
+def default_output():
+    """``runs/recording_<UTC date_time>`` in the current directory (a rosbag2 directory)."""
+    return os.path.join('runs', time.strftime('recording_%Y%m%d_%H%M%S', time.gmtime()))
+
+
+class _SafeLogger:
+    """The node's logger while its context is up; plain stderr lines after shutdown."""
+
+    def __init__(self, node):
+        self.node = node
+
+    def _emit(self, level, text):
+        if self.node.context.ok():
+            getattr(self.node.get_logger(), level)(text)
+        else:
+            print(f'[{level.upper()}] [{self.node.get_name()}]: {text}', file=sys.stderr,
+                  flush=True)
+
+    def info(self, text):
+        """Log at INFO."""
+        self._emit('info', text)
+
+    def warning(self, text):
+        """Log at WARN."""
+        self._emit('warning', text)
+
+
+class _TopicState:
+    __slots__ = ('name', 'type_name', 'received', 'written', 'gaps', 'last_seq', 'publishers',
+                 'sub')
+
+    def __init__(self, name, type_name):
+        self.name = name
+        self.type_name = type_name
+        self.received = 0
+        self.written = 0
+        self.gaps = 0
+        self.last_seq = None
+        self.publishers = 0
+        self.sub = None
+
+
+class Recorder(Node):
+    """Record the configured topics to an MCAP bag (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('recorder', **kwargs)
+        self.declare_parameter('topics', DEFAULT_TOPICS, ParameterDescriptor(
+            description='Topics to record (relative names resolve in the node namespace).',
+            read_only=True))
+        self.declare_parameter('all_topics', False, ParameterDescriptor(
+            description='Record every topic in the graph (except /rosout, /parameter_events).',
+            read_only=True))
+        self.declare_parameter('output', '', ParameterDescriptor(
+            description='Bag path: a directory (rosbag2 layout) or a .mcap file; '
+                        'empty = runs/recording_<UTC time>.', read_only=True))
+        self.declare_parameter('compression', 'zstd', ParameterDescriptor(
+            description='Chunk compression: zstd, lz4 or none.', read_only=True,
+            additional_constraints='one of zstd, lz4, none'))
+        self.declare_parameter('chunk_size', 256 * 1024, ParameterDescriptor(
+            description='Chunk size in bytes before a chunk is written out.', read_only=True,
+            integer_range=[IntegerRange(from_value=1024, to_value=64 * 1024 * 1024, step=1)]))
+        self.declare_parameter('flush_interval', 1.0, ParameterDescriptor(
+            description='Write out the chunk in progress at least this often [s] (bounds what '
+                        'a SIGKILL loses).', read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
+        self.declare_parameter('discovery_period', 0.25, ParameterDescriptor(
+            description='How often to look for new topics in the graph [s].', read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0, step=0.0)]))
+        self.declare_parameter('queue_depth', 1000, ParameterDescriptor(
+            description='Subscription history depth (absorbs stalls while a chunk is written).',
+            read_only=True,
+            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
+        self.declare_parameter('exit_on_stop', True, ParameterDescriptor(
+            description='Exit the process once ~/stop has finished the bag.', read_only=True))
+
+        gp = self.get_parameter
+        compression = gp('compression').value
+        output = gp('output').value or default_output()
+        self.all_topics = bool(gp('all_topics').value)
+        self.wanted = {self.resolve_topic_name(t) for t in gp('topics').value if t}
+        self.queue_depth = int(gp('queue_depth').value)
+        self.exit_on_stop = bool(gp('exit_on_stop').value)
+        self.writer = BagWriter(output, compression=compression,
+                                chunk_size=int(gp('chunk_size').value),
+                                flush_interval=float(gp('flush_interval').value))
+        self.output = str(self.writer.path)
+        self.topics = {}
+        self.stopped = False
+        self._last_report = None
+        self._discovery = self.create_timer(float(gp('discovery_period').value), self._discover)
+        self._flusher = self.create_timer(float(gp('flush_interval').value), self._flush)
+        self._stop_srv = self.create_service(Trigger, '~/stop', self._on_stop)
+        self.get_logger().info(f'recording to {self.output} '
+                               f'({"all topics" if self.all_topics else sorted(self.wanted)})')
+
+    # -- graph discovery -----------------------------------------------------------------
+    def _discover(self):
+        if self.writer is None:
+            return
+        for name, types in self.get_topic_names_and_types():
+            if name in self.topics:
+                continue
+            if not (name in self.wanted or (self.all_topics and name not in _SKIP_ALL)):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue            # only subscribers so far: wait for an offer to match
+            type_name = types[0]
+            try:
+                msg_type = import_message(type_name)
+            except (ImportError, AttributeError, BagError) as exc:
+                self.get_logger().error(f'{name}: cannot record type {type_name}: {exc}')
+                self.topics[name] = None
+                continue
+            offers = [profile_to_dict(i.qos_profile) for i in infos
+                      if i.topic_type == type_name]
+            type_hash = str(infos[0].topic_type_hash)
+            if not type_hash.startswith('RIHS01_'):
+                type_hash = ''
+            try:
+                self.writer.add_topic(name, type_name, offers, type_hash)
+            except BagError as exc:
+                self.get_logger().error(f'{name}: {exc}')
+                self.topics[name] = None
+                continue
+            state = _TopicState(name, type_name)
+            state.publishers = len(infos)
+            qos = request_for_offers(offers, depth=self.queue_depth)
+            state.sub = self.create_subscription(
+                msg_type, name, lambda data, info, s=state: self._on_message(s, data, info),
+                qos, raw=True)
+            self.topics[name] = state
+            self.get_logger().info(f'recording {name} [{type_name}] '
+                                   f'{qos.reliability.name.lower()}/'
+                                   f'{qos.durability.name.lower()}')
+        for state in self.topics.values():
+            if state is not None:
+                state.publishers = self.count_publishers(state.name)
+
+    # -- messages ------------------------------------------------------------------------
+    def _on_message(self, state, data, info):
+        writer = self.writer
+        if writer is None:
+            return
+        state.received += 1
+        seq = info.get('publication_sequence_number')
+        if seq is not None and state.publishers == 1:
+            last = state.last_seq
+            if last is not None and seq > last + 1:
+                state.gaps += seq - last - 1
+            state.last_seq = seq
+        else:
+            state.last_seq = None
+        recv = info.get('received_timestamp') or time.time_ns()
+        try:
+            writer.write(state.name, data, recv, info.get('source_timestamp') or recv,
+                         seq or 0)
+        except (BagError, OSError, ValueError) as exc:
+            self.get_logger().error(f'{state.name}: write failed: {exc}',
+                                    throttle_duration_sec=1.0)
+            return
+        state.written += 1
+
+    def stats(self, final=False):
+        """Received/written/lost counts per topic and in total (a JSON-ready dict)."""
+        topics = {}
+        for name, s in sorted(self.topics.items()):
+            if s is None:
+                continue
+            topics[name] = {'type': s.type_name, 'received': s.received, 'written': s.written,
+                            'sequence_gaps': s.gaps,
+                            'lost': (s.received - s.written) + s.gaps}
+        total = {k: sum(t[k] for t in topics.values())
+                 for k in ('received', 'written', 'sequence_gaps', 'lost')}
+        missing = sorted(self.wanted - set(self.topics)) if not self.all_topics else []
+        return dict(total, topics=topics, never_seen=missing, final=final)
+
+    def _flush(self):
+        if self.writer is None:
+            return
+        report = self.stats()
+        key = (report['received'], report['written'], report['sequence_gaps'])
+        if key != self._last_report:
+            self.writer.add_metadata(RECORDER_METADATA, {'stats': json.dumps(report)})
+            self._last_report = key
+        else:
+            self.writer.flush()
+
+    # -- finishing -----------------------------------------------------------------------
+    def finish(self):
+        """Close the bag (idempotent); log and return the final stats."""
+        writer, self.writer = self.writer, None
+        if writer is None:
+            return None
+        report = self.stats(final=True)
+        writer.add_metadata(RECORDER_METADATA, {'stats': json.dumps(report)})
+        for key in ('received', 'written', 'lost'):
+            writer.set_custom_data(f'recorder.{key}', report[key])
+        writer.close()
+        logger = _SafeLogger(self)
+        logger.info(f'bag {self.output}: {report["written"]} messages on '
+                    f'{len(report["topics"])} topics, received {report["received"]}, '
+                    f'lost {report["lost"]}')
+        if report['lost']:
+            for name, t in report['topics'].items():
+                if t['lost']:
+                    logger.warning(f'{name}: lost {t["lost"]} (sequence gaps {t["sequence_gaps"]}'
+                                   f', write failures {t["received"] - t["written"]})')
+        if report['never_seen']:
+            logger.warning(f'never saw a publisher on {report["never_seen"]}')
+        return report
+
+    def _on_stop(self, request, response):
+        report = self.finish()
+        self.stopped = True
+        response.success = report is not None
+        response.message = (json.dumps({'bag': self.output, 'written': report['written'],
+                                        'lost': report['lost']})
+                            if report else 'already stopped')
+        return response
+
+
+def main(args=None):
+    """Run the recorder until ~/stop, SIGINT or SIGTERM; the bag is finished in every case."""
+    # rclpy's handlers (installed for SIGINT and SIGTERM with ALL) shut the context down, which
+    # makes spin raise ExternalShutdownException; ``finally`` then finishes the bag.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    node = None
+    try:
+        node = Recorder()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not (node.stopped and node.exit_on_stop):
+            executor.spin_once(timeout_sec=0.5)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+# --------------------------------------------------------------------------------------------
+# Throughput measurement (called by benchmarks/graph.py)
+# --------------------------------------------------------------------------------------------
+
+def _cpu_seconds(pid):
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def measure_recorder(rate_hz=1000.0, duration_s=60.0, n_joints=6, output=None,
+                     compression='zstd', startup_timeout=20.0):
+    """Record ``joint_states`` published at ``rate_hz`` for ``duration_s`` by a recorder process.
+
+    Starts ``python -m trajectory_planner.ros.recorder`` (own process, current ROS env), waits
+    for it to subscribe, publishes JointState messages (``n_joints``) on a fixed schedule from
+    this process, stops the recorder with SIGINT and reads the bag back. Returns a dict:
+    ``published``, ``recorded`` (in the bag), ``lost`` (= published - recorded),
+    ``recorder_lost`` (its own report), ``publish_rate_hz`` (achieved), ``cpu_percent`` (the
+    recorder's user+system CPU over the publishing window, % of one core), ``bag``.
+    Uses its own rclpy context (init and shutdown inside), so it can run next to other nodes.
+    """
+    import subprocess
+    import tempfile
+
+    from sensor_msgs.msg import JointState
+
+    from trajectory_planner.bag import bag_info
+
+    out = output or os.path.join(tempfile.mkdtemp(prefix='recbench_'), 'bag')
+    cmd = [sys.executable, '-m', 'trajectory_planner.ros.recorder', '--ros-args',
+           '-p', 'topics:=[joint_states]', '-p', f'output:={out}',
+           '-p', f'compression:={compression}', '--log-level', 'warn']
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    proc = subprocess.Popen(cmd)
+    node = None
+    try:
+        node = rclpy.create_node('recorder_bench', context=context)
+        pub = node.create_publisher(JointState, 'joint_states', 1000)
+        deadline = time.monotonic() + startup_timeout
+        while pub.get_subscription_count() == 0:
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise RuntimeError('recorder did not subscribe to joint_states in time')
+            time.sleep(0.05)
+        time.sleep(0.5)
+        names = [f'joint{i + 1}' for i in range(n_joints)]
+        msg = JointState(name=names, position=[0.0] * n_joints, velocity=[0.0] * n_joints,
+                         effort=[0.0] * n_joints)
+        n = int(round(rate_hz * duration_s))
+        period = 1.0 / rate_hz
+        cpu0 = _cpu_seconds(proc.pid)
+        t0 = time.perf_counter()
+        for k in range(n):
+            target = t0 + k * period
+            delay = target - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            now = time.time_ns()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10 ** 9)
+            msg.position = [k * 1e-3] * n_joints
+            pub.publish(msg)
+        t1 = time.perf_counter()
+        time.sleep(0.5)
+        cpu1 = _cpu_seconds(proc.pid)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    info = bag_info(out)
+    recorded = sum(t['count'] for t in info['topics'] if t['name'] == '/joint_states')
+    rec = info.get('recorder') or {}
+    return {'published': n, 'recorded': recorded, 'lost': n - recorded,
+            'recorder_lost': rec.get('lost'), 'publish_rate_hz': (n - 1) / (t1 - t0),
+            'cpu_percent': 100.0 * (cpu1 - cpu0) / (t1 - t0), 'bag': out,
+            'complete': info['complete']}
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,252 @@
+"""``replay`` node: publish a bag's messages with their recorded timing.
+
+The serialized messages are published unchanged (raw CDR), each topic with the QoS its
+publishers offered when it was recorded (``offered_qos_profiles``; rosbag2's rule: that
+profile when all recorded offers agree, else the ROS default), so a latched
+``planned_trajectory`` is replayed transient local. Parameters: ``bag``, ``rate`` (time
+factor), ``loop``, ``start_offset`` [s into the bag], ``topics`` (subset), ``remap``
+(``from:=to``), ``clock`` (publish rosgraph_msgs/Clock with the bag time at ``clock_rate``),
+``delay`` [s] and ``wait_for_subscribers`` (wait until every publisher has that many matched
+subscriptions, at most ``wait_timeout`` s). The node ends by itself when the bag is done
+(unless ``loop``).
+"""
+
+import sys
+import threading
+import time
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from trajectory_planner.bag import BagError, bag_info, read_messages, read_topics
+from trajectory_planner.ros.qos import offer_for_recorded
+from trajectory_planner.ros.recorder import import_message
+
+
+def parse_remaps(items):
+    """``['a:=b', ...]`` -> ``{'a': 'b'}``; raises BagError on a malformed item."""
+    out = {}
+    for item in items:
+        src, sep, dst = item.partition(':=')
+        if not sep or not src or not dst:
+            raise BagError(f'remap {item!r}: expected FROM:=TO')
+        out[src] = dst
+    return out
+
+
+class Replay(Node):
+    """Publish a bag with recorded timing (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('replay', **kwargs)
+        ro = {'read_only': True}
+        self.declare_parameter('bag', '', ParameterDescriptor(
+            description='Bag to play: rosbag2 directory or .mcap file.', **ro))
+        self.declare_parameter('rate', 1.0, ParameterDescriptor(
+            description='Playback speed factor (2.0 = twice as fast).', **ro,
+            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1000.0,
+                                                     step=0.0)]))
+        self.declare_parameter('loop', False, ParameterDescriptor(
+            description='Start over at the end, until shut down.', **ro))
+        self.declare_parameter('start_offset', 0.0, ParameterDescriptor(
+            description='Skip this many seconds at the start of the bag.', **ro,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]))
+        self.declare_parameter('topics', [''], ParameterDescriptor(
+            description='Topics to play (empty = all).', **ro))
+        self.declare_parameter('remap', [''], ParameterDescriptor(
+            description='Topic remappings FROM:=TO applied to the bag topics.', **ro))
+        self.declare_parameter('clock', False, ParameterDescriptor(
+            description='Publish /clock (rosgraph_msgs/Clock) with the bag time.', **ro))
+        self.declare_parameter('clock_rate', 100.0, ParameterDescriptor(
+            description='/clock publishing rate [Hz].', **ro,
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0,
+                                                     step=0.0)]))
+        self.declare_parameter('delay', 0.0, ParameterDescriptor(
+            description='Wait this long [s] after creating the publishers.', **ro,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0,
+                                                     step=0.0)]))
+        self.declare_parameter('wait_for_subscribers', 0, ParameterDescriptor(
+            description='Before playing, wait until each publisher has this many subscribers.',
+            **ro, integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
+        self.declare_parameter('wait_timeout', 10.0, ParameterDescriptor(
+            description='Longest wait for subscribers [s].', **ro,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0,
+                                                     step=0.0)]))
+        gp = self.get_parameter
+        self.bag = gp('bag').value
+        if not self.bag:
+            raise BagError('replay: parameter bag is empty; give a bag directory or .mcap file')
+        self.rate = float(gp('rate').value)
+        self.loop = bool(gp('loop').value)
+        self.start_offset = float(gp('start_offset').value)
+        self.clock_rate = float(gp('clock_rate').value)
+        self.delay = float(gp('delay').value)
+        self.wait_for_subscribers = int(gp('wait_for_subscribers').value)
+        self.wait_timeout = float(gp('wait_timeout').value)
+        wanted = [t for t in gp('topics').value if t]
+        remaps = parse_remaps([r for r in gp('remap').value if r])
+        remaps = {self.resolve_topic_name(k): self.resolve_topic_name(v)
+                  for k, v in remaps.items()}
+
+        self.info = bag_info(self.bag)
+        available = read_topics(self.bag)
+        selected = set(available)
+        if wanted:
+            resolved = {self.resolve_topic_name(t) for t in wanted}
+            unknown = sorted(resolved - set(available))
+            if unknown:
+                raise BagError(f'topics: {unknown} not in bag {self.bag} '
+                               f'(it has {sorted(available)})')
+            selected = resolved
+        self.bag_publishers = {}
+        self.output_names = {}
+        for name in sorted(selected):
+            tinfo = available[name]
+            out = remaps.get(name, name)
+            qos = offer_for_recorded(tinfo.qos_profiles)
+            self.bag_publishers[name] = self.create_publisher(
+                import_message(tinfo.type_name), out, qos)
+            self.output_names[name] = out
+        counts = {t['name']: t['count'] for t in self.info['topics']}
+        self.total = sum(counts.get(t, 0) for t in selected)
+        self.clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+                          if gp('clock').value else None)
+        self.published = {name: 0 for name in selected}
+        self.done = False
+        self.get_logger().info(
+            f'replaying {self.bag}: {self.total} messages on {len(selected)} topics, '
+            f'{self.info["duration_s"]:.3f} s at rate {self.rate}')
+
+    # -- helpers -------------------------------------------------------------------------
+    def _publish_clock(self, bag_ns):
+        if self.clock_pub is not None:
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 10 ** 9)
+            self.clock_pub.publish(msg)
+
+    def _wait_until(self, wall_target, bag_at):
+        """Sleep until ``wall_target`` (perf_counter s), publishing /clock meanwhile."""
+        period = 1.0 / self.clock_rate
+        while self.context.ok():
+            now = time.perf_counter()
+            remaining = wall_target - now
+            if self.clock_pub is not None:
+                self._publish_clock(bag_at(now))
+            if remaining <= 0:
+                return True
+            time.sleep(min(remaining, period if self.clock_pub is not None else 0.05))
+        return False
+
+    def wait_for_matches(self):
+        """Wait (bounded by ``wait_timeout``) for ``wait_for_subscribers`` on every publisher."""
+        if self.wait_for_subscribers <= 0:
+            return True
+        deadline = time.monotonic() + self.wait_timeout
+        while self.context.ok() and time.monotonic() < deadline:
+            if all(p.get_subscription_count() >= self.wait_for_subscribers
+                   for p in self.bag_publishers.values()):
+                return True
+            time.sleep(0.02)
+        self.get_logger().warning('not every topic has its subscribers; playing anyway')
+        return False
+
+    # -- playback ------------------------------------------------------------------------
+    def play(self, progress=None):
+        """Play the bag (blocking); ``progress(done, total, bag_elapsed_s, bag_duration_s)``.
+
+        Returns ``{topic: messages published}``.
+        """
+        self.wait_for_matches()
+        if self.delay > 0:
+            self._wait_until(time.perf_counter() + self.delay, lambda _: 0)
+        start_ns = self.info['start_ns']
+        if start_ns is None:
+            self.done = True
+            return dict(self.published)
+        first_ns = start_ns + int(self.start_offset * 1e9)
+        duration = max(self.info['duration_s'] - self.start_offset, 0.0)
+        selected = set(self.bag_publishers)
+        while self.context.ok():
+            wall0 = time.perf_counter()
+
+            def bag_at(now, wall0=wall0):
+                return first_ns + (now - wall0) * self.rate * 1e9
+
+            done = 0
+            for msg in read_messages(self.bag, selected):
+                if msg.log_time < first_ns:
+                    continue
+                target = wall0 + (msg.log_time - first_ns) / 1e9 / self.rate
+                if not self._wait_until(target, bag_at):
+                    break
+                self._publish_clock(msg.log_time)
+                self.bag_publishers[msg.topic].publish(bytes(msg.data))
+                self.published[msg.topic] += 1
+                done += 1
+                if progress is not None:
+                    progress(done, self.total, (msg.log_time - first_ns) / 1e9, duration)
+            if not self.loop:
+                break
+        self.done = True
+        self.get_logger().info(f'replay finished: {sum(self.published.values())} messages')
+        return dict(self.published)
+
+
+class BackgroundSpin:
+    """Spin a node in a thread (services, parameters) until :meth:`stop`."""
+
+    def __init__(self, node):
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(node)
+        self.thread = threading.Thread(target=_spin, args=(self.executor,), daemon=True)
+        self.thread.start()
+
+    def stop(self, timeout=2.0):
+        """Stop spinning and join the thread."""
+        self.executor.shutdown(timeout_sec=timeout)
+        self.thread.join(timeout)
+
+
+def spin_in_background(node):
+    """Spin ``node`` in a thread; returns a :class:`BackgroundSpin` (call ``.stop()``)."""
+    return BackgroundSpin(node)
+
+
+def _spin(executor):
+    try:
+        executor.spin()
+    except (ExternalShutdownException, KeyboardInterrupt):
+        pass
+
+
+def main(args=None):
+    """Play the bag given by the ``bag`` parameter, then exit."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    node = None
+    executor = None
+    status = 0
+    try:
+        node = Replay()
+        executor = spin_in_background(node)
+        node.play()
+    except BagError as exc:
+        print(f'replay: error: {exc}', file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if executor is not None:
+            executor.stop()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())
