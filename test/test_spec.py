@@ -33,7 +33,8 @@ TASK_B = {
 DESIGN_EXAMPLE = """
 joint_names: [joint1, joint2, joint3]   # optional: from the robot when omitted
 robot: lab_3dof                          # optional: builtin name or robot file path (limits)
-profile: cubic        # cubic | quintic | sinusoidal | lspb | trapezoidal | spline | polynomial | ...
+profile: cubic        # cubic | quintic | sinusoidal | lspb | trapezoidal | spline | polynomial \
+| ...
 waypoints:            # 2 = point-to-point, more = via points
   - {time: 0.0, positions: [0, 0, 0], velocities: [0, 0, 0]}
   - {time: 2.5, positions: [-0.785398, 1.570796, 0]}
