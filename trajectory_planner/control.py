@@ -11,9 +11,9 @@ Limits are enforced in this order of priority (acceleration is never exceeded):
 
 1. acceleration: ``|qdd| <= amax``;
 2. velocity: ``|qd| <= vmax`` after the step;
-3. position: a braking envelope ``|qd| <= sqrt(2 amax d)`` towards a position limit at distance
-   ``d``, so the joint can always stop within ``amax``; a step that would still cross a limit ends
-   on the limit at rest.
+3. position: a braking envelope ``|qd| <~ sqrt(2 amax d)`` towards a position limit at distance
+   ``d`` (its exact discrete form, :meth:`SimArm._envelope`), so the joint can always stop within
+   ``amax``; a step that would still cross a limit ends on the limit at rest.
 
 Every step returns the per-joint bits of the limits that changed the command
 (:data:`POSITION_LIMIT`, :data:`VELOCITY_LIMIT`, :data:`ACCELERATION_LIMIT`).
@@ -272,6 +272,19 @@ class SimArm:
             self.mode = DECELERATE
 
     # -- integration ------------------------------------------------------------------------
+    def _envelope(self, d):
+        """Largest speed v after this step from which the joint still stops within a_max.
+
+        ``d`` = distance to the limit minus the travel qd dt / 2 of this step; with v after the
+        step the joint covers v dt / 2 more, then brakes over v^2 / (2 a_max) (exact under a
+        zero-order hold): v^2 / (2 a) + v dt / 2 <= d.
+        """
+        a, dt = self.a_max, self.dt
+        d = np.maximum(d, 0.0)
+        with np.errstate(invalid='ignore'):
+            v = a * (np.sqrt(0.25 * dt * dt + 2.0 * d / a) - 0.5 * dt)
+        return np.where(np.isfinite(a), v, np.inf)
+
     def step(self):
         """Advance one period ``dt``; returns a :data:`StepResult`."""
         dt = self.dt
@@ -285,8 +298,8 @@ class SimArm:
                                                          self.setpoint), dtype=float)
         flags = np.zeros(self.n, dtype=np.uint8)
         # velocity bounds after the step: v_max and the braking envelope to each position limit
-        v_hi = np.minimum(self.v_max, np.sqrt(2.0 * self.a_max * np.maximum(self.q_max - q, 0.0)))
-        v_lo = -np.minimum(self.v_max, np.sqrt(2.0 * self.a_max * np.maximum(q - self.q_min, 0.0)))
+        v_hi = np.minimum(self.v_max, self._envelope(self.q_max - q - 0.5 * qd * dt))
+        v_lo = -np.minimum(self.v_max, self._envelope(q - self.q_min + 0.5 * qd * dt))
         a_hi = (v_hi - qd) / dt
         a_lo = (v_lo - qd) / dt
         qdd = np.minimum(np.maximum(qdd_cmd, a_lo), a_hi)

@@ -1,0 +1,220 @@
+"""SimArm and JointPD: convergence, tracking, limits, deceleration (numbers from closed forms)."""
+import numpy as np
+import pytest
+
+from trajectory_planner.control import (
+    ACCELERATION_LIMIT,
+    DECELERATE,
+    POSITION_LIMIT,
+    REST,
+    TRACK,
+    VELOCITY_LIMIT,
+    Controller,
+    JointPD,
+    JointSetpoint,
+    SimArm,
+    critically_damped_gains,
+    describe_limits,
+)
+from trajectory_planner.errors import LimitError, PlanningError
+from trajectory_planner.trajectory import Trajectory
+
+
+def quintic_traj(q0, qf, T):
+    """Rest-to-rest quintic, coefficients from the boundary conditions (10, -15, 6)."""
+    q0, qf = np.asarray(q0, float), np.asarray(qf, float)
+    d = qf - q0
+    c = np.zeros((6, q0.size))
+    c[0], c[3], c[4], c[5] = q0, 10 * d / T ** 3, -15 * d / T ** 4, 6 * d / T ** 5
+    return Trajectory.from_power_coeffs([0.0, T], c)
+
+
+def test_pd_step_response_matches_critically_damped_closed_form():
+    omega = 20.0
+    kp, kv = critically_damped_gains(omega)
+    assert kp == pytest.approx(400.0) and kv == pytest.approx(40.0)
+    dt = 1e-4
+    arm = SimArm(2, dt, controller=JointPD(kp, kv))
+    e0 = np.array([0.3, -0.2])
+    arm.command((e0, None, None))
+    steps = 2000
+    err = np.empty((steps, 2))
+    for k in range(steps):
+        arm.step()
+        err[k] = e0 - arm.q
+    t = dt * np.arange(1, steps + 1)[:, None]
+    # e'' + 2w e' + w^2 e = 0, e(0) = e0, e'(0) = 0  =>  e = e0 (1 + w t) exp(-w t)
+    expected = e0 * (1 + omega * t) * np.exp(-omega * t)
+    assert np.max(np.abs(err - expected)) < 2e-3 * np.max(np.abs(e0))
+    assert np.all(err * np.sign(e0) > 0)   # critically damped: no overshoot
+
+
+def test_per_joint_gains_give_per_joint_dynamics():
+    # joint 0 stiff, joint 1 zero gains: joint 1 must not move at all
+    arm = SimArm(2, 1e-3, controller=JointPD([400.0, 0.0], [40.0, 0.0]))
+    arm.command(([0.1, 0.1], None, None))
+    for _ in range(500):
+        arm.step()
+    assert arm.q[0] == pytest.approx(0.1, abs=1e-4)
+    assert arm.q[1] == 0.0
+
+
+def test_feedforward_tracking_is_exact_with_zero_initial_error():
+    T = 2.0
+    traj = quintic_traj([0.0, 0.5, -0.3], [1.0, -0.5, 0.4], T)
+    arm = SimArm(3, 1e-3, q0=traj.position(0.0))
+    t, Q, QD, QDD, F = arm.track(traj)
+    ref = traj.sample_at(t)
+    err = np.max(np.abs(Q - ref.q))
+    # the only error left is the zero-order hold of qdd_d(t_k) over each step: O(dt)
+    assert err < 1e-5
+    assert np.max(np.abs(QD - ref.qd)) < 1e-4
+    assert not F.any()
+    arm_fine = SimArm(3, 0.5e-3, q0=traj.position(0.0))
+    t2, Q2 = arm_fine.track(traj)[:2]
+    err2 = np.max(np.abs(Q2 - traj.position(t2)))
+    assert 0.4 < err2 / err < 0.6
+    # without feed-forward (qdd_d = qd_d = 0) the same gains lag far behind midway
+    mid = t.size // 2
+    arm3 = SimArm(3, 1e-3, q0=traj.position(0.0))
+    for k in range(mid):
+        arm3.command((ref.q[k], None, None))
+        arm3.step()
+    assert np.max(np.abs(arm3.q - ref.q[mid])) > 1000 * max(err, 1e-9)   # ... but lags midway
+
+
+def test_acceleration_and_velocity_limits_are_never_exceeded_and_reported():
+    amax = np.array([4.0, 2.0])
+    vmax = np.array([1.0, 0.5])
+    dt = 1e-3
+    arm = SimArm(2, dt, velocity_limits=vmax, acceleration_limits=amax,
+                 controller=JointPD(1e4, 200.0))
+    arm.command(([2.0, -2.0], None, None))
+    qd, flags = [arm.qd.copy()], []
+    qdd = []
+    for _ in range(6000):   # joint 1 needs 2 / 0.5 + 0.5 / 2 = 4.25 s
+        r = arm.step()
+        qd.append(arm.qd.copy())
+        qdd.append(arm.qdd.copy())
+        flags.append(r.flags)
+    qd, qdd, flags = np.array(qd), np.array(qdd), np.array(flags)
+    assert np.all(np.abs(qdd) <= amax + 1e-12)
+    assert np.all(np.abs(np.diff(qd, axis=0)) / dt <= amax + 1e-9)
+    assert np.all(np.abs(qd) <= vmax + 1e-12)
+    assert (flags[:10] & ACCELERATION_LIMIT).all()        # a step command saturates at once
+    assert (flags & VELOCITY_LIMIT).any(axis=0).all()     # both joints reach cruise speed
+    assert np.abs(qd).max(axis=0) == pytest.approx(vmax)
+    # a bang-coast-bang move to the target: arrives, at rest
+    assert arm.q == pytest.approx([2.0, -2.0], abs=1e-3)
+    assert np.abs(arm.qd).max() < 1e-3
+
+
+def test_position_limit_brakes_within_acceleration_limit():
+    amax, dt = 4.0, 1e-3
+    arm = SimArm(1, dt, position_limits=[[-1.0, 1.0]], velocity_limits=2.0,
+                 acceleration_limits=amax, controller=JointPD(1e4, 200.0))
+    arm.command(([5.0], None, None))   # beyond the limit (the core does not reject, it enforces)
+    q, qd, pos_flag = [], [0.0], False
+    for _ in range(3000):
+        r = arm.step()
+        q.append(arm.q[0])
+        qd.append(arm.qd[0])
+        pos_flag |= bool(r.flags[0] & POSITION_LIMIT)
+    q, qd = np.array(q), np.array(qd)
+    assert q.max() <= 1.0
+    assert q[-1] == pytest.approx(1.0, abs=1e-3)
+    assert pos_flag
+    # braking along the discrete envelope never needs more than a_max
+    assert np.max(np.abs(np.diff(qd))) / dt <= amax + 1e-6
+
+
+def test_decelerate_to_rest_at_the_acceleration_limit():
+    amax = np.array([4.0, 2.0, 1.0])
+    dt = 1e-3
+    arm = SimArm(3, dt, velocity_limits=3.0, acceleration_limits=amax)
+    v0 = np.array([1.5, -1.0, 0.3])
+    arm.reset(q=[0.0, 0.0, 0.0], qd=v0)
+    assert arm.mode == DECELERATE
+    stopped_at, qd_hist = None, [v0]
+    for k in range(2000):
+        r = arm.step()
+        qd_hist.append(arm.qd.copy())
+        if r.stopped:
+            assert stopped_at is None
+            stopped_at = k + 1
+    qd_hist = np.array(qd_hist)
+    # all joints at rest after max(|v0| / amax) = 0.375 s; each joint brakes at exactly amax
+    assert stopped_at == int(np.ceil(np.max(np.abs(v0) / amax) / dt - 1e-9))
+    assert np.all(np.abs(np.diff(qd_hist, axis=0)) / dt <= amax + 1e-9)
+    # braking distance v^2 / (2 a), to within one step of travel
+    assert np.all(np.abs(arm.q - np.sign(v0) * v0 ** 2 / (2 * amax)) <= np.abs(v0) * dt)
+    assert arm.mode == REST and not arm.qd.any()
+    q_rest = arm.q.copy()
+    for _ in range(100):
+        arm.step()
+    assert arm.q == pytest.approx(q_rest, abs=1e-12)
+
+
+def test_decelerate_from_tracking_then_resume():
+    arm = SimArm(1, 1e-3, acceleration_limits=2.0)
+    arm.command(([0.0], [1.0], [0.0]))     # a moving setpoint
+    for _ in range(200):
+        arm.step()
+    assert arm.mode == TRACK and arm.qd[0] > 0.3
+    arm.decelerate()
+    n = 0
+    while arm.mode != REST:
+        arm.step()
+        n += 1
+        assert n < 2000
+    arm.command(([0.2], None, None))
+    assert arm.mode == TRACK
+
+
+def test_bad_setpoints_are_rejected_and_the_old_one_kept():
+    arm = SimArm(2, 1e-3)
+    arm.command(([0.1, 0.2], None, None))
+    good = arm.setpoint
+    with pytest.raises(PlanningError, match='positions: expected 2'):
+        arm.command(([0.1], None, None))
+    with pytest.raises(PlanningError, match=r'velocities\[1\]: not finite'):
+        arm.command(([0.1, 0.2], [0.0, np.nan], None))
+    assert arm.setpoint is good
+    with pytest.raises(LimitError):
+        SimArm(2, 1e-3, velocity_limits=[1.0, -1.0])
+    with pytest.raises(LimitError):
+        SimArm(2, 0.0)
+    with pytest.raises(LimitError, match='outside the position limits'):
+        SimArm(1, 1e-3, position_limits=[[0.0, 1.0]], q0=[2.0])
+
+
+def test_reset_restores_initial_state():
+    arm = SimArm(2, 1e-3, q0=[0.1, -0.1])
+    arm.command(([1.0, 1.0], None, None))
+    for _ in range(100):
+        arm.step()
+    arm.reset()
+    assert arm.t == 0.0 and arm.q.tolist() == [0.1, -0.1] and not arm.qd.any()
+    assert arm.mode == REST
+
+
+def test_describe_limits():
+    flags = np.array([0, VELOCITY_LIMIT | ACCELERATION_LIMIT, POSITION_LIMIT], dtype=np.uint8)
+    assert describe_limits(flags, ['a', 'b', 'c']) == 'b: velocity, acceleration; c: position'
+
+
+def test_custom_controller_plugs_in():
+    class ConstantAccel(Controller):
+        def command(self, state, setpoint):
+            return np.full_like(state.q, setpoint)
+
+        def hold_setpoint(self, state):
+            return 0.0
+
+    arm = SimArm(2, 1e-3)
+    arm.set_controller(ConstantAccel(), setpoint=1.0)
+    for _ in range(1000):
+        arm.step()
+    # q = a t^2 / 2 exactly under a zero-order hold
+    assert arm.q == pytest.approx([0.5, 0.5], rel=1e-12)
+    assert isinstance(JointPD().hold_setpoint(arm.state), JointSetpoint)
