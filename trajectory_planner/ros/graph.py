@@ -38,11 +38,12 @@ def private_env(domain_id=None, base=None):
     """Environment for an isolated graph: own ROS_DOMAIN_ID and localhost-only discovery.
 
     ``domain_id`` None keeps ROS_DOMAIN_ID when the environment sets one, else picks one at
-    random in 1..101 (the range Fast DDS allows with its default ports).
+    random in 102..232 (Fast DDS' default ports allow 0..232; the test suite's conftest picks
+    1..100, so the two do not collide).
     """
     env = dict(os.environ if base is None else base)
     if domain_id is None:
-        domain_id = env.get('ROS_DOMAIN_ID') or random.SystemRandom().randint(1, 101)
+        domain_id = env.get('ROS_DOMAIN_ID') or random.SystemRandom().randint(102, 232)
     env['ROS_DOMAIN_ID'] = str(int(domain_id))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_LOCALHOST_ONLY', None)
@@ -199,3 +200,159 @@ def wait_for(condition, timeout, spin=None, period=0.01):
             spin(period)
         else:
             time.sleep(period)
+
+
+class Client:
+    """An rclpy node that talks to a running graph: send goals/waypoints, wait for results.
+
+    Keeps every ``planned_trajectory``, ``joint_command``, ``joint_states``, ``ee_pose`` and
+    ``/diagnostics`` message it receives (lists in ``self.msgs``, with receive times in
+    ``self.recv``). Call from one thread; every wait is bounded. Needs ``rclpy.init()`` first
+    (``context`` optional).
+    """
+
+    TOPICS = ('planned_trajectory', 'joint_command', 'joint_states', 'ee_pose', 'diagnostics')
+
+    def __init__(self, name='tp_client', planner='planner', context=None, keep_commands=True):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        self._rclpy = rclpy
+        self.node = rclpy.create_node(name, context=context)
+        self.planner = planner
+        self.msgs = {k: [] for k in self.TOPICS}
+        self.recv = {k: [] for k in self.TOPICS}
+        self.JointState = JointState
+        self.JointTrajectory = JointTrajectory
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        sub = self.node.create_subscription
+        sub(JointTrajectory, 'planned_trajectory', self._keeper('planned_trajectory'), latched)
+        if keep_commands:
+            sub(JointTrajectory, 'joint_command', self._keeper('joint_command'), 100)
+        sub(JointState, 'joint_states', self._keeper('joint_states'), qos_profile_sensor_data)
+        sub(PoseStamped, 'ee_pose', self._keeper('ee_pose'), qos_profile_sensor_data)
+        sub(DiagnosticArray, '/diagnostics', self._keeper('diagnostics'), 100)
+        self.goal_pub = self.node.create_publisher(JointState, 'goal', 10)
+        self.waypoints_pub = self.node.create_publisher(JointTrajectory, 'waypoints', 10)
+        self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        self._executor.add_node(self.node)
+
+    def _keeper(self, key):
+        store, times = self.msgs[key], self.recv[key]
+
+        def keep(msg):
+            store.append(msg)
+            times.append(time.monotonic())
+        return keep
+
+    def spin(self, duration):
+        """Process callbacks for ``duration`` seconds."""
+        end = time.monotonic() + duration
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            self._executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def wait(self, condition, timeout):
+        """Spin until ``condition()`` is true or ``timeout`` s pass; returns its last value."""
+        return wait_for(condition, timeout, self.spin)
+
+    def statuses(self, since=0, what=None):
+        """(index, DiagnosticStatus) of the planner's reports after message ``since``."""
+        out = []
+        prefix = f'{self.planner}: '
+        for i, arr in enumerate(self.msgs['diagnostics'][since:], start=since):
+            for st in arr.status:
+                if st.name.startswith(prefix) and (what is None or
+                                                   st.name == prefix + what):
+                    out.append((i, st))
+        return out
+
+    def wait_ready(self, timeout=20.0, subscribers=1):
+        """Wait until the planner reports fresh joint_states and ``goal``/``waypoints`` have
+        ``subscribers`` matched subscriptions. Returns True when ready."""
+        def ready():
+            if self.goal_pub.get_subscription_count() < subscribers or \
+                    self.waypoints_pub.get_subscription_count() < subscribers:
+                return False
+            for _, st in reversed(self.statuses(what='status')):
+                return any(kv.key == 'ready' and kv.value == 'true' for kv in st.values)
+            return False
+        return bool(self.wait(ready, timeout))
+
+    def _send(self, publisher, msg, what, timeout):
+        n_plan, n_diag = len(self.msgs['planned_trajectory']), len(self.msgs['diagnostics'])
+        t_sent = time.monotonic()
+        publisher.publish(msg)
+
+        def outcome():
+            if len(self.msgs['planned_trajectory']) > n_plan:
+                return 'plan'
+            for _, st in self.statuses(n_diag, what):
+                if st.message.startswith('rejected'):
+                    return st.message
+            return None
+        result = self.wait(outcome, timeout)
+        if result == 'plan':
+            i = n_plan
+            return self.msgs['planned_trajectory'][i], None, self.recv['planned_trajectory'][i] \
+                - t_sent
+        return None, result or f'no planned_trajectory within {timeout:g} s', None
+
+    def send_goal(self, joint_names, q, timeout=5.0):
+        """Publish a goal; returns (planned_trajectory msg or None, rejection or None, latency)."""
+        msg = self.JointState(name=list(joint_names), position=[float(x) for x in q])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        return self._send(self.goal_pub, msg, 'goal', timeout)
+
+    def send_waypoints(self, msg, timeout=5.0):
+        """Publish a JointTrajectory on ``waypoints``; returns like :meth:`send_goal`."""
+        return self._send(self.waypoints_pub, msg, 'waypoints', timeout)
+
+    def last_state(self):
+        """(q, qd) of the latest joint_states as arrays, or None."""
+        import numpy as np
+        if not self.msgs['joint_states']:
+            return None
+        m = self.msgs['joint_states'][-1]
+        return np.array(m.position), np.array(m.velocity) if len(m.velocity) else None
+
+    def wait_settled(self, q_goal, joint_names, timeout, tol=1e-3, vel_tol=1e-2):
+        """Wait until joint_states is within ``tol`` of q_goal (by name) with |qd| < vel_tol."""
+        import numpy as np
+        goal = dict(zip(joint_names, q_goal))
+
+        def settled():
+            if not self.msgs['joint_states']:
+                return False
+            m = self.msgs['joint_states'][-1]
+            try:
+                err = max(abs(p - goal[n]) for n, p in zip(m.name, m.position))
+            except KeyError:
+                return False
+            vel = np.abs(np.asarray(m.velocity)).max() if len(m.velocity) else 0.0
+            return err < tol and vel < vel_tol
+        return bool(self.wait(settled, timeout))
+
+    def call_trigger(self, service, timeout=5.0):
+        """Call a std_srvs/Trigger service; returns the response or None on timeout."""
+        from std_srvs.srv import Trigger
+        cli = self.node.create_client(Trigger, service)
+        try:
+            if not self.wait(cli.service_is_ready, timeout):
+                return None
+            future = cli.call_async(Trigger.Request())
+            self.wait(future.done, timeout)
+            return future.result() if future.done() else None
+        finally:
+            self.node.destroy_client(cli)
+
+    def close(self):
+        """Destroy the node and the executor."""
+        self._executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()

@@ -437,7 +437,10 @@ def _make_node_class():
                 self.diag.reject('joint_states', str(exc))
                 return
             qd = js.qd if js.qd is not None else np.zeros_like(js.q)
+            first = self._measured is None
             self._measured = (self._now(), js.q, qd)
+            if first:
+                self._on_status(throttle=False)    # tell waiting clients at once: goals accepted
 
         def _on_goal(self, msg):
             t = self._now()
@@ -575,14 +578,22 @@ def _make_node_class():
             response.message = f'stopping in {traj.duration:.3f} s'
             return response
 
-        def _on_status(self):
+        def ready(self, t=None):
+            """True when a joint_states message is recent enough to plan from."""
+            t = self._now() if t is None else t
+            return (self._measured is not None
+                    and t - self._measured[0] <= self._cfg['joint_states_timeout'])
+
+        def _on_status(self, throttle=True):
             t = self._now()
+            values = {'plans': self.plans, 'ready': 'true' if self.ready(t) else 'false'}
             if self.moving(t):
-                self.diag.ok('status', 'moving', remaining=f'{self._traj.tf - t:.3f}',
-                             plans=self.plans)
+                text = 'moving'
+                values['remaining'] = f'{self._traj.tf - t:.3f}'
             else:
-                self.diag.ok('status', 'idle' if self._traj is None else 'holding',
-                             plans=self.plans)
+                text = 'idle' if self._traj is None else 'holding'
+            self.diag.report(DiagnosticStatus.OK, 'status', text, log=False, throttle=throttle,
+                             **values)
 
     return PlannerNode
 

@@ -1,0 +1,34 @@
+# One parameter file for the whole graph (planner, sim_arm, kinematics, recorder, replay).
+# Used by `trajectory-planner demo`, the tests and launch/trajectory_planner.launch.py; pass it
+# to a single node with `--ros-args --params-file config/params.yaml`.
+/**:
+  ros__parameters:
+    robot: lab_3dof              # builtin robot (or a robot file path): joint names and limits
+
+planner:
+  ros__parameters:
+    profile: trapezoidal         # goal law: trapezoidal (time-optimal) | quintic (C2) | cubic
+    via_method: cubic            # waypoints: cubic (heuristic via velocities, the lab's Task B)
+                                 #   | spline (C2) | quintic | polynomial | lspb
+    velocity_scale: 1.0          # fraction of the robot's velocity limits used for planning
+    acceleration_scale: 1.0      # fraction of the robot's acceleration limits
+    sample_rate: 100.0           # Hz of planned_trajectory samples
+    command_rate: 200.0          # Hz of the joint_command setpoint stream
+    max_points: 1000             # waypoints messages with more points are rejected
+    joint_states_timeout: 0.5    # s: no plan without joint_states newer than this
+    start_tolerance: 0.05        # rad: a waypoint at t=0 must be this close to the start state
+
+sim_arm:
+  ros__parameters:
+    control_rate: 1000.0         # Hz integration / tracking-control loop
+    publish_rate: 100.0          # Hz joint_states
+    kp: [400.0]                  # 1/s^2, qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q)
+    kv: [40.0]                   # 1/s
+    command_timeout: 0.5         # s without joint_command -> decelerate to rest
+
+recorder:
+  ros__parameters:
+    topics: [joint_states, joint_command, planned_trajectory, goal, waypoints, ee_pose,
+             jacobian, robot_markers, /diagnostics]
+    compression: zstd
+    flush_interval: 1.0
