@@ -5,7 +5,8 @@ All functions take waypoint times ``times`` (N,) in seconds, strictly increasing
 conditions ``v0, vf`` (velocity) and ``a0, af`` (acceleration) are scalars (all joints) or (n,)
 arrays and default to rest. Every function returns a :class:`~trajectory_planner.trajectory.
 Trajectory` on a scipy ``PPoly`` whose breakpoints are the waypoint times (``lspb_via`` adds the
-blend boundaries), so peaks and continuity can be checked exactly.
+blend boundaries), so peaks and continuity can be checked exactly; the waypoint times (given or
+chosen by :func:`plan_via`) are attached to it as ``traj.waypoint_times`` (N,).
 
 Methods (the lecture's "via points" part and the lab report's Task B):
 
@@ -39,6 +40,13 @@ POLY_COND_WARN = 1e8
 POLY_COND_MAX = 1e12
 
 METHODS = ('polynomial', 'cubic', 'spline', 'quintic', 'lspb')
+
+
+def _traj(curve, joint_names, times):
+    """Trajectory with the waypoint times attached as ``waypoint_times``."""
+    tr = Trajectory(curve, joint_names)
+    tr.waypoint_times = np.array(times, dtype=float)
+    return tr
 
 
 # -- input validation ------------------------------------------------------------------------
@@ -144,7 +152,7 @@ def polynomial(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, joint_names=None):
                       stacklevel=2)
     coef_u = np.linalg.solve(As, B * r[:, None]) * c[:, None]     # (deg+1, n), powers of u
     coef_t = coef_u / T ** k[:, None]                              # powers of (t - t_0)
-    return Trajectory(PPoly(coef_t[::-1, None, :].copy(), t[[0, -1]]), joint_names)
+    return _traj(PPoly(coef_t[::-1, None, :].copy(), t[[0, -1]]), joint_names, t)
 
 
 # -- 2. piecewise cubic with via velocities --------------------------------------------------
@@ -196,7 +204,7 @@ def piecewise_cubic(times, q, velocities='heuristic', v0=0.0, vf=0.0, joint_name
     """
     t, q = _as_waypoints(times, q, who='piecewise_cubic')
     v = _via_velocities(velocities, t, q, v0, vf, 'piecewise_cubic')
-    return Trajectory(CubicHermiteSpline(t, q, v, axis=0), joint_names)
+    return _traj(CubicHermiteSpline(t, q, v, axis=0), joint_names, t)
 
 
 # -- 3. C2 spline ----------------------------------------------------------------------------
@@ -208,8 +216,8 @@ def cubic_spline(times, q, v0=0.0, vf=0.0, joint_names=None):
     """C2 cubic spline through all points (continuous acceleration), clamped end velocities."""
     t, q = _as_waypoints(times, q, who='cubic_spline')
     n = q.shape[1]
-    return Trajectory(_clamped_spline(t, q, _as_vector(v0, n, 'v0', 'cubic_spline'),
-                                      _as_vector(vf, n, 'vf', 'cubic_spline')), joint_names)
+    return _traj(_clamped_spline(t, q, _as_vector(v0, n, 'v0', 'cubic_spline'),
+                                 _as_vector(vf, n, 'vf', 'cubic_spline')), joint_names, t)
 
 
 # -- 4. piecewise quintic --------------------------------------------------------------------
@@ -258,7 +266,7 @@ def piecewise_quintic(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, velocities='spli
             # Taylor coefficients at each waypoint (BSpline derivatives are right-continuous)
             fact = np.array([1.0, 1.0, 2.0, 6.0, 24.0, 120.0])
             c = np.stack([bs(t[:-1], nu) for nu in range(5, -1, -1)]) / fact[::-1, None, None]
-            return Trajectory(PPoly(c, t), joint_names)
+            return _traj(PPoly(c, t), joint_names, t)
     elif isinstance(velocities, str) and velocities in ('spline', 'continuous'):
         sp = _clamped_spline(t, q, v0, vf)
         v, a = sp(t, 1), sp(t, 2)
@@ -274,7 +282,7 @@ def piecewise_quintic(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, velocities='spli
             a = _as_point_array(accelerations, (N, n), 'accelerations', who)
     h = np.diff(t)[:, None]
     c = quintic_hermite_coeffs(h, q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:])  # (6, m, n)
-    return Trajectory(PPoly(c[::-1].copy(), t), joint_names)
+    return _traj(PPoly(c[::-1].copy(), t), joint_names, t)
 
 
 # -- 5. LSPB through via points --------------------------------------------------------------
@@ -409,7 +417,7 @@ def lspb_via(times, q, acceleration, joint_names=None):
         c[0, :, j] = 0.5 * a_
         c[1, :, j] = v_
         c[2, :, j] = ppos[piece, j] + pvel[piece, j] * d + 0.5 * a_ * d ** 2
-    return Trajectory(PPoly(c, x), joint_names)
+    return _traj(PPoly(c, x), joint_names, t)
 
 
 # -- per-segment exact peaks -----------------------------------------------------------------
@@ -654,7 +662,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     h = _initial_durations(qq, vmax, amax)
     if method == 'lspb':
         h = _initial_lspb(qq, vmax, blend_acc)
-    h_floor = 1e-9 * max(h.sum(), 1e-3)
+    h_floor = 1e-6 * h.sum()
     best_h, best_total = None, np.inf
 
     def ratios(h):
@@ -708,9 +716,9 @@ def _initial_durations(q, vmax, amax):
         h = np.maximum(h, (1.5 * dq / vmax).max(axis=1))
     if amax is not None:
         h = np.maximum(h, np.sqrt(6 * dq / amax).max(axis=1))
-    pos = h[h > 0]
-    fill = pos.min() if pos.size else 1.0
-    return np.where(h > 0, h, 0.1 * fill)
+    # segments with (almost) no motion get a small share of the longest one, so that no
+    # duration falls below the resolution of the times
+    return np.maximum(h, 1e-3 * h.max()) if h.max() > 0 else np.full(h.size, 0.1)
 
 
 def _initial_lspb(q, vmax, acc):
@@ -721,8 +729,7 @@ def _initial_lspb(q, vmax, acc):
     if vmax is not None:
         h = np.maximum(h, dq / vmax + 2 * vmax / a_min)
     h = h.max(axis=1)
-    pos = h[h > 0]
-    return np.where(h > 0, h, 0.1 * (pos.min() if pos.size else 1.0))
+    return np.maximum(h, 1e-3 * h.max()) if h.max() > 0 else np.full(h.size, 0.1)
 
 
 def _final_scale(build, h, t0, vmax, amax, covariant):
