@@ -375,6 +375,25 @@ def test_guarded_motion(tmp_path):
     assert np.max(np.abs(qd[~lift])) > 0.9
 
 
+def test_ill_conditioned_polynomial_warns_and_refuses(capsys, tmp_path):
+    wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(11)]
+    rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps}, '--at', '1')
+    assert rc == 0 and 'warning: polynomial:' in err and 'ill-conditioned' in err
+    wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(20)]
+    rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps})
+    assert rc == 2 and err.count('\n') == 1 and 'ill-conditioned' in err
+
+
+def test_quintic_via_accelerations_and_end_conditions():
+    wps = [{'time': 0, 'positions': [0], 'velocities': [0.2], 'accelerations': [0.1]},
+           {'time': 1, 'positions': [1], 'accelerations': [0.5]},
+           {'time': 2, 'positions': [0], 'accelerations': [-0.3]}]
+    tr = spec.plan_spec({'profile': 'quintic', 'waypoints': wps}).trajectory
+    np.testing.assert_allclose(tr.acceleration([0.0, 1.0, 2.0 - 1e-12])[:, 0], [0.1, 0.5, -0.3],
+                               atol=1e-9)
+    assert tr.velocity(0.0)[0] == pytest.approx(0.2, abs=1e-12)
+
+
 def test_guarded_true_uses_defaults():
     data = {'profile': 'cubic', 'guarded': True, 'limits': {'velocity': 1, 'acceleration': 1},
             'waypoints': [{'positions': [0]}, {'positions': [1]}]}
@@ -511,6 +530,19 @@ BAD = [
     (dict(P2P, profile='trapezoidal'), 'limits', 'needs velocity and acceleration limits'),
     (dict(P2P, profile='trapezoidal', limits={'velocity': 1, 'acceleration': 1}),
      'waypoints[1].time', 'shorter than the minimum'),
+    (dict(P2P, waypoints=[{'positions': [0, 0]}, {'positions': [0, 0]}],
+          limits={'velocity': 1, 'acceleration': 1}), 'waypoints[1].positions', 'no motion'),
+    (dict(P2P, profile='cubic', waypoints=[{'positions': [0, 0], 'velocities': [0, 3]},
+                                           {'positions': [1, 1]}],
+          limits={'velocity': 1, 'acceleration': 1}), 'waypoints[0].velocities[1]',
+     'exceeds the velocity limit 1 of b'),
+    (with_(profile='lspb', limits={'velocity': 9, 'acceleration': 0.1}), 'limits.acceleration',
+     'blend acceleration'),
+    (with_(profile='lspb'), 'limits', 'needs acceleration limits'),
+    (with_(profile='lspb', cruise_velocity=1), 'cruise_velocity', 'for 2 waypoints'),
+    (dict(P2P, cruise_velocity=1, waypoints=[{'positions': [0, 0]}, {'positions': [1, 1]}],
+          limits={'velocity': 1, 'acceleration': 1}), 'cruise_velocity', 'needs waypoint times'),
+    (with_(robot='lab_3dof', joint_names=['a', 'b']), 'joint_names', 'expected 3 names, got 2'),
     (with_(robot='no_such_robot'), 'robot', "unknown robot 'no_such_robot'"),
     (with_(robot=5), 'robot', 'expected a builtin robot name'),
     (with_(robot='lab_3dof', waypoints__1__positions=[4, 0, 0]), 'waypoints[1].positions[0]',

@@ -667,6 +667,15 @@ def parse_joint_request(spec, ctx):
                                                'the blend time); without times the limits set '
                                                'the motion')
     guarded = _parse_guarded(spec.get('guarded'), profile, wp, n, vmax, amax)
+    for i, key, value, lim in ((0, 'velocities', v0, vmax), (wp.m - 1, 'velocities', vf, vmax),
+                               (0, 'accelerations', a0, amax),
+                               (wp.m - 1, 'accelerations', af, amax)):
+        if lim is not None and np.any(np.abs(value) > lim):
+            j = int(np.argmax(np.abs(value) > lim))
+            what = 'velocity' if key == 'velocities' else 'acceleration'
+            raise SpecError(f'waypoints[{i}].{key}[{j}]',
+                            f'{value[j]:.6g} exceeds the {what} limit {lim[j]:.6g} of '
+                            f'{names[j]}')
     if wp.times is None:
         _need_limits(vmax, amax, 'limit-driven timing (waypoint times omitted)')
         if wp.m == 2 and np.array_equal(wp.q[0], wp.q[1]) and not (v0.any() or vf.any()):
@@ -739,14 +748,16 @@ def plan_joint_request(req):
         kw.pop('velocities', None)
     if method in ('quintic', 'polynomial'):
         kw.update(a0=req.a0, af=req.af)
+    field_name = 'waypoints'
     if method == 'lspb':
         kw['acceleration'] = amax
+        field_name = 'limits.acceleration'         # the blend acceleration is the limit
     if wp.times is not None:
         # build on the given times; limits are checked by the caller (so they can be waived)
-        return multipoint.plan_via(wp.q, wp.times, method=method, v0=req.v0, vf=req.vf,
-                                   joint_names=names, **kw)
-    return multipoint.plan_via(wp.q, None, method=method, vmax=vmax, amax=amax, v0=req.v0,
-                               vf=req.vf, joint_names=names, **kw)
+        return _field_errors(field_name, multipoint.plan_via, wp.q, wp.times, method=method,
+                             v0=req.v0, vf=req.vf, joint_names=names, **kw)
+    return _field_errors(field_name, multipoint.plan_via, wp.q, None, method=method, vmax=vmax,
+                         amax=amax, v0=req.v0, vf=req.vf, joint_names=names, **kw)
 
 
 def _plan_joint(spec, ctx):
