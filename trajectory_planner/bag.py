@@ -374,7 +374,7 @@ class BagWriter:
     def write(self, topic, data, log_time_ns, publish_time_ns=None, sequence=0):
         """Append one serialized message; times in ns since the epoch (publish defaults to log)."""
         entry = self._topics.get(topic)
-        if entry is None:
+        if entry is None or self.closed:
             self._check_open()
             raise BagError(f'topic {topic!r}: not added (call add_topic first)')
         log_time_ns = int(log_time_ns)
