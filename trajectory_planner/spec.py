@@ -921,21 +921,18 @@ def plan_spec(spec, allow_violations=False):
             result = entry.handler(spec, ctx)
     except SpecError:
         raise
-    except InfeasibleError as exc:
-        raise SpecError(_guess_field(profile), str(exc)) from None
-    except LimitError as exc:
-        raise SpecError('limits', str(exc)) from None
     except PlanningError as exc:
-        raise SpecError('waypoints', str(exc)) from None
+        if entry.handler is not _plan_joint:
+            raise                       # plugins word their own errors
+        # joint profiles validate their input first; what is left concerns the waypoints
+        # (or the limits) as a whole
+        raise SpecError('limits' if isinstance(exc, LimitError) else 'waypoints',
+                        str(exc)) from None
     if not isinstance(result, PlanResult):
         result = PlanResult(result)
     result.warnings = (ctx.warnings + [str(w.message) for w in caught]
                        + list(result.warnings))
     return result
-
-
-def _guess_field(profile):
-    return 'cruise_velocity' if profile == 'lspb' else 'waypoints'
 
 
 # ------------------------------------------------------------------------------------------------
