@@ -986,6 +986,14 @@ def load_urdf(source, base_link=None, tip_link=None, name=None):
                                   f'({parent_of[cl][0].get("name")!r} and {jn!r}): '
                                   'the URDF has a loop or is not a tree')
         parent_of[cl] = (el, pl)
+    for start in sorted(parent_of):  # a URDF is a tree: following parents must end at a root
+        link, seen = start, {start}
+        while link in parent_of:
+            link = parent_of[link][1]
+            if link in seen:
+                raise KinematicsError(f'{where}: the URDF has a loop through link {link!r} '
+                                      f'(joint {parent_of[link][0].get("name")!r})')
+            seen.add(link)
     roots = sorted(links - set(parent_of))
     children = {pl for _, pl in parent_of.values()}
     leaves = sorted(links - children)
