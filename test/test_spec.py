@@ -554,6 +554,11 @@ BAD = [
     (dict(P2P, profile='cubic', guarded={'slower': 0.2}, waypoints=[
         {'positions': [0, 0]}, {'positions': [1, 1]}]), 'guarded.slower', 'unknown field'),
     ('profile: cubic\nwaypoints: [\n  - {time: 0\n', 'spec', 'malformed YAML'),
+    ('profile: cubic\nprofile: quintic\n', 'profile', 'given twice in the same mapping '
+     '(lines 1 and 2)'),
+    ('{"profile": "cubic", "waypoints": [], "profile": "x"}', 'profile', 'given twice'),
+    ('profile: cubic\nwaypoints:\n  - {time: 0, time: 1, positions: [0]}\n', 'time',
+     'given twice in the same mapping (line 3)'),
     ('[1, 2, 3]\n', 'spec', 'expected a mapping of fields'),
     ('', 'spec', 'is empty'),
 ]
@@ -584,6 +589,7 @@ def test_missing_file(capsys, tmp_path):
     (['--rate', '0'], '--rate', 'must be a positive number'),
     (['--rate', '-5'], '--rate', 'must be a positive number'),
     (['--rate', 'inf'], '--rate', 'must be a positive number'),
+    (['--rate', '1e7'], '--rate', 'would give 5e+07 samples'),
 ])
 def test_bad_sampling_options(capsys, tmp_path, args, field, text):
     rc, out, err = run(capsys, tmp_path, TASK_B, *args)

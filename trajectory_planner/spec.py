@@ -147,6 +147,35 @@ def load_spec(source):
     return parse_spec_text(text, where)
 
 
+def _unique_pairs(pairs):
+    out = {}
+    for key, value in pairs:
+        if key in out:
+            raise SpecError(str(key), 'given twice in the same mapping')
+        out[key] = value
+    return out
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping (the later would win silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        """Build a mapping, rejecting duplicate keys with their line numbers."""
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                hash(key)
+            except TypeError:
+                continue                # let SafeLoader report unhashable keys
+            if key in seen:
+                a, b = seen[key] + 1, key_node.start_mark.line + 1
+                where = f'line {a}' if a == b else f'lines {a} and {b}'
+                raise SpecError(str(key), f'given twice in the same mapping ({where})')
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
 def parse_spec_text(text, where='spec'):
     """Parse YAML or JSON text (JSON is tried first when the text starts with ``{``)."""
     stripped = text.lstrip()
@@ -155,12 +184,12 @@ def parse_spec_text(text, where='spec'):
     data = None
     if stripped.startswith('{'):
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_unique_pairs)
         except json.JSONDecodeError:
             data = None                 # YAML flow mappings also start with '{'
     if data is None:
         try:
-            data = yaml.safe_load(text)
+            data = yaml.load(text, Loader=_UniqueKeyLoader)    # a SafeLoader
         except yaml.YAMLError as exc:
             mark = getattr(exc, 'problem_mark', None)
             problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
@@ -947,6 +976,10 @@ def parse_times(text, field_name='--at'):
     return np.array([number(p, f'{field_name}[{i}]') for i, p in enumerate(parts)])
 
 
+MAX_SAMPLES = 1e7
+"""Largest number of uniform samples :func:`sample_times` produces (a guard against typos)."""
+
+
 def sample_times(traj, at=None, rate=100.0):
     """Output times: exactly ``at`` when given, else uniform at ``rate`` Hz incl. both ends."""
     if at is not None:
@@ -956,6 +989,10 @@ def sample_times(traj, at=None, rate=100.0):
         return t
     if rate is None or not (math.isfinite(rate) and rate > 0):
         raise SpecError('--rate', f'must be a positive number of Hz, got {rate}')
+    count = traj.duration * rate
+    if count > MAX_SAMPLES:
+        raise SpecError('--rate', f'{rate:g} Hz over {traj.duration:g} s would give '
+                                  f'{count:.3g} samples (at most {MAX_SAMPLES:g}); lower the rate')
     return traj.times(rate)
 
 
