@@ -1,0 +1,223 @@
+"""``trajectory-planner plot BAG [-o PNG]``: the figures of a recorded run.
+
+One PNG (matplotlib, Agg backend): for every joint q, qd and qdd over time, commanded
+(``joint_command``) against actual (``joint_states``; the actual qdd is the finite difference of
+the measured qd), the tracking error q_cmd - q, and the end-effector path (``ee_pose`` x/y).
+No running ROS graph is needed; messages are decoded with rclpy's deserializer when rclpy is
+importable, else with the ``rosbags`` library's.
+
+:func:`load_run` and :func:`tracking` are also used by ``demo`` for its summary.
+"""
+
+import importlib
+import sys
+from collections import namedtuple
+
+import numpy as np
+
+Run = namedtuple('Run', 'joint_names cmd_t cmd_q cmd_qd cmd_qdd js_t js_q js_qd ee_t ee_xyz '
+                        'plans t0')
+Run.__doc__ = """Arrays of a recorded run; times in s since ``t0`` (the first message's stamp).
+
+cmd_*: joint_command setpoints (N, n); js_*: joint_states (M, n) (js_qd NaN when not given);
+ee_xyz: ee_pose positions (K, 3); plans: list of (stamp s, duration s, points) of
+planned_trajectory messages; columns follow ``joint_names`` (the first joint_states' order).
+"""
+
+
+def _decoder():
+    """A function (data, type_name) -> message object: rclpy's, else rosbags', else error."""
+    try:
+        from rclpy.serialization import deserialize_message
+    except ImportError:
+        deserialize_message = None
+    if deserialize_message is not None:
+        cache = {}
+
+        def decode(data, type_name):
+            cls = cache.get(type_name)
+            if cls is None:
+                pkg, sub, name = type_name.split('/')
+                cls = cache[type_name] = getattr(importlib.import_module(f'{pkg}.{sub}'), name)
+            return deserialize_message(data, cls)
+        return decode
+    try:
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError as exc:
+        raise RuntimeError('decoding a bag needs rclpy (the ros extra) or the rosbags library '
+                           '(pip install rosbags)') from exc
+    store = get_typestore(Stores.ROS2_JAZZY)
+    return lambda data, type_name: store.deserialize_cdr(bytes(data), type_name)
+
+
+def _stamp(header, fallback_ns):
+    s = header.stamp.sec + header.stamp.nanosec * 1e-9
+    return s if s > 0 else fallback_ns * 1e-9
+
+
+def _ordered(names, values, order):
+    idx = {n: i for i, n in enumerate(names)}
+    vals = np.asarray(values, dtype=float)
+    if len(vals) != len(names):
+        return None
+    try:
+        return vals[[idx[n] for n in order]]
+    except KeyError:
+        return None
+
+
+def load_run(path):
+    """Read a bag into a :data:`Run` (raises ValueError when it has no joint_states)."""
+    from ..bag import read_messages
+
+    decode = _decoder()
+    wanted = {'joint_states', 'joint_command', 'ee_pose', 'planned_trajectory'}
+    names = None
+    cmd, js, ee, plans = [], [], [], []
+    for m in read_messages(path):
+        topic = m.topic.rsplit('/', 1)[-1]
+        if topic not in wanted:
+            continue
+        msg = decode(m.data, m.type_name)
+        t = _stamp(msg.header, m.log_time)
+        if topic == 'joint_states':
+            if names is None:
+                names = list(msg.name)
+            q = _ordered(msg.name, msg.position, names)
+            if q is None:
+                continue
+            qd = _ordered(msg.name, msg.velocity, names) if len(msg.velocity) else None
+            js.append((t, q, np.full(len(names), np.nan) if qd is None else qd))
+        elif topic == 'joint_command' and len(msg.points) == 1:
+            p = msg.points[0]
+            cmd.append((t, list(msg.joint_names), p.positions, p.velocities, p.accelerations))
+        elif topic == 'ee_pose':
+            pos = msg.pose.position
+            ee.append((t, (pos.x, pos.y, pos.z)))
+        elif topic == 'planned_trajectory' and len(msg.points):
+            last = msg.points[-1].time_from_start
+            plans.append((t, last.sec + last.nanosec * 1e-9, len(msg.points)))
+    if names is None:
+        raise ValueError(f'{path}: no joint_states in this bag; nothing to plot')
+    n = len(names)
+    rows = []
+    for t, cn, q, qd, qdd in cmd:
+        q = _ordered(cn, q, names)
+        if q is None:
+            continue
+        qd = _ordered(cn, qd, names) if len(qd) else np.zeros(n)
+        qdd = _ordered(cn, qdd, names) if len(qdd) else np.zeros(n)
+        rows.append((t, q, qd if qd is not None else np.zeros(n),
+                     qdd if qdd is not None else np.zeros(n)))
+    t0 = min([r[0] for r in js] + [r[0] for r in rows])
+    js.sort(key=lambda r: r[0])
+    rows.sort(key=lambda r: r[0])
+    ee.sort(key=lambda r: r[0])
+
+    def col(seq, i, width):
+        return np.array([r[i] for r in seq], dtype=float).reshape(len(seq), width)
+    return Run(names, col(rows, 0, 1).ravel() - t0, col(rows, 1, n), col(rows, 2, n),
+               col(rows, 3, n), col(js, 0, 1).ravel() - t0, col(js, 1, n), col(js, 2, n),
+               col(ee, 0, 1).ravel() - t0, col(ee, 1, 3),
+               [(s - t0, d, k) for s, d, k in plans], t0)
+
+
+def tracking(run):
+    """Tracking error q_cmd(t) - q(t) at the joint_states times inside the commanded span.
+
+    q_cmd(t) continues the latest setpoint (q_k, qd_k, qdd_k, stamped t_k) to t:
+    q_k + qd_k (t - t_k) + qdd_k (t - t_k)^2 / 2, i.e. the planned trajectory the stream samples,
+    so that the error is the arm's, not the sampling's. Returns (t, err (M, n), rms per joint,
+    max |err| per joint); empty without commands.
+    """
+    n = len(run.joint_names)
+    if run.cmd_t.size == 0:
+        return np.empty(0), np.empty((0, n)), np.zeros(n), np.zeros(n)
+    inside = (run.js_t >= run.cmd_t[0]) & (run.js_t <= run.cmd_t[-1])
+    t = run.js_t[inside]
+    k = np.clip(np.searchsorted(run.cmd_t, t, side='right') - 1, 0, run.cmd_t.size - 1)
+    dt = (t - run.cmd_t[k])[:, None]
+    q_cmd = run.cmd_q[k] + run.cmd_qd[k] * dt + 0.5 * run.cmd_qdd[k] * dt ** 2
+    err = q_cmd - run.js_q[inside]
+    if err.size == 0:
+        return t, err, np.zeros(n), np.zeros(n)
+    return t, err, np.sqrt(np.mean(err ** 2, axis=0)), np.abs(err).max(axis=0)
+
+
+def plot_run(run, out_png, title=None):
+    """Write the figure of a :data:`Run` to ``out_png``; returns the path."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    n = len(run.joint_names)
+    fig = plt.figure(figsize=(3.2 * n + 4.5, 10), constrained_layout=True)
+    gs = fig.add_gridspec(4, n + 1, width_ratios=[1] * n + [1.3])
+    js_qdd = (np.gradient(run.js_qd, run.js_t, axis=0) if run.js_t.size > 2
+              else np.full_like(run.js_qd, np.nan))
+    te, err, _, _ = tracking(run)
+    rows = (('q', run.cmd_q, run.js_q, 'rad'), ('qd', run.cmd_qd, run.js_qd, 'rad/s'),
+            ('qdd', run.cmd_qdd, js_qdd, 'rad/s$^2$'))
+    for j, name in enumerate(run.joint_names):
+        for r, (label, c, a, unit) in enumerate(rows):
+            ax = fig.add_subplot(gs[r, j])
+            if run.cmd_t.size:
+                ax.plot(run.cmd_t, c[:, j], lw=1.2, label='commanded')
+            ax.plot(run.js_t, a[:, j], lw=1.0, ls='--', label='actual')
+            ax.set_ylabel(f'{label} [{unit}]')
+            ax.grid(alpha=0.3)
+            if r == 0:
+                ax.set_title(name)
+                if j == 0:
+                    ax.legend(fontsize=8)
+        ax = fig.add_subplot(gs[3, j])
+        if te.size:
+            ax.plot(te, err[:, j] * 1e3, lw=1.0, color='C3')
+        ax.set_ylabel('q_cmd - q [mrad]')
+        ax.set_xlabel('t [s]')
+        ax.grid(alpha=0.3)
+    ax = fig.add_subplot(gs[:, n])
+    if run.ee_xyz.size:
+        ax.plot(run.ee_xyz[:, 0], run.ee_xyz[:, 1], lw=1.2)
+        ax.plot(*run.ee_xyz[0, :2], 'o', color='C2', label='start')
+        ax.plot(*run.ee_xyz[-1, :2], 's', color='C3', label='end')
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, 'no ee_pose in this bag', ha='center', transform=ax.transAxes)
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_title('end-effector path (ee_pose)')
+    ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(out_png, dpi=90)
+    plt.close(fig)
+    return out_png
+
+
+def add_arguments(parser):
+    """Declare the options of ``plot``."""
+    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory or .mcap file')
+    parser.add_argument('-o', '--output', metavar='PNG',
+                        help='output image (default: <bag>.png next to the bag)')
+
+
+def run(args):
+    """Plot the bag; exit code 2 when it cannot be read or has nothing to plot."""
+    from pathlib import Path
+
+    from ..bag import BagError
+
+    out = args.output
+    if out is None:
+        p = Path(args.bag)
+        out = str(p / 'plot.png') if p.is_dir() else str(p.with_suffix('.png'))
+    try:
+        data = load_run(args.bag)
+        plot_run(data, out, title=str(args.bag))
+    except (BagError, OSError, ValueError, RuntimeError) as exc:
+        print(f'trajectory-planner plot: error: {exc}', file=sys.stderr)
+        return 2
+    print(out)
+    return 0
