@@ -56,20 +56,21 @@ class _SafeLogger:
     def __init__(self, node):
         self.node = node
 
-    def _emit(self, level, text):
+    def _fallback(self, level, text):
         if self.node.context.ok():
-            getattr(self.node.get_logger(), level)(text)
-        else:
-            print(f'[{level.upper()}] [{self.node.get_name()}]: {text}', file=sys.stderr,
-                  flush=True)
+            return False
+        print(f'[{level}] [{self.node.get_name()}]: {text}', file=sys.stderr, flush=True)
+        return True
 
     def info(self, text):
         """Log at INFO."""
-        self._emit('info', text)
+        if not self._fallback('INFO', text):
+            self.node.get_logger().info(text)
 
     def warning(self, text):
         """Log at WARN."""
-        self._emit('warning', text)
+        if not self._fallback('WARN', text):
+            self.node.get_logger().warning(text)
 
 
 class _TopicState:

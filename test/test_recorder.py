@@ -1,0 +1,235 @@
+"""recorder node over real DDS: a recorder process, publishers in this process.
+
+Checks what lands in the bag against what was published (serialized here with rclpy), the
+recorded QoS against what the publishers offered, and the file state after SIGINT, SIGTERM,
+~/stop and SIGKILL.
+"""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from mcap.reader import make_reader
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from trajectory_planner import bag
+
+STARTUP = 25.0      # bounded wait for a recorder process to subscribe (discovery ~2 s)
+
+
+def wait_for(cond, timeout, what):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        time.sleep(0.02)
+    raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+
+
+@pytest.fixture
+def node():
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    n = rclpy.create_node('recorder_test', context=context)
+    try:
+        yield n
+    finally:
+        n.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def procs():
+    started = []
+    try:
+        yield started
+    finally:
+        for p in started:
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+
+
+def start_recorder(procs, tmp_path, output, *params):
+    cmd = [sys.executable, '-m', 'trajectory_planner.ros.recorder', '--ros-args',
+           '-p', f'output:={output}', '-p', 'flush_interval:=0.2',
+           '-p', 'discovery_period:=0.1']
+    for p in params:
+        cmd += ['-p', p]
+    log = open(tmp_path / f'recorder{len(procs)}.log', 'wb')  # noqa: SIM115
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    procs.append(proc)
+    return proc
+
+
+def latched_qos():
+    return QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def joint_states(n, joints=3):
+    msgs = []
+    for k in range(n):
+        m = JointState(name=[f'joint{i + 1}' for i in range(joints)],
+                       position=[0.001 * k * (i + 1) for i in range(joints)],
+                       velocity=[0.0] * joints)
+        m.header.stamp.sec, m.header.stamp.nanosec = 100 + k // 1000, (k % 1000) * 1_000_000
+        msgs.append(m)
+    return msgs
+
+
+def publish_all(pub, msgs, period):
+    t0 = time.perf_counter()
+    for k, m in enumerate(msgs):
+        delay = t0 + k * period - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+        pub.publish(m)
+    return msgs
+
+
+def decoded(datas, cls=JointState):
+    # CDR padding bytes are not deterministic in rclpy's serializer: compare messages.
+    return [deserialize_message(bytes(d), cls) for d in datas]
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_finishes_complete_bag(node, procs, tmp_path, sig):
+    # A latched plan published before the recorder exists, joint_states appearing later.
+    plan_pub = node.create_publisher(JointTrajectory, 'planned_trajectory', latched_qos())
+    plan = JointTrajectory(joint_names=['joint1', 'joint2', 'joint3'])
+    plan_pub.publish(plan)
+    out = tmp_path / 'bag'
+    rec = start_recorder(procs, tmp_path, out,
+                         'topics:=[joint_states,planned_trajectory,goal]')
+    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    wait_for(lambda: js_pub.get_subscription_count() > 0 and
+             plan_pub.get_subscription_count() > 0, STARTUP, 'recorder subscriptions')
+    sent = publish_all(js_pub, joint_states(200), 0.002)
+    time.sleep(0.5)
+    rec.send_signal(sig)
+    assert rec.wait(timeout=15) == 0
+
+    info = bag.bag_info(out)
+    assert info['complete'] and not info['truncated']
+    got = decoded(m.data for m in bag.read_messages(out, ['/joint_states']))
+    assert got == sent                                   # all of them, in order
+    (latched,) = decoded((m.data for m in bag.read_messages(out, ['/planned_trajectory'])),
+                         JointTrajectory)
+    assert latched == plan
+    topics = {t['name']: t for t in info['topics']}
+    assert set(topics) == {'/joint_states', '/planned_trajectory'}   # /goal never appeared
+    assert topics['/planned_trajectory']['qos'][0]['durability'] == 'transient_local'
+    assert topics['/joint_states']['qos'][0]['durability'] == 'volatile'
+    assert topics['/joint_states']['qos'][0]['reliability'] == 'reliable'
+    rec_stats = info['recorder']
+    assert rec_stats['final'] is True
+    assert (rec_stats['received'], rec_stats['written'], rec_stats['lost']) == (201, 201, 0)
+    assert rec_stats['never_seen'] == ['/goal']
+    # the summary is there for seeking readers, and rosbags reads the directory bag
+    with open(bag.resolve_bag(out), 'rb') as f:
+        assert make_reader(f).get_summary().statistics.message_count == 201
+    with AnyReader([out]) as reader:
+        conn = next(c for c in reader.connections if c.topic == '/joint_states')
+        raws = [raw for _, _, raw in reader.messages(connections=[conn])]
+        assert raws == [m.data for m in bag.read_messages(out, ['/joint_states'])]
+        assert decoded(raws) == sent
+        assert list(reader.deserialize(raws[-1], conn.msgtype).name) == [
+            'joint1', 'joint2', 'joint3']
+        assert conn.digest.startswith('RIHS01_')
+
+
+def test_sigkill_leaves_readable_prefix(node, procs, tmp_path):
+    out = tmp_path / 'killed'
+    rec = start_recorder(procs, tmp_path, out, 'topics:=[joint_states]',
+                         'chunk_size:=16777216')        # only the time-based flush writes chunks
+    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
+    sent = publish_all(js_pub, joint_states(300), 0.003)
+    time.sleep(0.8)                                      # several flush intervals of quiet
+    rec.kill()
+    rec.wait(timeout=10)
+
+    info = bag.bag_info(out)
+    assert not info['complete']
+    got = decoded(m.data for m in bag.read_messages(out))
+    assert got == sent                                   # everything flushed before the kill
+    rec_stats = info['recorder']                         # the last periodic report
+    assert rec_stats['final'] is False
+    assert rec_stats['received'] == rec_stats['written'] == 300
+    assert not (out / 'metadata.yaml').exists()
+
+
+def test_stop_service_finishes_and_exits(node, procs, tmp_path):
+    out = tmp_path / 'stopped.mcap'
+    rec = start_recorder(procs, tmp_path, out, 'topics:=[joint_states]')
+    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    client = node.create_client(Trigger, '/recorder/stop')
+    wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
+    sent = publish_all(js_pub, joint_states(20), 0.005)
+    time.sleep(0.3)
+    assert client.wait_for_service(timeout_sec=10)
+    future = client.call_async(Trigger.Request())
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    executor.spin_until_future_complete(future, timeout_sec=10)
+    executor.remove_node(node)
+    assert future.done()
+    response = future.result()
+    assert response.success
+    assert json.loads(response.message) == {'bag': str(out), 'written': 20, 'lost': 0}
+    assert rec.wait(timeout=10) == 0
+    info = bag.bag_info(out)
+    assert info['complete'] and info['message_count'] == 20
+    assert decoded(m.data for m in bag.read_messages(out)) == sent
+
+
+def test_loss_accounting_from_sequence_numbers(tmp_path):
+    """Gaps in the publisher's sequence numbers count as lost (single publisher)."""
+    from trajectory_planner.ros.recorder import Recorder, _TopicState
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    rec = None
+    try:
+        rec = Recorder(context=context, parameter_overrides=[
+            rclpy.parameter.Parameter('output', value=str(tmp_path / 'acc.mcap')),
+            rclpy.parameter.Parameter('topics', value=['joint_states'])])
+        rec.writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+        state = _TopicState('/joint_states', 'sensor_msgs/msg/JointState')
+        state.publishers = 1
+        rec.topics['/joint_states'] = state
+        data = serialize_message(JointState())
+        for seq in (1, 2, 5, 6, 10):                      # 3, 4, 7, 8, 9 never arrived
+            rec._on_message(state, data, {'publication_sequence_number': seq,
+                                          'received_timestamp': 10 ** 18 + seq,
+                                          'source_timestamp': 10 ** 18})
+        stats = rec.stats()
+        assert (stats['received'], stats['written'], stats['sequence_gaps'], stats['lost']) == (
+            5, 5, 5, 5)
+        state.publishers = 2                              # interleaved publishers: no inference
+        for seq in (1, 7):
+            rec._on_message(state, data, {'publication_sequence_number': seq,
+                                          'received_timestamp': 2 * 10 ** 18,
+                                          'source_timestamp': 0})
+        assert rec.stats()['sequence_gaps'] == 5
+        report = rec.finish()
+        assert report['final'] and report['written'] == 7
+    finally:
+        if rec is not None:
+            rec.finish()
+            rec.destroy_node()
+        rclpy.try_shutdown(context=context)
+    info = bag.bag_info(tmp_path / 'acc.mcap')
+    assert info['complete'] and info['recorder']['lost'] == 5
+    assert info['rosbag2']['custom_data']['recorder.lost'] == '5'
