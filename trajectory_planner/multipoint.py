@@ -26,7 +26,7 @@ import warnings
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly, make_interp_spline
-from scipy.linalg import solve_banded
+from scipy.linalg.lapack import dgtsv
 
 from .errors import InfeasibleError, LimitError, PlanningError
 from .timing import as_limit, check_limits
@@ -506,46 +506,67 @@ def _piece_peaks(c, h):
 
 
 # -- 6. plan_via: limit-driven timing --------------------------------------------------------
-def _spline_velocities(h, q, v0, vf):
-    """Knot velocities (N, n) of the clamped C2 cubic spline for durations h (m,)."""
+def _spline_velocities(h, q, v0, vf, dq=None):
+    """Knot velocities (N, n) of the clamped C2 cubic spline for durations h (m,).
+
+    Interior rows: h_k v_k-1 + 2 (h_k-1 + h_k) v_k + h_k-1 v_k+1 = 3 (h_k s_k-1 + h_k-1 s_k),
+    a tridiagonal system solved by LAPACK gtsv for all joints at once.
+    """
     N = q.shape[0]
     v = np.empty_like(q)
     v[0], v[-1] = v0, vf
     if N == 2:
         return v
-    s = np.diff(q, axis=0) / h[:, None]
+    s = (np.diff(q, axis=0) if dq is None else dq) / h[:, None]
     rhs = 3 * (h[1:, None] * s[:-1] + h[:-1, None] * s[1:])
     rhs[0] -= h[1] * v0
     rhs[-1] -= h[-2] * vf
-    ab = np.zeros((3, N - 2))
-    ab[0, 1:] = h[:-2]                          # super-diagonal: h_{k-1} multiplies v_{k+1}
-    ab[1] = 2 * (h[:-1] + h[1:])
-    ab[2, :-1] = h[2:]                          # sub-diagonal: h_k multiplies v_{k-1}
-    v[1:-1] = solve_banded((1, 1), ab, rhs, check_finite=False)
+    diag = 2 * (h[:-1] + h[1:])
+    if N == 3:
+        v[1] = rhs[0] / diag[0]
+        return v
+    _, _, _, x, info = dgtsv(h[2:], diag, h[:-2], rhs)
+    if info != 0:
+        raise PlanningError('plan_via: singular spline system (segment durations too small)')
+    v[1:-1] = x
     return v
 
 
-def _hermite_ratios(h, q, v, vmax, amax):
+def _hermite_ratios(h, q, v, vmax, amax, dq=None):
     """Per segment max over joints of max(peak|qd|/vmax, sqrt(peak|qdd|/amax)) for the cubic
     Hermite segments with knot velocities v (closed form: qd is quadratic, qdd linear)."""
-    hh = h[:, None]
-    s = np.diff(q, axis=0) / hh
-    va, vb = v[:-1], v[1:]
-    c2 = (3 * s - 2 * va - vb) / hh
-    c3 = (va + vb - 2 * s) / (hh * hh)
+    va = v[:-1]
+    e = v[1:] - va
+    # in u = tau/h: qd = va + b1 u + b2 u^2, qdd = (b1 + 2 b2 u)/h, with d = slope - va
+    b1 = 6 * ((np.diff(q, axis=0) if dq is None else dq) / h[:, None] - va) - 2 * e
+    b2 = e - b1
     f = np.zeros(h.size)
     if vmax is not None:
-        pv = np.maximum(np.abs(va), np.abs(vb))
-        with np.errstate(divide='ignore', invalid='ignore'):
-            tau = -c2 / (3 * c3)
-            vert = va - c2 * c2 / (3 * c3)
-        inside = (c3 != 0) & (tau > 0) & (tau < hh)
-        pv = np.where(inside, np.maximum(pv, np.abs(vert)), pv)
+        av = np.abs(v)
+        pv = np.maximum(av[:-1], av[1:])
+        # vertex u* = -b1 / (2 b2) inside (0, 1)  <=>  b1 b2 < 0 and |b1| < 2 |b2|
+        inside = (b1 * b2 < 0) & (np.abs(b1) < 2 * np.abs(b2))
+        if inside.any():
+            vert = np.abs(va - b1 * b1 / (4 * np.where(inside, b2, 1.0)))
+            pv = np.where(inside, np.maximum(pv, vert), pv)
         f = (pv / vmax).max(axis=1)
     if amax is not None:
-        pa = np.maximum(np.abs(2 * c2), np.abs(2 * c2 + 6 * c3 * hh))
-        f = np.maximum(f, np.sqrt((pa / amax).max(axis=1)))
+        pa = np.maximum(np.abs(b1), np.abs(b1 + 2 * b2))
+        f = np.maximum(f, np.sqrt((pa / amax).max(axis=1) / h))
     return f
+
+
+def _hermite_traj(t, q, v, names, dq):
+    """Cubic Hermite segments through (t, q) with knot velocities v, as a PPoly Trajectory."""
+    h = np.diff(t)[:, None]
+    va, vb = v[:-1], v[1:]
+    s = dq / h
+    c = np.empty((4, h.size, q.shape[1]))
+    c[0] = (va + vb - 2 * s) / (h * h)
+    c[1] = (3 * s - 2 * va - vb) / h
+    c[2] = va
+    c[3] = q[:-1]
+    return _traj(PPoly(c, t), names, t)
 
 
 def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
@@ -563,9 +584,15 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
                                        amax)
         return (lambda t: piecewise_cubic(t, q, vel, v0, vf, names)), None, fast
     if method == 'spline':
+        dq = np.diff(q, axis=0)
+
         def fast(h, vmax, amax):
-            return _hermite_ratios(h, q, _spline_velocities(h, q, v0, vf), vmax, amax)
-        return (lambda t: cubic_spline(t, q, v0, vf, names)), None, fast
+            return _hermite_ratios(h, q, _spline_velocities(h, q, v0, vf, dq), vmax, amax, dq)
+
+        def build(t):
+            # the clamped C2 spline from its knot velocities (same as cubic_spline, less overhead)
+            return _hermite_traj(t, q, _spline_velocities(np.diff(t), q, v0, vf, dq), names, dq)
+        return build, None, fast
     if method == 'quintic':
         vel = kwargs.pop('velocities', 'spline')
         accs = kwargs.pop('accelerations', None)
