@@ -660,3 +660,24 @@ def test_load_robot_files(tmp_path):
         '<link name="side"/>', ''))
     r = load_robot(str(u))
     assert r.n == 4 and r.name == 'odd'
+
+
+def test_design_md_example_file_loads_and_matches_builtin(tmp_path):
+    # the robot file of DESIGN.md, verbatim: joints 2 and 3 give no limits (-> unlimited)
+    p = tmp_path / 'lab.yaml'
+    p.write_text("""name: lab_3dof
+convention: modified        # modified (Craig: alpha_{i-1}, a_{i-1}, d_i, theta_i) | standard
+joints:
+  - {name: joint1, alpha: 0.0,        a: 0.0, d: 0.0, theta_offset: 0.0,
+     limits: {position: [-3.1416, 3.1416], velocity: 2.0, acceleration: 4.0}}
+  - {name: joint2, alpha: 3.14159265, a: 0.5, d: 0.0}
+  - {name: joint3, alpha: 0.0,        a: 0.4, d: 0.0}
+tool: {alpha: 0.0, a: 0.2, d: 0.0, theta: 0.0}   # fixed end-effector frame after the last joint
+""")
+    r = load_robot(str(p))
+    assert r.limits.velocity[0] == 2.0 and np.isinf(r.limits.velocity[1])
+    assert np.isinf(r.limits.position[2]).all()
+    lab = load_robot('lab_3dof')
+    for q in np.random.default_rng(14).uniform(-PI, PI, (10, 3)):
+        np.testing.assert_allclose(r.fk(q), lab.fk(q), atol=1e-8)   # alpha rounded to 1e-8
+    assert r.planar

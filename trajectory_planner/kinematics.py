@@ -494,10 +494,12 @@ class Robot:
         return load_urdf(source, base_link, tip_link, name=name)
 
     def _detect_planar(self):
+        """True when rows vz, wx, wy of the Jacobian vanish (all motion in the base xy plane)."""
         rng = np.random.default_rng(12345)
         for _ in range(3):
             J = self.jacobian(rng.uniform(-math.pi, math.pi, self.n))
-            if np.max(np.abs(J[2:5])) > 1e-12:
+            # tolerance: angles typed with 8 digits (3.14159265) tilt the axes by ~4e-9
+            if np.max(np.abs(J[2:5])) > 1e-7 * max(1.0, np.max(np.abs(J))):
                 return False
         return True
 
