@@ -41,6 +41,19 @@ def _median(fn, repeats):
     return statistics.median(times), out
 
 
+def _median_pair(fa, fb, repeats):
+    """Medians of fa and fb timed alternately (fair under a varying machine load)."""
+    ta, tb = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fa()
+        ta.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        fb()
+        tb.append(time.perf_counter() - t)
+    return statistics.median(ta), statistics.median(tb)
+
+
 def _ratio(qd, qdd):
     return max(np.max(np.abs(qd).max(axis=0) / VMAX), np.max(np.abs(qdd).max(axis=0) / AMAX))
 
@@ -79,8 +92,7 @@ def bench_a(repeats=50):
         traj = multipoint.plan_via(q, method='spline', vmax=VMAX, amax=AMAX)
         return traj, traj.sample(1000.0)
 
-    ours()
-    t_ours, (traj, smp) = _median(ours, repeats)
+    traj, smp = ours()
     times = traj.waypoint_times
     t_s = smp.t
 
@@ -89,7 +101,7 @@ def bench_a(repeats=50):
         return cs(t_s), cs(t_s, 1), cs(t_s, 2)
 
     bare()
-    t_scipy, _ = _median(bare, repeats)
+    t_ours, t_scipy = _median_pair(ours, bare, repeats)
     exact = max(np.max(peak_abs(traj, 1) / VMAX), np.max(peak_abs(traj, 2) / AMAX))
     res = {'ours_s': t_ours, 'scipy_s': t_scipy, 'duration': traj.duration,
            'ours_ratio': exact, 'samples': t_s.size}
@@ -99,7 +111,7 @@ def bench_a(repeats=50):
     return res
 
 
-def bench_b(n_points=100_000, repeats=5):
+def bench_b(n_points=100_000, repeats=7):
     """(b): returns a dict with our and scipy's median build+evaluate times and their ratio."""
     rng = np.random.default_rng(1)
     q = waypoints(n_points, seed=1)
@@ -114,14 +126,13 @@ def bench_b(n_points=100_000, repeats=5):
         cs = CubicSpline(times, q, axis=0, bc_type='clamped')
         return cs(t_eval), cs(t_eval, 1), cs(t_eval, 2)
 
-    ours(), bare()
-    t_ours, a = _median(ours, repeats)
-    t_scipy, b = _median(bare, repeats)
+    a, b = ours(), bare()
+    t_ours, t_scipy = _median_pair(ours, bare, repeats)
     err = max(np.abs(x - y).max() for x, y in zip(a, b))
     return {'ours_s': t_ours, 'scipy_s': t_scipy, 'ratio': t_ours / t_scipy, 'max_diff': err}
 
 
-def run(repeats=50):
+def run(repeats=101):
     """Run (a) and (b) and print one line per figure; returns {'a': ..., 'b': ...}."""
     a = bench_a(repeats)
     print(f"(a) 6 joints x 10 via points, C2 spline, limit-driven timing, 1 kHz "

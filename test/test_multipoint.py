@@ -435,3 +435,26 @@ def test_prop_plan_via_respects_limits(wp, method, vmax, amax):
     assert pv.max() <= vmax * (1 + 1e-9)
     assert pa.max() <= amax * (1 + 1e-9)
     assert binding(tr, vmax, amax) > 1 - 1e-9
+
+
+def test_plan_via_polynomial_warns_once_and_refuses():
+    q = np.cumsum(np.random.default_rng(0).uniform(-1, 1, (11, 2)), axis=0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        tr = mp.plan_via(q, method='polynomial', vmax=1.0, amax=1.0)
+    assert len([w for w in caught if 'ill-conditioned' in str(w.message)]) == 1
+    # condition number ~4e9: the solve itself is only good to ~1e-9 relative
+    assert 1 - 1e-6 < binding(tr, 1.0, 1.0) <= 1 + 1e-9
+    with pytest.raises(PlanningError, match='ill-conditioned'):
+        mp.plan_via(np.arange(16.0)[:, None], method='polynomial', vmax=1.0, amax=1.0)
+
+
+def test_plan_via_lspb_given_times_and_per_point_acceleration():
+    t = np.array([0.0, 2.0, 4.0, 6.0])
+    q = np.array([[0.0], [1.0], [0.5], [2.0]])
+    acc = np.array([[2.0], [4.0], [1.0], [3.0]])
+    tr = mp.plan_via(q, t, method='lspb', acceleration=acc)
+    # each blend uses its own point's acceleration: sample inside the blend centred on t_1, t_2
+    np.testing.assert_allclose(np.abs(tr.acceleration(np.array([2.0, 4.0]))[:, 0]), [4.0, 1.0])
+    with pytest.raises(LimitError, match='acceleration'):
+        mp.plan_via(q, t, method='lspb', acceleration=acc, amax=2.0)

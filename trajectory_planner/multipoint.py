@@ -573,7 +573,13 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
     """(build(times) -> Trajectory, blend acceleration or None, fast ratios(h) or None)."""
     who = 'plan_via'
     if method == 'polynomial':
-        return (lambda t: polynomial(t, q, v0, vf, a0, af, names)), None, None
+        def build(t):
+            # the timing loop builds many candidates: one ill-conditioning warning is enough,
+            # plan_via re-issues it for the returned trajectory
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore', UserWarning)
+                return polynomial(t, q, v0, vf, a0, af, names)
+        return build, None, None
     if method == 'cubic':
         vel = kwargs.pop('velocities', 'heuristic')
         fast = None
@@ -670,7 +676,8 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         raise PlanningError(f'{who}: unexpected arguments for method {method!r}: '
                             f'{", ".join(sorted(kwargs))}')
     if given is not None:
-        traj = build(given)
+        traj = polynomial(given, qq, v0, vf, a0, af, joint_names) if method == 'polynomial' \
+            else build(given)
         if vmax is not None or amax is not None:
             msg = _limit_violation(traj, given, vmax, amax)
             if msg:
@@ -727,6 +734,8 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     if best_h is None:
         best_h = h
     traj, _ = _final_scale(build, best_h, t0, vmax, amax, covariant)
+    if method == 'polynomial':
+        polynomial(traj.waypoint_times, qq, v0, vf, a0, af, joint_names)     # warns if needed
     rep = traj.limit_report                          # check_limits of the returned trajectory
     del traj.limit_report
     if not rep.ok:
