@@ -756,6 +756,20 @@ class Robot:
         best = None
         total = 0
         eye = np.eye(self.n)
+
+        def step(q, e, J, lam):
+            Jw = J * w[:, None]
+            A = Jw.T @ Jw
+            dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), Jw.T @ (w * e))
+            pinned = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
+            if pinned.any():
+                # joints at a limit that the step pushes outward: solve without them
+                Jf = Jw * ~pinned
+                A = Jf.T @ Jf
+                dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), Jf.T @ (w * e))
+                dq[pinned] = 0.0
+            return dq
+
         for k in range(seeds):
             q = np.clip(q0 if k == 0 else gen.uniform(blo, bhi), lo, hi)
             e, J = error(q)
@@ -769,17 +783,7 @@ class Robot:
                     if f > 0.99 * f_ref:
                         break  # stalled (local minimum or pinned at a limit): next seed
                     f_ref, it_ref = f, it
-                Jw = J * w[:, None]
-                A = Jw.T @ Jw
-                g = Jw.T @ (w * e)
-                dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), g)
-                pinned = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
-                if pinned.any():
-                    # joints at a limit that the step pushes outward: solve without them
-                    Jf = Jw * ~pinned
-                    A = Jf.T @ Jf
-                    dq = np.linalg.solve(A + lam * (eye + np.diag(np.diag(A))), Jf.T @ (w * e))
-                    dq[pinned] = 0.0
+                dq = step(q, e, J, lam)
                 qn = np.clip(q + dq, lo, hi)
                 en, Jn = error(qn)
                 fn = float(np.dot(w * en, w * en))
@@ -790,6 +794,15 @@ class Robot:
                     lam *= 4.0
                     if lam > 1e8:
                         break
+            if math.sqrt(float(np.dot(e, e))) <= tol:
+                for _ in range(2):  # polish: near a solution each step gains digits cheaply
+                    qn = np.clip(q + step(q, e, J, 1e-12), lo, hi)
+                    en, Jn = error(qn)
+                    fn = float(np.dot(w * en, w * en))
+                    if not fn < f:
+                        break
+                    q, e, J, f = qn, en, Jn, fn
+                    it += 1
             total += it
             res = math.sqrt(float(np.dot(e, e)))
             if best is None or res < best[1]:
