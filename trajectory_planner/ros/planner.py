@@ -561,8 +561,9 @@ def _make_node_class():
             sp = self.setpoint(t)
             if sp is None:
                 return
+            # stamped with the time the setpoint was evaluated at (the plan's clock)
             self._pub_cmd.publish(convert.command_to_msg(self.joint_names, *sp,
-                                                         stamp=self.get_clock().now()))
+                                                         stamp=self._stamp(t)))
 
         def _on_cancel(self, request, response):
             t = self._now()

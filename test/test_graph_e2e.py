@@ -1,0 +1,311 @@
+"""The graph end to end: planner, sim_arm and kinematics as separate processes over real DDS.
+
+One graph per module (localhost only, the domain id of test/conftest.py); every wait is bounded
+and the processes are stopped in the fixture's finally (SIGINT, SIGTERM, SIGKILL). The lab arm
+(lab_3dof): |qd| <= 2 rad/s, |qdd| <= 4 rad/s^2, |q| <= pi on every joint.
+"""
+
+import importlib.util
+import math
+import os
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from trajectory_planner.ros.graph import Client, Graph, private_env  # noqa: E402
+
+NAMES = ['joint1', 'joint2', 'joint3']
+VMAX, AMAX, QMAX = 2.0, 4.0, math.pi
+HAVE_KIN = importlib.util.find_spec('trajectory_planner.ros.kinematics') is not None
+
+
+def _sec(d):
+    return d.sec + d.nanosec * 1e-9
+
+
+def _arrays(plan):
+    t = np.array([_sec(p.time_from_start) for p in plan.points])
+    q = np.array([p.positions for p in plan.points])
+    qd = np.array([p.velocities for p in plan.points])
+    qdd = np.array([p.accelerations for p in plan.points])
+    return t, q, qd, qdd
+
+
+def _commands(client, since_t=None):
+    """(stamp s, q, qd, qdd) arrays of the joint_command messages received so far."""
+    msgs = client.msgs['joint_command']
+    t = np.array([_sec(m.header.stamp) for m in msgs])
+    q = np.array([m.points[0].positions for m in msgs])
+    qd = np.array([m.points[0].velocities for m in msgs])
+    qdd = np.array([m.points[0].accelerations for m in msgs])
+    if since_t is not None:
+        keep = t >= since_t
+        return t[keep], q[keep], qd[keep], qdd[keep]
+    return t, q, qd, qdd
+
+
+@pytest.fixture(scope='module')
+def graph(tmp_path_factory):
+    logs = tmp_path_factory.mktemp('graph_logs')
+    nodes = ['planner', 'sim_arm'] + (['kinematics'] if HAVE_KIN else [])
+    env = private_env(os.environ['ROS_DOMAIN_ID'])
+    g = Graph(nodes, env=env, log_dir=logs)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    client = None
+    try:
+        g.start()
+        client = Client(name='e2e_client', context=ctx)
+        if not client.wait_ready(timeout=30.0):
+            pytest.fail(f'graph not ready in 30 s; dead: {g.dead()}; planner log:\n'
+                        f'{g.log_tail("planner")}')
+        client.graph = g
+        yield client
+    finally:
+        if client is not None:
+            client.close()
+        rclpy.try_shutdown(context=ctx)
+        codes = g.stop(timeout=5.0)
+        assert all(c is not None for c in codes.values())
+
+
+def _go(client, q, timeout=6.0):
+    """Move the arm to q with a goal and wait until it rests there."""
+    plan, reason, _ = client.send_goal(NAMES, q)
+    assert plan is not None, reason
+    assert client.wait_settled(q, NAMES, _sec(plan.points[-1].time_from_start) + timeout,
+                               tol=1e-3, vel_tol=1e-2)
+    return plan
+
+
+def _rejection(client, what, since, timeout=3.0):
+    def found():
+        for _, st in client.statuses(since, what):
+            if st.message.startswith('rejected'):
+                return st.message
+        return None
+    return client.wait(found, timeout)
+
+
+# -- goal -> planned_trajectory -> joint_command -> joint_states -> ee_pose --------------------
+def test_goal_flows_through_the_graph(graph):
+    _go(graph, [0.0, 0.0, 0.0])
+    goal = [0.8, -0.6, 1.2]
+    n_cmd = len(graph.msgs['joint_command'])
+    n_ee = len(graph.msgs['ee_pose'])
+    plan = _go(graph, goal)
+    t, q, qd, qdd = _arrays(plan)
+    assert list(plan.joint_names) == NAMES
+    np.testing.assert_allclose(q[0], 0.0, atol=2e-3)            # from the measured rest state
+    np.testing.assert_allclose(q[-1], goal, atol=1e-9)
+    np.testing.assert_allclose(qd[-1], 0.0, atol=1e-9)
+    assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
+    # rest to rest, 1.2 rad at 2 rad/s and 4 rad/s^2: 1.2/2 + 2/4 = 1.1 s (time-optimal)
+    assert t[-1] == pytest.approx(1.1, abs=1e-6)
+    # the velocity samples are the derivative of the position samples
+    fd = np.gradient(q, t, axis=0)
+    assert np.abs(fd - qd)[1:-1].max() < 0.05
+    cmds = graph.msgs['joint_command'][n_cmd:]
+    assert len(cmds) > 100                                      # 1.1 s at 200 Hz plus holding
+    np.testing.assert_allclose(cmds[-1].points[0].positions, goal, atol=1e-9)
+    js = graph.msgs['joint_states'][-1]
+    np.testing.assert_allclose(js.position, goal, atol=1e-3)
+    if not HAVE_KIN:
+        pytest.skip('trajectory_planner/ros/kinematics.py not present: ee_pose not checked')
+    from trajectory_planner.kinematics import load_robot
+    assert graph.wait(lambda: len(graph.msgs['ee_pose']) > n_ee + 5, 3.0)
+    pose = graph.msgs['ee_pose'][-1].pose.position
+    expected = load_robot('lab_3dof').fk(np.array(goal))[:3, 3]
+    np.testing.assert_allclose([pose.x, pose.y, pose.z], expected, atol=3e-3)
+
+
+def test_task_b_waypoints_pass_the_via_point_on_time(graph):
+    _go(graph, [0.0, 0.0, 0.0])
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    q_b, q_c = [-math.pi / 4, math.pi / 2, 0.0], [-math.pi / 2, math.pi / 4, 0.0]
+    msg = JointTrajectory(joint_names=NAMES)
+    for t, q in ((0.0, [0.0, 0.0, 0.0]), (2.5, q_b), (5.0, q_c)):
+        msg.points.append(JointTrajectoryPoint(
+            positions=q, time_from_start=Duration(sec=int(t), nanosec=int((t % 1) * 1e9))))
+    plan, reason, _ = graph.send_waypoints(msg)
+    assert plan is not None, reason
+    t, q, qd, _ = _arrays(plan)
+    k = int(np.argmin(np.abs(t - 2.5)))
+    assert t[k] == pytest.approx(2.5)
+    np.testing.assert_allclose(q[k], q_b, atol=1e-9)
+    # the lecture's heuristic via velocity: joint1 keeps its direction (mean slope -pi/10),
+    # joints 2 and 3 turn or rest there (0)
+    np.testing.assert_allclose(qd[k], [-math.pi / 10, 0.0, 0.0], atol=1e-4)   # start: measured
+    np.testing.assert_allclose(q[-1], q_c, atol=1e-9)
+    assert t[-1] == pytest.approx(5.0)
+
+
+# -- preemption ------------------------------------------------------------------------------
+def test_new_goal_during_motion_keeps_position_and_velocity_continuous(graph):
+    _go(graph, [-2.0, 1.0, 0.0])
+    plan_a, reason, _ = graph.send_goal(NAMES, [2.0, -1.0, 0.5])
+    assert plan_a is not None, reason
+    graph.spin(0.9)                         # mid-motion: joint1 near its velocity limit
+    plan_b, reason, _ = graph.send_goal(NAMES, [-1.0, -0.5, 1.0])
+    assert plan_b is not None, reason
+    graph.spin(0.5)
+    ta, qa, qda, _ = _arrays(plan_a)
+    tb, qb, qdb, _ = _arrays(plan_b)
+    switch = _sec(plan_b.header.stamp) - _sec(plan_a.header.stamp)
+    assert 0.5 < switch < ta[-1]
+    # plan B starts where plan A was at the switch (A's samples interpolated: cubic Hermite)
+    from scipy.interpolate import CubicHermiteSpline
+    a = CubicHermiteSpline(ta, qa, qda, axis=0)
+    np.testing.assert_allclose(qb[0], a(switch), atol=1e-4)
+    np.testing.assert_allclose(qdb[0], a(switch, 1), atol=2e-2)
+    assert np.abs(qdb[0]).max() > 1.0                           # really switched while moving
+    # the command stream across the switch: no jump in q, no spike in qd
+    t, q, qd, qdd = _commands(graph, _sec(plan_a.header.stamp))
+    dt = np.diff(t)
+    ok = dt > 0
+    dq = np.abs(np.diff(q, axis=0))[ok]
+    dqd = np.abs(np.diff(qd, axis=0))[ok]
+    assert np.all(dq <= VMAX * dt[ok, None] + 1e-6)
+    assert np.all(dqd <= AMAX * dt[ok, None] + 1e-6)
+    assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
+    before, after = t < _sec(plan_b.header.stamp), t >= _sec(plan_b.header.stamp)
+    assert before.sum() > 50 and after.sum() > 20
+    assert graph.wait_settled([-1.0, -0.5, 1.0], NAMES, tb[-1] + 5.0, tol=1e-3)
+
+
+# -- cancel ----------------------------------------------------------------------------------
+def test_cancel_decelerates_to_rest_within_the_limits(graph):
+    _go(graph, [-2.0, 0.0, 0.0])
+    plan, reason, _ = graph.send_goal(NAMES, [2.0, 0.0, 0.0])
+    assert plan is not None, reason
+    graph.spin(0.9)
+    n_plan = len(graph.msgs['planned_trajectory'])
+    resp = graph.call_trigger('/planner/cancel')
+    assert resp is not None and resp.success, resp
+    assert graph.wait(lambda: len(graph.msgs['planned_trajectory']) > n_plan, 3.0)
+    stop = graph.msgs['planned_trajectory'][-1]
+    t, q, qd, qdd = _arrays(stop)
+    v0 = qd[0, 0]
+    assert abs(v0) > 1.0
+    assert t[-1] == pytest.approx(abs(v0) / AMAX, rel=1e-6)   # braking at the limit
+    assert np.all(np.abs(qdd) <= AMAX + 1e-9)
+    np.testing.assert_allclose(qd[-1], 0.0, atol=1e-9)
+    assert q[-1, 0] < 2.0 - 0.1                                 # stopped short of the goal
+    graph.spin(t[-1] + 0.3)
+    tc, qc, qdc, _ = _commands(graph, _sec(plan.header.stamp))
+    dt = np.diff(tc)
+    ok = dt > 0
+    assert np.all(np.abs(np.diff(qdc, axis=0))[ok] <= AMAX * dt[ok, None] + 1e-6)
+    np.testing.assert_allclose(qdc[-1], 0.0, atol=1e-12)
+    assert graph.wait_settled(q[-1], NAMES, 3.0, tol=2e-3)
+    resp = graph.call_trigger('/planner/cancel')
+    assert resp.success and 'not moving' in resp.message
+
+
+# -- bad input -------------------------------------------------------------------------------
+def _goal(names, q):
+    from sensor_msgs.msg import JointState
+    return JointState(name=names, position=q)
+
+
+def _wp(names, rows, times=None, n_points=None):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    msg = JointTrajectory(joint_names=names)
+    if n_points is not None:
+        rows = [[0.001 * i, 0.0, 0.0] for i in range(n_points)]
+        times = [0.0] * n_points
+    for i, q in enumerate(rows):
+        t = 0.0 if times is None else times[i]
+        msg.points.append(JointTrajectoryPoint(
+            positions=q, time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))))
+    return msg
+
+
+BAD = [
+    ('goal', lambda: _goal(NAMES, [0.1, float('nan'), 0.0]), 'not finite'),
+    ('goal', lambda: _goal(NAMES, [0.1, float('inf'), 0.0]), 'not finite'),
+    ('goal', lambda: _goal(['joint1', 'joint2', 'elbow'], [0.1, 0.2, 0.3]), 'unknown joint'),
+    ('goal', lambda: _goal(['joint1', 'joint1', 'joint3'], [0.1, 0.2, 0.3]), 'duplicate'),
+    ('goal', lambda: _goal(['joint1', 'joint2'], [0.1, 0.2]), 'missing joint'),
+    ('goal', lambda: _goal(NAMES, [0.1, 0.2]), 'expected 3 values'),
+    ('goal', lambda: _goal([], []), 'no joint names'),
+    ('goal', lambda: _goal(NAMES, [0.1, 3.5, 0.0]), 'outside its position limits'),
+    ('waypoints', lambda: _wp(NAMES, [[0.1, 0.2, float('nan')], [0.2, 0.2, 0.2]]),
+     'not finite'),
+    ('waypoints', lambda: _wp(['joint1', 'joint2', 'joint2'], [[0, 0, 0], [0.1, 0.1, 0.1]]),
+     'duplicate'),
+    ('waypoints', lambda: _wp(NAMES, [[0.1, 0.1, 0.1], [0.2, 0.2]]), 'expected 3 values'),
+    ('waypoints', lambda: _wp(NAMES, []), 'no points'),
+    ('waypoints', lambda: _wp(NAMES, [[0.1, 0.1, 0.1], [0.2, 0.2, 0.2], [0.3, 0.3, 0.3]],
+                              times=[1.0, 2.0, 1.5]), 'times must increase'),
+    ('waypoints', lambda: _wp(NAMES, [[0.1, 0.1, 0.1], [0.2, -4.0, 0.2]]),
+     'outside its position limits'),
+    ('waypoints', lambda: _wp(NAMES, None, n_points=1001), 'more than the maximum'),
+    ('waypoints', lambda: _wp(NAMES, [[0.1, 0.1, 0.1], [2.0, 0.2, 0.2]], times=[0.5, 0.6]),
+     'exceeds its limit'),
+]
+
+
+@pytest.mark.parametrize('topic,make,reason', BAD,
+                         ids=[f'{b[0]}-{b[2].replace(" ", "_")}-{i}' for i, b in enumerate(BAD)])
+def test_bad_input_is_rejected_with_reason_and_the_arm_holds(graph, topic, make, reason):
+    if not graph.msgs['planned_trajectory']:
+        _go(graph, [0.0, 0.0, 0.0])
+    assert graph.wait_settled(graph.last_state()[0], NAMES, 5.0, tol=1e-3)
+    held = np.array(graph.msgs['joint_command'][-1].points[0].positions)
+    n_plan, n_diag = len(graph.msgs['planned_trajectory']), len(graph.msgs['diagnostics'])
+    pub = graph.goal_pub if topic == 'goal' else graph.waypoints_pub
+    pub.publish(make())
+    message = _rejection(graph, topic, n_diag)
+    assert message is not None, f'no rejection on /diagnostics for {topic}'
+    assert reason in message
+    graph.spin(0.1)
+    assert len(graph.msgs['planned_trajectory']) == n_plan          # nothing planned
+    np.testing.assert_allclose(graph.msgs['joint_command'][-1].points[0].positions, held)
+    # still answering: a goal to where the arm holds is planned
+    plan, why, _ = graph.send_goal(NAMES, held.tolist())
+    assert plan is not None, why
+
+
+# -- replay of a recorded goal ---------------------------------------------------------------
+def test_replayed_goal_reproduces_the_planned_trajectory(graph, tmp_path):
+    start = [0.3, -0.4, 0.2]
+    _go(graph, start)
+    bag = str(tmp_path / 'goal_bag')
+    rec = Graph(['recorder'], env=graph.graph.env, log_dir=tmp_path / 'rec_logs',
+                params={'recorder': {'output': bag, 'topics': ['goal', 'planned_trajectory']}})
+    try:
+        rec.start()
+        assert graph.wait(lambda: graph.goal_pub.get_subscription_count() >= 2, 20.0), \
+            rec.log_tail('recorder')
+        graph.spin(0.3)
+        goal = [-0.9, 0.7, -0.5]
+        first = _go(graph, goal)
+        graph.spin(0.3)
+    finally:
+        rec.stop(timeout=5.0)
+    _go(graph, start)
+    n_plan = len(graph.msgs['planned_trajectory'])
+    rep = Graph(['replay'], env=graph.graph.env, log_dir=tmp_path / 'replay_logs',
+                params={'replay': {'bag': bag, 'topics': ['/goal'],
+                                   'wait_for_subscribers': 1, 'wait_timeout': 10.0}})
+    try:
+        rep.start()
+        assert graph.wait(lambda: len(graph.msgs['planned_trajectory']) > n_plan, 25.0), \
+            rep.log_tail('replay')
+    finally:
+        rep.stop(timeout=5.0)
+    second = graph.msgs['planned_trajectory'][n_plan]
+    t1, q1, qd1, qdd1 = _arrays(first)
+    t2, q2, qd2, qdd2 = _arrays(second)
+    assert t1.shape == t2.shape
+    np.testing.assert_allclose(t2, t1, atol=1e-6)
+    # same goal from the same rest state (measured: equal to the tracking residual)
+    np.testing.assert_allclose(q2, q1, atol=2e-3)
+    np.testing.assert_allclose(qd2, qd1, atol=2e-2)
+    np.testing.assert_allclose(q2[-1], goal, atol=1e-9)
+    assert graph.wait_settled(goal, NAMES, t2[-1] + 5.0, tol=1e-3)
