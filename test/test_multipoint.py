@@ -458,3 +458,14 @@ def test_plan_via_lspb_given_times_and_per_point_acceleration():
     np.testing.assert_allclose(np.abs(tr.acceleration(np.array([2.0, 4.0]))[:, 0]), [4.0, 1.0])
     with pytest.raises(LimitError, match='acceleration'):
         mp.plan_via(q, t, method='lspb', acceleration=acc, amax=2.0)
+
+
+def test_plan_via_given_via_velocities_kept_when_timing():
+    # given via velocities are absolute (not rescaled with the times): still within limits
+    q = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.5], [3.0, 3.0]])
+    v = np.array([[0.0, 0.0], [0.5, 0.2], [0.5, 0.0], [0.0, 0.0]])
+    tr = mp.plan_via(q, method='cubic', velocities=v, vmax=1.0, amax=1.0)
+    np.testing.assert_allclose(tr.velocity(tr.waypoint_times), v, atol=1e-12)
+    pv, pa = dense_peaks(tr)
+    assert pv.max() <= 1 + 1e-9 and pa.max() <= 1 + 1e-9
+    assert binding(tr, 1.0, 1.0) > 1 - 1e-8

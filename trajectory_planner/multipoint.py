@@ -692,7 +692,11 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         if lim is not None and (np.abs(val) > lim).any():
             j = int(np.argmax(np.abs(val) > lim))
             raise LimitError(f'{who}: {name}[{j}] = {val[j]:g} exceeds the limit {lim[j]:g}')
-    covariant = method != 'lspb' and not (v0.any() or vf.any() or a0.any() or af.any())
+    # stretching all times by s maps the trajectory to q(t0 + (t - t0)/s) exactly when nothing
+    # fixed in absolute units is imposed: rest ends and via values derived from the times
+    fixed = [method_kwargs.get(k) for k in ('velocities', 'accelerations')]
+    covariant = (method != 'lspb' and not (v0.any() or vf.any() or a0.any() or af.any())
+                 and not any(f is not None and not isinstance(f, str) for f in fixed))
     h = _initial_durations(qq, vmax, amax)
     if method == 'lspb':
         h = _initial_lspb(qq, vmax, blend_acc)
