@@ -109,3 +109,20 @@ def test_bad_robot_files(tmp_path, name, text, message):
     p.write_text(text)
     line = _err(fk('--robot', str(p), '--q', '0'))
     assert message in line
+
+
+def test_urdf_tip_option(tmp_path):
+    p = tmp_path / 'two.urdf'
+    p.write_text('<robot name="t"><link name="a"/><link name="b"/><link name="c"/>'
+                 '<joint name="j1" type="continuous"><parent link="a"/><child link="b"/>'
+                 '<origin xyz="1 0 0"/><axis xyz="0 0 1"/></joint>'
+                 '<joint name="j2" type="fixed"><parent link="a"/><child link="c"/></joint>'
+                 '</robot>')
+    assert 'give tip_link' in _err(fk('--robot', str(p), '--q', '0'))
+    r = fk('--robot', str(p), '--tip', 'b', '--q', '0.5', '--format', 'json')
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    np.testing.assert_allclose(d['position'], (1, 0, 0), atol=1e-12)
+    np.testing.assert_allclose(d['quaternion'], (0, 0, math.sin(0.25), math.cos(0.25)),
+                               atol=1e-12)
+    assert 'URDF files only' in _err(fk('--robot', 'lab_3dof', '--tip', 'x', '--q', '0,0,0'))

@@ -1022,7 +1022,7 @@ def load_urdf(source, base_link=None, tip_link=None, name=None):
     if tip_link is None:
         if len(leaves) != 1:
             raise KinematicsError(f'{where}: tip link not given and the tree has leaves '
-                                  f'{leaves}; give tip_link')
+                                  f'{leaves}; give tip_link (fk: --tip)')
         tip_link = leaves[0]
     if tip_link not in links:
         raise KinematicsError(f'{where}: tip link {tip_link!r} not found')

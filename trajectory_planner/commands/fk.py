@@ -1,12 +1,13 @@
 """``trajectory-planner fk --robot NAME|FILE --q Q1,Q2,...``: FK, Jacobian and singularity at q.
 
 No ROS needed. ``--robot`` is a builtin name (``lab_3dof``, ``puma560``, ``ur5e``) or a robot
-file (YAML as in DESIGN.md, or URDF). ``--q`` takes comma-separated joint values in rad (or m);
-``pi`` forms such as ``-pi/2`` or ``0.5pi`` are accepted, and negative first values work without
-``=`` (``--q -1,0,0``). Output: a readable summary, or with ``--format json`` one object with
-``pose`` (4x4), ``position``, ``quaternion`` (x, y, z, w), ``jacobian`` (6 x n, rows vx vy vz wx
-wy wz, base frame), ``manipulability``, ``condition_number``, ``sigma_min``, ``lost_direction``,
-``singular`` and, for planar arms, ``task`` (x, y, phi) and ``task_jacobian``.
+file (YAML as in DESIGN.md, or URDF; ``--base``/``--tip`` pick the chain in a URDF file).
+``--q`` takes comma-separated joint values in rad (or m); ``pi`` forms such as ``-pi/2`` or
+``0.5pi`` are accepted, and negative first values work without ``=`` (``--q -1,0,0``). Output:
+a readable summary, or with ``--format json`` one object with ``pose`` (4x4), ``position``,
+``quaternion`` (x, y, z, w), ``jacobian`` (6 x n, rows vx vy vz wx wy wz, base frame),
+``manipulability``, ``condition_number``, ``sigma_min``, ``lost_direction``, ``singular`` and,
+for planar arms, ``task`` (x, y, phi) and ``task_jacobian``.
 """
 
 import json
@@ -50,6 +51,10 @@ def add_arguments(parser):
                         help='joint values, comma separated (rad or m; pi/2 forms allowed)')
     parser.add_argument('--format', choices=('text', 'json'), default='text',
                         help='output format (default text)')
+    parser.add_argument('--base', metavar='LINK', help='URDF files: base link of the chain '
+                        '(default: the root of the tree)')
+    parser.add_argument('--tip', metavar='LINK', help='URDF files: tip link of the chain '
+                        '(default: the only leaf)')
 
 
 def _fmt(v):
@@ -108,9 +113,16 @@ def _text(d):
 
 def run(args):
     """Load the robot, evaluate at q and print; returns the exit code."""
-    from ..kinematics import load_robot
+    from ..errors import KinematicsError
+    from ..kinematics import load_robot, load_urdf
 
-    robot = load_robot(args.robot)
+    if args.base or args.tip:
+        if not args.robot.endswith(('.urdf', '.xml')):
+            raise KinematicsError('--base/--tip apply to URDF files only (robot YAML files '
+                                  'name base_link/tip_link themselves)')
+        robot = load_urdf(args.robot, args.base, args.tip)
+    else:
+        robot = load_robot(args.robot)
     q = parse_q(args.q)
     robot.check_q(q)
     d = result_dict(robot, q)
