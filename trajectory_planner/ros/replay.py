@@ -118,6 +118,7 @@ class Replay(Node):
                           if gp('clock').value else None)
         self.published = {name: 0 for name in selected}
         self.done = False
+        self._last_clock = 0
         self.get_logger().info(
             f'replaying {self.bag}: {self.total} messages on {len(selected)} topics, '
             f'{self.info["duration_s"]:.3f} s at rate {self.rate}')
@@ -125,18 +126,25 @@ class Replay(Node):
     # -- helpers -------------------------------------------------------------------------
     def _publish_clock(self, bag_ns):
         if self.clock_pub is not None:
+            bag_ns = max(int(bag_ns), self._last_clock)      # /clock never goes backwards
+            self._last_clock = bag_ns
             msg = Clock()
             msg.clock.sec, msg.clock.nanosec = divmod(int(bag_ns), 10 ** 9)
             self.clock_pub.publish(msg)
 
-    def _wait_until(self, wall_target, bag_at):
-        """Sleep until ``wall_target`` (perf_counter s), publishing /clock meanwhile."""
+    def _wait_until(self, wall_target, bag_at, bag_target=None):
+        """Sleep until ``wall_target`` (perf_counter s), publishing /clock meanwhile.
+
+        The clock follows the wall time mapped to the bag (``bag_at``), capped at
+        ``bag_target`` (the next message's time).
+        """
         period = 1.0 / self.clock_rate
         while self.context.ok():
             now = time.perf_counter()
             remaining = wall_target - now
             if self.clock_pub is not None:
-                self._publish_clock(bag_at(now))
+                at = bag_at(now)
+                self._publish_clock(at if bag_target is None else min(at, bag_target))
             if remaining <= 0:
                 return True
             time.sleep(min(remaining, period if self.clock_pub is not None else 0.05))
@@ -173,16 +181,17 @@ class Replay(Node):
         selected = set(self.bag_publishers)
         while self.context.ok():
             wall0 = time.perf_counter()
+            self._last_clock = 0
 
             def bag_at(now, wall0=wall0):
-                return first_ns + (now - wall0) * self.rate * 1e9
+                return first_ns + int((now - wall0) * self.rate * 1e9)
 
             done = 0
             for msg in read_messages(self.bag, selected):
                 if msg.log_time < first_ns:
                     continue
                 target = wall0 + (msg.log_time - first_ns) / 1e9 / self.rate
-                if not self._wait_until(target, bag_at):
+                if not self._wait_until(target, bag_at, msg.log_time):
                     break
                 self._publish_clock(msg.log_time)
                 self.bag_publishers[msg.topic].publish(bytes(msg.data))
