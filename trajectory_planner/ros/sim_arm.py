@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ..control import DECELERATE, REST, TRACK, JointPD, SimArm, describe_limits
+from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
 from .convert import joint_state_msg, msg_to_command
 from .diagnostics import OK, WARN, Diagnostics
@@ -131,6 +131,9 @@ class SimArmNode(Node):
         self.declare_parameter('command_timeout', 0.5, _descriptor(
             's without joint_command before decelerating to rest (0 = never)',
             fmin=0.0, fmax=60.0))
+        self.declare_parameter('extrapolation_limit', 0.05, _descriptor(
+            's: between commands the setpoint is advanced with its velocity/acceleration for '
+            'at most this long (0 = hold each command as given)', fmin=0.0, fmax=1.0))
         self.declare_parameter('stats_period', 1.0, _descriptor(
             's between loop statistics on /diagnostics', fmin=0.05, fmax=60.0))
         self.declare_parameter('busy_wait_us', 100, _descriptor(
@@ -151,11 +154,13 @@ class SimArmNode(Node):
         self._apply_rates(self._param('publish_rate'))
         self.command_timeout = self._param('command_timeout')
         self.stats_period = self._param('stats_period')
+        self.extrapolation_limit = self._param('extrapolation_limit')
         self.busy_wait = self._param('busy_wait_us') * 1e-6
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.counts = {'commands': 0, 'rejected': 0, 'limited_steps': 0, 'published': 0}
         self._last_command = None     # monotonic time of the last accepted command
+        self._command = None          # its JointSetpoint (extrapolated between commands)
         self._timed_out = False
         self.stats = LoopStats(self.dt, max(int(self.control_rate * 2), 16))
         self.last_summary = {}
@@ -280,6 +285,8 @@ class SimArmNode(Node):
             self._apply_rates(rate)
             self.command_timeout = changes.get('command_timeout', self.command_timeout)
             self.stats_period = changes.get('stats_period', self.stats_period)
+            self.extrapolation_limit = changes.get('extrapolation_limit',
+                                                   self.extrapolation_limit)
             if 'busy_wait_us' in changes:
                 self.busy_wait = changes['busy_wait_us'] * 1e-6
         return SetParametersResult(successful=True)
@@ -295,6 +302,7 @@ class SimArmNode(Node):
         with self._lock:
             resumed = self._timed_out
             self.arm.command(cmd)
+            self._command = self.arm.setpoint
             self._last_command = time.monotonic()
             self._timed_out = False
             self.counts['commands'] += 1
@@ -305,6 +313,7 @@ class SimArmNode(Node):
         with self._lock:
             self.arm.reset()
             self._last_command = None
+            self._command = None
             self._timed_out = False
         response.success = True
         response.message = f'reset to q={self._q0.tolist()} qd={self._qd0.tolist()}'
@@ -322,6 +331,7 @@ class SimArmNode(Node):
             self.stats.add(start, start - deadline)
             with self._lock:
                 self._check_timeout()
+                self._extrapolate()
                 result = self.arm.step()
                 q, qd = self.arm.q, self.arm.qd
                 publish = k % self.publish_every == 0
@@ -356,6 +366,18 @@ class SimArmNode(Node):
             while perf() < deadline:
                 pass
 
+    def _extrapolate(self):
+        """Between commands, advance the last setpoint at its own velocity and acceleration.
+
+        A command streamed at command_rate < control_rate would otherwise be a staircase that the
+        PD term turns into acceleration spikes. The horizon is capped at ``extrapolation_limit``.
+        """
+        if self.arm.mode != TRACK or self._command is None or self.extrapolation_limit <= 0:
+            return
+        s = min(time.monotonic() - self._last_command, self.extrapolation_limit)
+        q, qd, qdd = self._command
+        self.arm.setpoint = JointSetpoint(q + qd * s + 0.5 * qdd * s * s, qd + qdd * s, qdd)
+
     def _check_timeout(self):
         if (self.arm.mode != TRACK or self.command_timeout <= 0 or self._last_command is None
                 or self._timed_out):
@@ -364,7 +386,7 @@ class SimArmNode(Node):
         if idle < self.command_timeout:
             return
         self._timed_out = True
-        sp = self.arm.setpoint
+        sp = self._command if self._command is not None else self.arm.setpoint
         if not np.any(sp.qd) and not np.any(sp.qdd):
             # the stream ended on a rest setpoint: keep holding it
             self.arm.mode = REST

@@ -1,0 +1,236 @@
+"""sim_arm node over real DDS (in-process): tracking, bad input, command timeout, reset, params."""
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from trajectory_planner.ros.convert import command_to_msg, time_to_sec  # noqa: E402
+from trajectory_planner.ros.sim_arm import SimArmNode  # noqa: E402
+
+NAMES = ['joint1', 'joint2', 'joint3']
+AMAX = 4.0   # lab_3dof limits: 2 rad/s, 4 rad/s^2, +-pi
+Q0 = [0.1, 0.2, -0.1]
+
+
+def wait_for(pred, timeout=5.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.01)
+    return pred()
+
+
+class Harness:
+    def __init__(self):
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.arm = SimArmNode(context=self.ctx, parameter_overrides=[
+            Parameter('publish_rate', value=200.0),
+            Parameter('command_timeout', value=0.3),
+            Parameter('stats_period', value=0.3),
+            Parameter('initial_positions', value=Q0)])
+        self.arm.diag.min_interval = 0.05   # short throttle so that tests see repeated reports
+        self.cli = rclpy.create_node('sim_arm_test_client', context=self.ctx)
+        self.pub = self.cli.create_publisher(JointTrajectory, 'joint_command', 10)
+        self.states, self.diags = [], []
+        self.lock = threading.Lock()
+        self.cli.create_subscription(JointState, 'joint_states', self._on_state, 50)
+        self.cli.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
+        self.reset_client = self.cli.create_client(Trigger, 'sim_arm/reset')
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.arm)
+        self.executor.add_node(self.cli)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+        assert wait_for(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5)
+
+    def _spin(self):
+        while self.ctx.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.02)
+            except Exception:   # noqa: BLE001 - shutting down
+                if not self.ctx.ok():
+                    return
+                raise
+
+    def _on_state(self, msg):
+        with self.lock:
+            self.states.append((time_to_sec(msg.header.stamp), np.array(msg.position),
+                                np.array(msg.velocity)))
+
+    def _on_diag(self, msg):
+        with self.lock:
+            self.diags.extend(msg.status)
+
+    def statuses(self, name, text=''):
+        with self.lock:
+            return [s for s in self.diags if s.name == f'sim_arm: {name}' and text in s.message]
+
+    def last_state(self):
+        with self.lock:
+            return self.states[-1]
+
+    def clear(self):
+        with self.lock:
+            self.states.clear()
+            self.diags.clear()
+
+    def close(self):
+        try:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.arm.destroy_node()
+            self.cli.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=self.ctx)
+            self.thread.join(timeout=2.0)
+
+
+@pytest.fixture(scope='module')
+def h():
+    harness = Harness()
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+def reset(h):
+    fut = h.reset_client.call_async(Trigger.Request())
+    assert wait_for(fut.done, 5.0)
+    return fut.result()
+
+
+def test_starts_at_initial_positions_and_publishes(h):
+    reset(h)
+    time.sleep(0.05)
+    t, q, qd = h.last_state()
+    assert q == pytest.approx(Q0, abs=1e-9) and qd == pytest.approx([0, 0, 0], abs=1e-9)
+
+
+def test_follows_streamed_commands(h):
+    reset(h)
+    q0, qf, T = np.array(Q0), np.array([0.6, -0.3, 0.4]), 2.0
+
+    def ref(s):
+        s = min(max(s, 0.0), T)
+        u = s / T
+        d = qf - q0
+        return (q0 + d * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5),
+                d * (30 * u ** 2 - 60 * u ** 3 + 30 * u ** 4) / T,
+                d * (60 * u - 180 * u ** 2 + 120 * u ** 3) / T ** 2)
+
+    h.clear()
+    steps0, limited0 = h.arm.loop_stats()['steps'], h.arm.counts['limited_steps']
+    start = time.monotonic()
+    errors = []
+    while time.monotonic() - start < T + 0.2:
+        s = time.monotonic() - start
+        h.pub.publish(command_to_msg(NAMES, *ref(s)))
+        time.sleep(0.005)
+        errors.append(np.max(np.abs(h.last_state()[1] - ref(time.monotonic() - start)[0])))
+    assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - qf)) < 1e-4, 2.0)
+    # peak speed 15/8 * 0.5 / 2 = 0.47 rad/s, peak accel 10/sqrt(3) * 0.5 / 4 = 0.72 rad/s^2:
+    # within a few ms of the reference (DDS + scheduling latency); the limits should not bite
+    # (on a loaded machine a late command makes the PD catch up at the limit for a few steps)
+    assert np.median(errors) < 0.005
+    assert np.max(errors) < 0.1
+    assert h.arm.counts['commands'] > 100
+    steps = h.arm.loop_stats()['steps'] - steps0
+    assert h.arm.counts['limited_steps'] - limited0 < 0.1 * steps
+
+
+@pytest.mark.parametrize('msg_fn, reason', [
+    (lambda: command_to_msg(NAMES, [0.0, float('nan'), 0.0]), 'joint2 is not finite'),
+    (lambda: command_to_msg(['joint1', 'joint2', 'wrist'], [0.0, 0.0, 0.0]), 'unknown'),
+    (lambda: command_to_msg(['joint1', 'joint1', 'joint3'], [0.0, 0.0, 0.0]), 'duplicate'),
+    (lambda: command_to_msg(NAMES[:2], [0.0, 0.0]), 'missing'),
+    (lambda: command_to_msg(NAMES, [0.0, 5.0, 0.0]), 'outside its position limits'),
+    (lambda: JointTrajectory(joint_names=NAMES), 'exactly one point'),
+])
+def test_bad_commands_rejected_and_arm_holds(h, msg_fn, reason):
+    hold = [0.3, -0.2, 0.25]
+    h.pub.publish(command_to_msg(NAMES, hold))
+    assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - hold)) < 1e-4, 3.0)
+    time.sleep(0.1)   # let the throttle of identical diagnostics expire
+    h.clear()
+    rejected = h.arm.counts['rejected']
+    for _ in range(5):
+        h.pub.publish(msg_fn())
+        time.sleep(0.02)
+    assert wait_for(lambda: h.statuses('joint_command', reason), 2.0)
+    st = h.statuses('joint_command', reason)[0]
+    assert st.level == b'\x02' and st.message.startswith('rejected:')
+    assert h.arm.counts['rejected'] >= rejected + 5
+    time.sleep(0.1)
+    assert h.last_state()[1] == pytest.approx(hold, abs=1e-4)   # still at the last setpoint
+
+
+def test_command_timeout_decelerates_within_limits(h):
+    reset(h)
+    h.clear()
+    # a setpoint moving at 1 rad/s on joint1: the arm follows it, then the stream stops
+    start = time.monotonic()
+    while time.monotonic() - start < 0.4:
+        s = time.monotonic() - start
+        h.pub.publish(command_to_msg(NAMES, [Q0[0] + s, Q0[1], Q0[2]], [1.0, 0.0, 0.0]))
+        time.sleep(0.005)
+    assert abs(h.last_state()[2][0]) > 0.5
+    assert wait_for(lambda: h.statuses('joint_command', 'decelerating to rest'), 2.0)
+    assert wait_for(lambda: h.statuses('joint_command', 'at rest after the command timeout'), 2.0)
+    assert h.statuses('joint_command', 'decelerating')[0].level == b'\x01'
+    with h.lock:
+        states = list(h.states)
+    t = np.array([s[0] for s in states])
+    qd = np.array([s[2][0] for s in states])
+    # states are published every 5th 1 ms step: take the simulated interval, not stamp jitter
+    period = 1 / 200.0
+    dt = np.maximum(np.round(np.diff(t) / period), 1) * period
+    acc = np.diff(qd) / dt
+    assert np.min(acc) >= -AMAX * (1 + 1e-9)      # braked within the acceleration limit
+    assert np.min(acc) <= -AMAX * (1 - 1e-9)      # ... and at it
+    assert h.last_state()[2] == pytest.approx([0, 0, 0], abs=1e-12)
+    assert h.arm.mode == 'rest'
+
+
+def test_reset_service(h):
+    h.pub.publish(command_to_msg(NAMES, [0.5, 0.5, 0.5]))
+    assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - 0.5)) < 1e-3, 3.0)
+    res = reset(h)
+    assert res.success and 'reset' in res.message
+    time.sleep(0.05)
+    assert h.last_state()[1] == pytest.approx(Q0, abs=1e-9)
+
+
+def test_parameters_validated(h):
+    res = h.arm.set_parameters([Parameter('kp', value=[1.0, 2.0])])
+    assert not res[0].successful and 'kp: expected 1 or 3' in res[0].reason
+    res = h.arm.set_parameters([Parameter('publish_rate', value=2000.0)])
+    assert not res[0].successful and 'above control_rate' in res[0].reason
+    res = h.arm.set_parameters([Parameter('initial_positions', value=[0.0, 9.0, 0.0])])
+    assert not res[0].successful and 'outside' in res[0].reason
+    res = h.arm.set_parameters([Parameter('control_rate', value=500.0)])
+    assert not res[0].successful     # read-only
+    res = h.arm.set_parameters([Parameter('kp', value=[100.0, 200.0, 300.0])])
+    assert res[0].successful and h.arm.arm.controller.kp.tolist() == [100.0, 200.0, 300.0]
+    h.arm.set_parameters([Parameter('kp', value=[400.0])])
+
+
+def test_loop_statistics_on_diagnostics(h):
+    assert wait_for(lambda: h.statuses('loop'), 2.0)
+    st = h.statuses('loop')[-1]
+    values = {kv.key: kv.value for kv in st.values}
+    for key in ('rate_hz', 'period_std_us', 'period_p99_us', 'overruns', 'target_hz'):
+        assert key in values
+    assert float(values['rate_hz']) > 0 and float(values['target_hz']) == 1000.0
+    assert h.arm.loop_stats()['steps'] > 100
