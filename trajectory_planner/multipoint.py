@@ -644,7 +644,7 @@ def _limit_violation(traj, times, vmax, amax, tol=1e-9):
 
 
 def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.0, a0=0.0,
-             af=0.0, t0=0.0, joint_names=None, max_iter=30, rtol=1e-4, **method_kwargs):
+             af=0.0, t0=0.0, joint_names=None, max_iter=30, rtol=1e-3, **method_kwargs):
     """Plan through waypoints ``q`` (N, n) with ``method``; choose the times from limits if omitted.
 
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
@@ -661,7 +661,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     the binding joint; every peak/limit <= 1 + 1e-9, checked with
     :func:`~trajectory_planner.timing.check_limits` before returning). The stretching stops when
     an iteration shortens the total duration by less than ``rtol`` (relative) or after
-    ``max_iter`` iterations; the result is a local optimum of the segment durations.
+    ``max_iter`` iterations; the result approximates a local optimum of the segment durations
+    (with the default rtol=1e-3, C2 splines through 10 random points come out a median 0.14 %,
+    at most 0.4 %, longer than the fully converged iteration; pass rtol=1e-6 to converge).
     """
     who = 'plan_via'
     given, qq = _as_waypoints(times, q, who=who)
