@@ -7,6 +7,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from trajectory_planner.errors import KinematicsError
@@ -681,3 +683,39 @@ tool: {alpha: 0.0, a: 0.2, d: 0.0, theta: 0.0}   # fixed end-effector frame afte
     for q in np.random.default_rng(14).uniform(-PI, PI, (10, 3)):
         np.testing.assert_allclose(r.fk(q), lab.fk(q), atol=1e-8)   # alpha rounded to 1e-8
     assert r.planar
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(['revolute', 'prismatic']),
+                          st.sampled_from([0.0, PI / 2, -PI / 2, PI, 0.37, -1.2]),
+                          st.sampled_from([0.0, 0.3, -0.25]),
+                          st.sampled_from([0.0, 0.1, -0.4]),
+                          st.sampled_from([0.0, PI / 2, 0.8])), min_size=1, max_size=7),
+       st.sampled_from(['modified', 'standard']), st.integers(0, 2 ** 31))
+def test_random_dh_chains_match_plain_product(links, conv, seed):
+    """The generated, constant-folded code equals the textbook product for any DH chain."""
+    joints = []
+    for kind, alpha, a, d, th in links:
+        j = {'type': kind, 'alpha': alpha, 'a': a, 'd': d}
+        j['theta' if kind == 'prismatic' else 'theta_offset'] = th
+        joints.append(j)
+    r = Robot.from_dh(joints, convention=conv, tool={'a': 0.05, 'alpha': 0.3, 'd': 0.02})
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(-2, 2, (3, len(joints)))
+    for q in Q:
+        T = np.eye(4)
+        for j, qi in zip(joints, q):
+            pr = j['type'] == 'prismatic'
+            th = j['theta'] if pr else qi + j['theta_offset']
+            d = j['d'] + (qi if pr else 0.0)
+            if conv == 'modified':
+                T = T @ _rx(j['alpha']) @ _tr(j['a'], 0, 0) @ _rz(th) @ _tr(0, 0, d)
+            else:
+                T = T @ _rz(th) @ _tr(0, 0, d) @ _tr(j['a'], 0, 0) @ _rx(j['alpha'])
+        if conv == 'modified':
+            T = T @ _rx(0.3) @ _tr(0.05, 0, 0) @ _tr(0, 0, 0.02)
+        else:
+            T = T @ _tr(0, 0, 0.02) @ _tr(0.05, 0, 0) @ _rx(0.3)
+        np.testing.assert_allclose(r.fk(q), T, atol=1e-12)
+        np.testing.assert_allclose(r.jacobian(q), numeric_jacobian(r, q), atol=1e-7)
+    np.testing.assert_allclose(r.fk_batch(Q)[1], r.fk(Q[1]), atol=1e-13)
