@@ -47,7 +47,18 @@ def _decoder():
         raise RuntimeError('decoding a bag needs rclpy (the ros extra) or the rosbags library '
                            '(pip install rosbags)') from exc
     store = get_typestore(Stores.ROS2_JAZZY)
-    return lambda data, type_name: store.deserialize_cdr(bytes(data), type_name)
+
+    def decode_rosbags(data, type_name):
+        data = bytes(data)
+        try:
+            return store.deserialize_cdr(data, type_name)
+        except Exception:     # noqa: BLE001 - rosbags refuses trailing padding bytes, which
+            # rclpy.serialization (not DDS) leaves after empty sequences: decode leniently
+            if data[:2] != b'\x00\x01':
+                raise
+            msgdef = store.get_msgdef(type_name)
+            return msgdef.deserialize_cdr_le(data[4:], 0, msgdef.cls, store)[0]
+    return decode_rosbags
 
 
 def _stamp(header, fallback_ns):
