@@ -469,3 +469,13 @@ def test_plan_via_given_via_velocities_kept_when_timing():
     pv, pa = dense_peaks(tr)
     assert pv.max() <= 1 + 1e-9 and pa.max() <= 1 + 1e-9
     assert binding(tr, 1.0, 1.0) > 1 - 1e-8
+
+
+@pytest.mark.parametrize('method', mp.METHODS)
+def test_plan_via_task_b_with_a_still_joint(method):
+    # joint 3 never moves: zero polynomials must not upset the peak search
+    tr = mp.plan_via(TASK_B_Q, method=method, vmax=1.0, amax=1.0)
+    pv, pa = dense_peaks(tr)
+    assert pv[2] == 0.0 and pa[2] == 0.0
+    assert pv.max() <= 1 + 1e-9 and pa.max() <= 1 + 1e-9
+    assert binding(tr, 1.0, 1.0) > 1 - 1e-8

@@ -318,7 +318,8 @@ def lspb_via(times, q, acceleration, joint_names=None):
     td = np.diff(t)[:, None] * np.ones((1, n))        # (m, n) segment durations
     dq = np.diff(q, axis=0)                            # (m, n)
     m = N - 1
-    names = joint_names if joint_names is not None else [f'joint{j + 1}' for j in range(n)]
+    names = list(joint_names) if joint_names is not None and len(joint_names) == n \
+        else [f'joint{j + 1}' for j in range(n)]
 
     def fail(j, s, msg):
         raise InfeasibleError(f'{who}: {names[j]}, segment {s} [{t[s]:g}, {t[s + 1]:g}] s: {msg}')
@@ -481,7 +482,8 @@ def _piece_peaks(c, h):
         cn = cn / lead
         for p in range(deg - 1, 0, -1):
             # polynomials of effective degree p: first nonzero coefficient at index deg-1-p
-            first = np.argmax(np.abs(cn) > 1e-14, axis=0)
+            big = np.abs(cn) > 1e-14
+            first = np.where(big.any(axis=0), np.argmax(big, axis=0), deg)   # deg: constant 0
             sel = np.nonzero(first == deg - 1 - p)[0]
             if sel.size == 0:
                 continue
