@@ -872,8 +872,8 @@ def _raise_singular(task, law, s, q, ratio, singular_tol, ik_tol):
             raise PlanningError(f'the path leaves the workspace at {_where(path, law, s)}: the arm '
                                 f'is stretched to a singularity there (sigma_min/sigma_max = '
                                 f'{ratio:.3g}) and the path goes on out of reach (at s = '
-                                f'{ahead:.6g} {path.unit}, position {_fmt(p[0])} m, the closest '
-                                f'reach is {r[0]:.3g} away)')
+                                f'{ahead:.6g} {path.unit}, position {_fmt(p[0])} m, the best IK '
+                                f'residual is {r[0]:.3g} m/rad)')
     raise PlanningError(f'the path crosses a singularity at {_where(path, law, s)}: '
                         f'sigma_min/sigma_max = {ratio:.3g} < {singular_tol:g} (joint velocities '
                         f'would grow without bound)')
@@ -938,7 +938,7 @@ def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None):
             if rd[0] > ik_tol:
                 raise PlanningError(f'the path leaves the workspace at '
                                     f'{_where(path, law, s1[0], p[0])}: no joint configuration '
-                                    f'reaches it (closest reach {rd[0]:.3g} m/rad away, '
+                                    f'reaches it (best IK residual {rd[0]:.3g} m/rad, '
                                     f'sigma_min/sigma_max {_sigma_ratio(Jd)[0]:.3g} there)')
             raise PlanningError(f'IK would jump between branches at '
                                 f'{_where(path, law, s1[0], p[0])}: the solution seeded by the '
@@ -1340,3 +1340,178 @@ def plan_ee_path(robot, q_start, poses, time_law='quintic', orientation='auto', 
     kwargs = _default_timing(dict(kwargs, time_law=time_law))
     return plan_path(robot, q_start, path, orientation=orientation,
                      goal_orientation=goal_orientation, **kwargs)
+
+
+# ---------------------------------------------------------------------------------------------
+# plan spec profiles (registered into spec.PROFILES at import)
+# ---------------------------------------------------------------------------------------------
+TIMING_FIELDS = ('start', 'time_law', 'duration', 'path_velocity', 'path_acceleration',
+                 'cartesian_velocity', 'cartesian_acceleration', 'orientation', 'ik_rate')
+"""Fields shared by the task-space profiles (see the README)."""
+
+
+def _spec_start(spec, ctx, robot):
+    from . import spec as sp
+    start = sp.mapping(spec.get('start'), 'start') if 'start' in spec else None
+    if start is None:
+        raise SpecError('start', 'missing: the joint configuration the motion starts from, '
+                                 '{positions: [...]}')
+    sp.check_fields(start, ('positions',), 'start')
+    if 'positions' not in start:
+        raise SpecError('start.positions', 'missing')
+    return sp.vector(start['positions'], 'start.positions', robot.n)
+
+
+def _spec_robot(ctx, profile):
+    robot = ctx.robot
+    if robot is None:
+        raise SpecError('robot', f'profile {profile} is a task-space path: name the robot '
+                                 f'(builtin name or robot file)')
+    return robot
+
+
+def _spec_timing(spec, default_law='quintic', default_duration=None):
+    from . import spec as sp
+    law = spec.get('time_law', default_law)
+    sp.choice(law, 'time_law', TIME_LAWS)
+    kw = {'time_law': law}
+    for key, name in (('duration', 'duration'), ('path_velocity', 'path_velocity'),
+                      ('path_acceleration', 'path_acceleration'),
+                      ('cartesian_velocity', 'cartesian_velocity'),
+                      ('cartesian_acceleration', 'cartesian_acceleration')):
+        if spec.get(key) is not None:
+            kw[name] = sp.number(spec[key], key, positive=True)
+    if default_duration is not None and all(kw.get(k) is None for k in
+                                            ('duration', 'path_velocity', 'path_acceleration')):
+        kw['duration'] = default_duration
+    if law != 'time_optimal' and all(kw.get(k) is None for k in
+                                     ('duration', 'path_velocity', 'path_acceleration')):
+        kw['duration'] = 1.0
+        kw['fit_to_limits'] = True
+    kw['rate'] = sp.number(spec.get('ik_rate', 100.0), 'ik_rate', positive=True)
+    orient = spec.get('orientation', 'auto')
+    sp.choice(orient, 'orientation', ('auto', 'hold', 'free'))
+    kw['orientation'] = orient
+    return kw
+
+
+def _spec_result(ctx, robot, q0, path, kw, field_):
+    from .spec import PlanResult
+    vmax, amax = ctx.limits(robot.n)
+    ctx.joint_names(robot.n)
+    try:
+        plan = plan_path(robot, q0, path, vmax=vmax, amax=amax, **kw)
+    except SpecError:
+        raise
+    except LimitError as exc:
+        raise SpecError('limits', str(exc)) from None
+    except PlanningError as exc:
+        raise SpecError(field_, str(exc)) from None
+    for w in plan.warnings:
+        ctx.warn(w)
+    info = dict(plan.info, slowdown=plan.slowdown, path_length=path.length, path_unit=path.unit)
+    return PlanResult(plan.trajectory, extra={'ee_position': plan.ee_position}, vmax=vmax,
+                      amax=amax, info=info)
+
+
+def _spec_line(spec, ctx):
+    from . import spec as sp
+    robot = _spec_robot(ctx, 'line')
+    q0 = _spec_start(spec, ctx, robot)
+    p0 = robot.fk(q0)[:3, 3]
+    goal = spec.get('goal')
+    if goal is None:
+        raise SpecError('goal', 'missing: the end position [x, y, z] (m) or {positions: q}')
+    if isinstance(goal, dict):
+        sp.check_fields(goal, ('position', 'positions'), 'goal')
+        if 'positions' in goal:
+            pf = robot.fk(sp.vector(goal['positions'], 'goal.positions', robot.n))[:3, 3]
+        elif 'position' in goal:
+            pf = _vec3(sp.vector(goal['position'], 'goal.position'), 'goal.position')
+        else:
+            raise SpecError('goal', 'give position [x, y, z] or positions (joint values)')
+    else:
+        pf = _vec3(sp.vector(goal, 'goal'), 'goal')
+    if robot.planar and abs(pf[2] - p0[2]) > 1e-9 and np.size(goal) == 2:
+        pf[2] = p0[2]
+    return _spec_result(ctx, robot, q0, LinePath(p0, pf), _spec_timing(spec), 'goal')
+
+
+def _spec_circle(spec, ctx):
+    from . import spec as sp
+    robot = _spec_robot(ctx, 'circle')
+    q0 = _spec_start(spec, ctx, robot)
+    p0 = robot.fk(q0)[:3, 3]
+    if spec.get('center') is None:
+        raise SpecError('center', 'missing: the circle centre [x, y, z] (m)')
+    c = _vec3(sp.vector(spec['center'], 'center'), 'center')
+    n = _vec3(sp.vector(spec.get('normal', [0, 0, 1]), 'normal'), 'normal')
+    radius = None if spec.get('radius') is None else sp.number(spec['radius'], 'radius',
+                                                               positive=True)
+    turns = angle = None
+    if spec.get('angle') is not None:
+        angle = sp.number(spec['angle'], 'angle')
+    if spec.get('turns') is not None or angle is None:
+        turns = sp.number(spec.get('turns', 1), 'turns')
+    if turns is not None and angle is not None:
+        raise SpecError('angle', 'give turns or angle, not both')
+    path = CirclePath(c, n, p0, turns=turns, angle=angle, radius=radius)
+    return _spec_result(ctx, robot, q0, path, _spec_timing(spec, 'lspb'), 'center')
+
+
+def _spec_sinusoid(spec, ctx):
+    from . import spec as sp
+    robot = _spec_robot(ctx, 'sinusoid_path')
+    q0 = _spec_start(spec, ctx, robot)
+    p0 = robot.fk(q0)[:3, 3]
+    if spec.get('amplitude') is None:
+        raise SpecError('amplitude', 'missing: per-axis displacement [ax, ay, az] (m)')
+    amp = _vec3(sp.vector(spec['amplitude'], 'amplitude'), 'amplitude')
+    k = spec.get('half_periods', 1)
+    k = sp.vector(k, 'half_periods', None, positive=True, broadcast=True)
+    path = SinusoidPath(p0, amp, k if k.size == 3 else float(k[0]))
+    return _spec_result(ctx, robot, q0, path, _spec_timing(spec, 'linear', 1.0), 'amplitude')
+
+
+def _spec_cubic(spec, ctx):
+    from . import spec as sp
+    robot = _spec_robot(ctx, 'cubic_path')
+    q0 = _spec_start(spec, ctx, robot)
+    p0 = robot.fk(q0)[:3, 3]
+    for key in ('xf', 'yf', 'slope0', 'slopef'):
+        if spec.get(key) is None:
+            raise SpecError(key, 'missing (cubic_path needs xf, yf, slope0, slopef)')
+    xf, yf = sp.number(spec['xf'], 'xf'), sp.number(spec['yf'], 'yf')
+    m0, mf = sp.number(spec['slope0'], 'slope0'), sp.number(spec['slopef'], 'slopef')
+    for key, val in (('x0', p0[0]), ('y0', p0[1])):
+        if spec.get(key) is not None and abs(sp.number(spec[key], key) - val) > 1e-6:
+            raise SpecError(key, f'{sp.number(spec[key], key):.9g} does not match the start EE '
+                                 f'position {_fmt(p0)} (FK of start.positions)')
+    path = CubicPath(p0[0], p0[1], xf, yf, m0, mf, origin=(0.0, 0.0, p0[2]))
+    return _spec_result(ctx, robot, q0, path, _spec_timing(spec), 'xf')
+
+
+def _spec_fourier(spec, ctx):
+    from .fourier import plan_fourier_spec
+    return plan_fourier_spec(spec, ctx)
+
+
+def _register():
+    from . import spec as sp
+    common = TIMING_FIELDS
+    sp.register_profile('line', _spec_line, common + ('goal',),
+                        'straight EE line from FK(start) to goal')
+    sp.register_profile('circle', _spec_circle, common + ('center', 'normal', 'radius', 'turns',
+                                                          'angle'),
+                        'EE circle/arc through FK(start) about center')
+    sp.register_profile('sinusoid_path', _spec_sinusoid, common + ('amplitude', 'half_periods'),
+                        "the lecture's parametric x/y path p0 + A (1 - cos(pi k u))/2")
+    sp.register_profile('cubic_path', _spec_cubic, common + ('x0', 'y0', 'xf', 'yf', 'slope0',
+                                                             'slopef'),
+                        "the lecture's cubic path y(x) from end points and slopes")
+    from .fourier import SPEC_FIELDS
+    sp.register_profile('fourier', _spec_fourier, SPEC_FIELDS,
+                        'truncated Fourier series fitted to sampled joint data, regenerated')
+
+
+_register()

@@ -1,0 +1,532 @@
+"""Fourier-fitted periodic motion (the lecture's motion-capture example).
+
+A sampled joint trajectory q(t) (from a CSV file or a bag's ``joint_states``) is fitted, per
+joint and by linear least squares, with a truncated Fourier series of H harmonics
+
+    q_j(t) = a0_j + sum_{k=1..H} [ a_kj cos(k w (t - t0)) + b_kj sin(k w (t - t0)) ],
+    w = 2 pi / T,
+
+with the period T given or found: a first estimate from the autocorrelation of the mean-removed
+signals (first peak after the first zero crossing), refined by minimizing the fit residual over
+T. The fit reports its RMS and maximum error per joint.
+
+Regeneration changes speed and amplitude: ``speed`` c divides the period (T/c), ``amplitude`` A
+scales the oscillation about the mean a0. Peak joint velocity scales by A c and peak acceleration
+by A c^2, the position excursion by A; a request that breaks a limit is refused with the factor
+that would fit (``on_limit='refuse'``) or rescaled to it with a note (``'rescale'``).
+"""
+
+import csv
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import LimitError, PlanningError, SpecError
+from .trajectory import Trajectory
+
+__all__ = ['FourierFit', 'FourierCurve', 'fit_fourier', 'find_period', 'read_joint_csv',
+           'read_joint_states_bag', 'parse_joint_state_cdr', 'load_joint_samples',
+           'SPEC_FIELDS', 'plan_fourier_spec']
+
+
+# ---------------------------------------------------------------------------------------------
+# the series
+# ---------------------------------------------------------------------------------------------
+def _design(t, period, H, t0):
+    """Design matrix (N, 2H+1): [1, cos(k w tau), sin(k w tau)] with tau = t - t0."""
+    w = 2.0 * np.pi / period
+    ph = np.outer(np.asarray(t, dtype=float) - t0, w * np.arange(1, H + 1))
+    return np.hstack([np.ones((ph.shape[0], 1)), np.cos(ph), np.sin(ph)])
+
+
+class FourierCurve:
+    """Curve (PPoly-like: ``x`` and ``__call__(t, nu)``) of a Fourier series on [t_start, t_end].
+
+    q(t) = a0 + A sum_k [a_k cos(k w (t - tau0)) + b_k sin(k w (t - tau0))], w = 2 pi c / T.
+    """
+
+    def __init__(self, a0, a, b, period, t_start, t_end, tau0=None, amplitude=1.0):
+        self.a0 = np.asarray(a0, dtype=float)
+        self.a = np.asarray(a, dtype=float)
+        self.b = np.asarray(b, dtype=float)
+        self.period = float(period)
+        self.x = np.array([t_start, t_end], dtype=float)
+        self.tau0 = float(t_start if tau0 is None else tau0)
+        self.amplitude = float(amplitude)
+
+    def __call__(self, t, nu=0):
+        """nu-th time derivative at t, shape (len(t), n)."""
+        t = np.asarray(t, dtype=float).ravel()
+        H = self.a.shape[0]
+        k = np.arange(1, H + 1)
+        w = 2.0 * np.pi / self.period * k                  # (H,)
+        ph = np.outer(t - self.tau0, w) + nu * np.pi / 2   # d^nu cos(x) = cos(x + nu pi/2)
+        scale = w ** nu
+        out = self.amplitude * (np.cos(ph) * scale) @ self.a + \
+            self.amplitude * (np.sin(ph) * scale) @ self.b
+        if nu == 0:
+            out = out + self.a0
+        return out
+
+
+@dataclass
+class FourierFit:
+    """A fitted series: ``period`` T (s), mean ``a0`` (n,), ``a``/``b`` (H, n) cosine/sine
+    coefficients referred to time ``t0`` (s, the data's first time), and the fit's ``rms_error``
+    and ``max_error`` per joint (joint units) with the period ``period_source`` ('given' or
+    'found')."""
+
+    period: float
+    a0: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    t0: float
+    joint_names: list
+    rms_error: np.ndarray = None
+    max_error: np.ndarray = None
+    period_source: str = 'given'
+    notes: list = field(default_factory=list)
+
+    @property
+    def harmonics(self):
+        """Number of harmonics H."""
+        return self.a.shape[0]
+
+    def evaluate(self, t, order=0):
+        """The fitted q(t) (order 0) or its derivatives, (N, n)."""
+        c = FourierCurve(self.a0, self.a, self.b, self.period, self.t0, self.t0 + self.period)
+        return c(np.atleast_1d(t), order)
+
+    def peaks(self):
+        """Per joint: (max |qd|, max |qdd|, min q, max q) of the fit over one period (refined
+        dense sampling: local extrema of the sampled curve polished by Newton steps)."""
+        curve = FourierCurve(self.a0, self.a, self.b, self.period, self.t0,
+                             self.t0 + self.period)
+        return (_extreme_abs(curve, 1, self), _extreme_abs(curve, 2, self),
+                -_extreme_abs(curve, 0, self, sign=-1), _extreme_abs(curve, 0, self, sign=1))
+
+    def regenerate(self, speed=1.0, amplitude=1.0, cycles=1.0, duration=None, vmax=None,
+                   amax=None, position_limits=None, on_limit='refuse', t_start=0.0):
+        """The motion with ``speed`` (period T/speed) and ``amplitude`` factors as a Trajectory.
+
+        Runs ``cycles`` periods (or ``duration`` s) from ``t_start``, starting at the phase of the
+        data's first sample. Limits: ``vmax``/``amax`` (n,) and ``position_limits`` (n, 2). A
+        factor that would break one raises :class:`LimitError` naming joint, limit and the largest
+        factor that fits (``on_limit='refuse'``), or is lowered to that factor
+        (``'rescale'``; the change is in ``self.notes``, and returned). Returns (Trajectory,
+        notes).
+        """
+        speed, amplitude = float(speed), float(amplitude)
+        if not (np.isfinite(speed) and speed > 0):
+            raise SpecError('speed', f'must be positive, got {speed!r}')
+        if not (np.isfinite(amplitude) and amplitude >= 0):
+            raise SpecError('amplitude', f'must be >= 0, got {amplitude!r}')
+        if on_limit not in ('refuse', 'rescale'):
+            raise SpecError('on_limit', f"expected 'refuse' or 'rescale', got {on_limit!r}")
+        notes = []
+        pv, pa, qmin, qmax = self.peaks()
+        names = self.joint_names
+        # position: the oscillation about a0 scales with the amplitude factor
+        if position_limits is not None:
+            P = np.asarray(position_limits, dtype=float)
+            up, down = qmax - self.a0, self.a0 - qmin
+            with np.errstate(divide='ignore', invalid='ignore'):
+                a_up = np.where(up > 0, (P[:, 1] - self.a0) / up, np.inf)
+                a_dn = np.where(down > 0, (self.a0 - P[:, 0]) / down, np.inf)
+            a_max = np.minimum(a_up, a_dn)
+            if np.any(a_max < 0):
+                j = int(np.argmax(a_max < 0))
+                raise LimitError(f'fourier: the mean of {names[j]} ({self.a0[j]:.6g}) is outside '
+                                 f'its position limits {P[j].tolist()}')
+            j = int(np.argmin(a_max))
+            if amplitude > a_max[j] * (1 + 1e-12):
+                msg = (f'amplitude {amplitude:g} takes {names[j]} outside its position limits '
+                       f'[{P[j, 0]:g}, {P[j, 1]:g}]; the largest amplitude that fits is '
+                       f'{a_max[j]:.6g}')
+                if on_limit == 'refuse':
+                    raise LimitError(f'fourier: {msg}')
+                notes.append(f'{msg}: rescaled to it')
+                amplitude = float(a_max[j]) * (1 - 1e-12)
+        # velocity / acceleration: A c and A c^2
+        c_max = np.inf
+        which = None
+        for lim, peak, power, key in ((vmax, pv, 1, 'velocity'), (amax, pa, 2, 'acceleration')):
+            if lim is None or amplitude == 0:
+                continue
+            lim = np.broadcast_to(np.asarray(lim, dtype=float), peak.shape)
+            with np.errstate(divide='ignore'):
+                c = np.where(peak > 0, (lim / (amplitude * peak)) ** (1.0 / power), np.inf)
+            j = int(np.argmin(c))
+            if c[j] < c_max:
+                c_max, which = float(c[j]), (key, j, float(lim[j]))
+        if speed > c_max * (1 + 1e-12):
+            key, j, lim = which
+            msg = (f'speed {speed:g} with amplitude {amplitude:g} drives {names[j]} {key} over '
+                   f'its limit {lim:g}; the largest speed that fits is {c_max:.6g}')
+            if on_limit == 'refuse':
+                raise LimitError(f'fourier: {msg}')
+            notes.append(f'{msg}: rescaled to it')
+            speed = c_max * (1 - 1e-12)
+        T = self.period / speed
+        dur = T * float(cycles) if duration is None else float(duration)
+        if not (np.isfinite(dur) and dur > 0):
+            raise SpecError('cycles', f'the motion must last a positive time, got {dur!r}')
+        curve = FourierCurve(self.a0, self.a, self.b, T, t_start, t_start + dur, tau0=t_start,
+                             amplitude=amplitude)
+        self.notes.extend(notes)
+        return Trajectory(curve, self.joint_names), notes
+
+
+def _extreme_abs(curve, order, fit, sign=0, samples_per_harmonic=32):
+    """max |f^(order)| (sign 0), max f (sign 1) or max -f (sign -1) over one period."""
+    H = fit.harmonics
+    M = samples_per_harmonic * H + 64
+    t = fit.t0 + np.arange(M) * fit.period / M
+    f = curve(t, order)
+    g = np.abs(f) if sign == 0 else sign * f
+    # local maxima on the periodic grid, refined by Newton on the derivative
+    left, right = np.roll(g, 1, axis=0), np.roll(g, -1, axis=0)
+    mask = (g >= left) & (g >= right)
+    idx, jdx = np.nonzero(mask)
+    tt = t[idx]
+    for _ in range(6):
+        d1 = curve(tt, order + 1)[np.arange(tt.size), jdx]
+        d2 = curve(tt, order + 2)[np.arange(tt.size), jdx]
+        step = np.where(np.abs(d2) > 1e-300, d1 / np.where(d2 == 0, 1.0, d2), 0.0)
+        step = np.clip(step, -fit.period / M, fit.period / M)
+        tt = tt - step
+    vals = curve(tt, order)[np.arange(tt.size), jdx]
+    gv = np.abs(vals) if sign == 0 else sign * vals
+    best = g.max(axis=0)
+    np.maximum.at(best, jdx, gv)
+    return best
+
+
+# ---------------------------------------------------------------------------------------------
+# fitting and the period
+# ---------------------------------------------------------------------------------------------
+def _check_samples(t, q):
+    t = np.asarray(t, dtype=float).ravel()
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 1:
+        q = q[:, None]
+    if q.shape[0] != t.size:
+        raise PlanningError(f'fourier: {t.size} times but {q.shape[0]} samples')
+    if t.size < 4:
+        raise PlanningError(f'fourier: need at least 4 samples, got {t.size}')
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
+        raise PlanningError('fourier: the samples contain NaN or inf')
+    if not np.all(np.diff(t) > 0):
+        i = int(np.argmax(~(np.diff(t) > 0))) + 1
+        raise PlanningError(f'fourier: sample times must increase (sample {i}: {t[i]:g} after '
+                            f'{t[i - 1]:g})')
+    return t, q
+
+
+def _fit_ls(t, q, period, H, t0):
+    A = _design(t, period, H, t0)
+    coef, *_ = np.linalg.lstsq(A, q, rcond=None)
+    res = q - A @ coef
+    return coef, res
+
+
+def find_period(t, q, harmonics=3, min_period=None, max_period=None):
+    """Fundamental period (s) of sampled data q (N, n): autocorrelation estimate, then the T
+    minimizing the residual of an H-harmonic fit near it. Raises :class:`PlanningError` when
+    the data do not show a repeating pattern (e.g. less than about 1.5 periods)."""
+    from scipy.optimize import minimize_scalar
+    t, q = _check_samples(t, q)
+    N = t.size
+    dt = (t[-1] - t[0]) / (N - 1)
+    tu = t[0] + np.arange(N) * dt
+    qu = np.column_stack([np.interp(tu, t, q[:, j]) for j in range(q.shape[1])])
+    x = qu - qu.mean(axis=0)
+    var = (x ** 2).sum(axis=0)
+    x = x[:, var > 0]
+    if x.shape[1] == 0:
+        raise PlanningError('fourier: the data are constant; there is no period to find')
+    nfft = 1 << int(np.ceil(np.log2(2 * N)))
+    F = np.fft.rfft(x, nfft, axis=0)
+    ac = np.fft.irfft(np.abs(F) ** 2, nfft, axis=0)[:N]
+    ac = ac / ac[0]
+    ac = ac * (N / (N - np.arange(N)))[:, None]       # unbiased (overlap-corrected)
+    r = ac.mean(axis=1)
+    lo = 1 if min_period is None else max(1, int(min_period / dt))
+    hi = int(0.75 * N) if max_period is None else min(N - 1, int(max_period / dt) + 1)
+    neg = np.flatnonzero(r[lo:hi] < 0)
+    if neg.size == 0:
+        raise PlanningError('fourier: no period found (the autocorrelation never turns '
+                            'negative: less than about 1.5 periods of data?); give period')
+    start = lo + int(neg[0])
+    seg = r[start:hi]
+    if seg.size < 3 or seg.max() < 0.3:
+        raise PlanningError('fourier: no period found (no autocorrelation peak above 0.3 '
+                            'after its first zero crossing); give period')
+    # the first local peak close to the highest one (multiples of the period peak as high)
+    inner = (seg[1:-1] >= seg[:-2]) & (seg[1:-1] >= seg[2:]) & (seg[1:-1] >= 0.9 * seg.max())
+    k = start + (int(np.argmax(inner)) + 1 if inner.any() else int(np.argmax(seg)))
+    # parabolic refinement of the peak lag
+    if 0 < k < N - 1:
+        y0, y1, y2 = r[k - 1], r[k], r[k + 1]
+        den = y0 - 2 * y1 + y2
+        k = k + (0.5 * (y0 - y2) / den if den < 0 else 0.0)
+    T0 = k * dt
+
+    def cost(T):
+        return float((_fit_ls(t, q, T, harmonics, t[0])[1] ** 2).sum())
+
+    grid = np.linspace(T0 * 0.97, T0 * 1.03, 25)
+    c = [cost(T) for T in grid]
+    i = int(np.argmin(c))
+    a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    res = minimize_scalar(cost, bounds=(a, b), method='bounded',
+                          options={'xatol': 1e-10 * T0})
+    return float(res.x)
+
+
+def fit_fourier(t, q, harmonics, period=None, joint_names=None):
+    """Least-squares fit of an H-harmonic series to samples t (N,), q (N, n) -> FourierFit.
+
+    ``period`` in s (None: :func:`find_period`). The series is referred to t0 = t[0]. Errors of
+    the fit (rms and max per joint) are in the result. The fit needs at least 2H+1 samples.
+    """
+    t, q = _check_samples(t, q)
+    H = int(harmonics)
+    if H < 1 or H != harmonics:
+        raise SpecError('harmonics', f'must be a positive integer, got {harmonics!r}')
+    if t.size < 2 * H + 1:
+        raise PlanningError(f'fourier: {H} harmonics need at least {2 * H + 1} samples, got '
+                            f'{t.size}')
+    source = 'given'
+    if period is None:
+        period = find_period(t, q, H)
+        source = 'found'
+    period = float(period)
+    if not (np.isfinite(period) and period > 0):
+        raise SpecError('period', f'must be positive, got {period!r}')
+    dt_max = float(np.max(np.diff(t)))
+    if period / H < 2 * dt_max:
+        raise PlanningError(f'fourier: harmonic {H} (period {period / H:.4g} s) is above the '
+                            f'Nyquist rate of the samples (spacing up to {dt_max:.4g} s)')
+    coef, res = _fit_ls(t, q, period, H, t[0])
+    n = q.shape[1]
+    names = list(joint_names) if joint_names is not None else [f'joint{i + 1}'
+                                                               for i in range(n)]
+    fit = FourierFit(period, coef[0], coef[1:H + 1], coef[H + 1:], float(t[0]), names,
+                     np.sqrt(np.mean(res ** 2, axis=0)), np.abs(res).max(axis=0), source)
+    return fit
+
+
+# ---------------------------------------------------------------------------------------------
+# data sources
+# ---------------------------------------------------------------------------------------------
+_TIME_NAMES = ('t', 'time', 'time_from_start', 'stamp', 'timestamp')
+
+
+def read_joint_csv(path, joints=None):
+    """Samples from a CSV file: a header row with a time column (t, time, time_from_start,
+    stamp) and one column per joint (``joints`` selects/orders them; columns named ``<j>_q``
+    as written by ``plan --format csv`` are accepted). Returns (t, q, names)."""
+    try:
+        with open(path, newline='') as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise SpecError('data', f'cannot read {path}: {exc}') from None
+    rows = [r for r in rows if r and not r[0].lstrip().startswith('#')]
+    if len(rows) < 2:
+        raise SpecError('data', f'{path}: expected a header row and samples')
+    header = [h.strip() for h in rows[0]]
+    low = [h.lower() for h in header]
+    tcol = next((i for i, h in enumerate(low) if h in _TIME_NAMES), None)
+    if tcol is None:
+        raise SpecError('data', f'{path}: no time column (one of {", ".join(_TIME_NAMES)}) in '
+                                f'the header {header}')
+    try:
+        data = np.array([[float(v) for v in r] for r in rows[1:]])
+    except ValueError as exc:
+        raise SpecError('data', f'{path}: not a number in the samples ({exc})') from None
+    if data.shape[1] != len(header):
+        raise SpecError('data', f'{path}: rows have {data.shape[1]} values, the header '
+                                f'{len(header)}')
+    cols = {h: i for i, h in enumerate(header) if i != tcol}
+    if joints is None:
+        qcols = [h for h in cols if h.endswith('_q')]
+        names = [h[:-2] for h in qcols] if qcols else list(cols)
+        idx = [cols[h] for h in (qcols or names)]
+    else:
+        names, idx = list(joints), []
+        for j in joints:
+            key = j if j in cols else f'{j}_q'
+            if key not in cols:
+                raise SpecError('joints', f'{path}: no column {j!r}; columns: {list(cols)}')
+            idx.append(cols[key])
+    return data[:, tcol], data[:, idx], names
+
+
+def _cdr_reader(buf):
+    pos = [4]                                    # after the encapsulation header
+    little = buf[1] in (1, 3)
+    end = '<' if little else '>'
+
+    def align(n):
+        off = (pos[0] - 4) % n
+        if off:
+            pos[0] += n - off
+
+    def u32():
+        align(4)
+        v = struct.unpack_from(end + 'I', buf, pos[0])[0]
+        pos[0] += 4
+        return v
+
+    def i32():
+        align(4)
+        v = struct.unpack_from(end + 'i', buf, pos[0])[0]
+        pos[0] += 4
+        return v
+
+    def string():
+        n = u32()
+        s = bytes(buf[pos[0]:pos[0] + n]).rstrip(b'\0').decode('utf-8', 'replace')
+        pos[0] += n
+        return s
+
+    def f64seq():
+        n = u32()
+        if n:
+            align(8)
+        v = np.frombuffer(bytes(buf[pos[0]:pos[0] + 8 * n]), dtype=end + 'f8')
+        pos[0] += 8 * n
+        return v
+
+    return i32, u32, string, f64seq
+
+
+def parse_joint_state_cdr(data):
+    """sensor_msgs/JointState from CDR bytes -> (stamp s, names, position, velocity, effort)."""
+    i32, u32, string, f64seq = _cdr_reader(memoryview(data))
+    sec, nsec = i32(), u32()
+    string()                                     # frame_id
+    names = [string() for _ in range(u32())]
+    return sec + nsec * 1e-9, names, f64seq(), f64seq(), f64seq()
+
+
+def read_joint_states_bag(path, topic='joint_states', joints=None):
+    """Samples from a bag's sensor_msgs/JointState topic (``topic`` with or without the leading
+    slash): times from the header stamps (log time when stamps are zero). Returns
+    (t, q, names)."""
+    from .bag import read_messages
+    want = {topic, '/' + topic.lstrip('/')}
+    ts, qs, names = [], [], None
+    try:
+        for m in read_messages(path, want):
+            if m.type_name != 'sensor_msgs/msg/JointState':
+                raise SpecError('topic', f'{m.topic} is {m.type_name}, not sensor_msgs/msg/'
+                                         f'JointState')
+            stamp, nm, pos, _, _ = parse_joint_state_cdr(m.data)
+            if names is None:
+                names = list(joints) if joints is not None else nm
+                missing = [j for j in names if j not in nm]
+                if missing:
+                    raise SpecError('joints', f'{path}: joint(s) {missing} not in {nm}')
+            idx = [nm.index(j) for j in names]
+            if len(pos) != len(nm):
+                continue
+            ts.append(stamp if stamp > 0 else m.log_time * 1e-9)
+            qs.append(pos[idx])
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, SpecError):
+            raise
+        raise SpecError('data', f'cannot read bag {path}: {exc}') from None
+    if not ts:
+        raise SpecError('topic', f'{path}: no {topic} messages')
+    t = np.array(ts)
+    order = np.argsort(t, kind='stable')
+    t, q = t[order], np.array(qs)[order]
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return t[keep] - t[0], q[keep], names
+
+
+def load_joint_samples(path, topic='joint_states', joints=None):
+    """(t, q, names) from a CSV file (``.csv``) or a bag (``.mcap`` or a rosbag2 directory)."""
+    import os
+    p = str(path)
+    if p.lower().endswith('.csv'):
+        return read_joint_csv(p, joints)
+    if p.lower().endswith('.mcap') or os.path.isdir(p):
+        return read_joint_states_bag(p, topic, joints)
+    raise SpecError('data', f'{p}: expected a .csv file, an .mcap bag or a bag directory')
+
+
+# ---------------------------------------------------------------------------------------------
+# plan spec
+# ---------------------------------------------------------------------------------------------
+SPEC_FIELDS = ('data', 'topic', 'joints', 'harmonics', 'period', 'speed', 'amplitude', 'cycles',
+               'duration', 'on_limit')
+"""Fields of ``profile: fourier`` (besides profile, robot, joint_names, limits)."""
+
+
+def plan_fourier_spec(spec, ctx):
+    """``profile: fourier`` handler: fit, report the error, regenerate within the limits."""
+    from pathlib import Path
+
+    from . import spec as sp
+    if spec.get('data') is None:
+        raise SpecError('data', 'missing: a CSV file or a bag with joint_states')
+    data = spec['data']
+    if not isinstance(data, str):
+        raise SpecError('data', 'expected a file path')
+    base = getattr(ctx, 'base_dir', None)
+    path = Path(data) if Path(data).is_absolute() or base is None else Path(base) / data
+    joints = spec.get('joints')
+    if joints is not None and (not isinstance(joints, list) or
+                               not all(isinstance(j, str) for j in joints)):
+        raise SpecError('joints', 'expected a list of joint names')
+    t, q, names = load_joint_samples(path, spec.get('topic', 'joint_states'), joints)
+    H = spec.get('harmonics', 5)
+    if isinstance(H, bool) or not isinstance(H, int) or H < 1:
+        raise SpecError('harmonics', f'expected a positive integer, got {H!r}')
+    period = None if spec.get('period') is None else sp.number(spec['period'], 'period',
+                                                               positive=True)
+    try:
+        fit = fit_fourier(t, q, H, period, names)
+    except SpecError:
+        raise
+    except PlanningError as exc:
+        raise SpecError('period' if 'period' in str(exc) else 'data', str(exc)) from None
+    n = len(names)
+    out_names = ctx.joint_names(n) if spec.get('joint_names') is not None else names
+    vmax, amax = ctx.limits(n) if (spec.get('limits') is not None or ctx.robot is not None) \
+        else (None, None)
+    pos = None
+    if ctx.robot is not None and ctx.robot.n == n:
+        P = np.asarray(ctx.robot.limits.position, dtype=float)
+        pos = P if np.all(np.isfinite(P)) else None
+    speed = sp.number(spec.get('speed', 1.0), 'speed', positive=True)
+    amp = sp.number(spec.get('amplitude', 1.0), 'amplitude', nonnegative=True)
+    cycles = sp.number(spec.get('cycles', 1.0), 'cycles', positive=True)
+    duration = None if spec.get('duration') is None else sp.number(spec['duration'], 'duration',
+                                                                   positive=True)
+    on_limit = spec.get('on_limit', 'refuse')
+    sp.choice(on_limit, 'on_limit', ('refuse', 'rescale'))
+    try:
+        traj, notes = fit.regenerate(speed, amp, cycles, duration, vmax, amax, pos, on_limit)
+    except LimitError as exc:
+        raise SpecError('speed', str(exc)) from None
+    traj = Trajectory(traj.curve, out_names)
+    ctx.warn(f'fourier fit: {H} harmonics, period {fit.period:.6g} s ({fit.period_source}), '
+             f'rms error {_fmt(fit.rms_error)}, max error {_fmt(fit.max_error)}')
+    for note in notes:
+        ctx.warn(f'fourier: {note}')
+    extra = {}
+    if ctx.robot is not None and ctx.robot.n == n:
+        robot = ctx.robot
+        extra['ee_position'] = lambda tt: robot.fk_batch(traj.position(tt))[:, :3, 3]
+    info = {'period': fit.period, 'period_source': fit.period_source, 'harmonics': H,
+            'rms_error': fit.rms_error.tolist(), 'max_error': fit.max_error.tolist()}
+    return sp.PlanResult(traj, extra=extra, vmax=vmax, amax=amax, info=info)
+
+
+def _fmt(v):
+    return '[' + ', '.join(f'{x:.3g}' for x in np.ravel(v)) + ']'
