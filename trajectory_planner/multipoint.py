@@ -652,7 +652,8 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
-    default ``amax``; rest to rest).
+    default ``amax``; rest to rest). ``a0``/``af`` are imposed by 'polynomial' and 'quintic' only;
+    the cubic methods ('cubic', 'spline') cannot impose end accelerations and do not use them.
 
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
@@ -692,14 +693,19 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     if not np.isfinite(t0):
         raise PlanningError(f'{who}: t0 is not finite: {t0}')
     # end conditions must themselves be within the limits
-    for name, val, lim in (('v0', v0, vmax), ('vf', vf, vmax), ('a0', a0, amax), ('af', af, amax)):
+    uses_acc = method in ('polynomial', 'quintic')
+    ends = [('v0', v0, vmax), ('vf', vf, vmax)]
+    if uses_acc:
+        ends += [('a0', a0, amax), ('af', af, amax)]
+    for name, val, lim in ends:
         if lim is not None and (np.abs(val) > lim).any():
             j = int(np.argmax(np.abs(val) > lim))
             raise LimitError(f'{who}: {name}[{j}] = {val[j]:g} exceeds the limit {lim[j]:g}')
     # stretching all times by s maps the trajectory to q(t0 + (t - t0)/s) exactly when nothing
     # fixed in absolute units is imposed: rest ends and via values derived from the times
     fixed = [method_kwargs.get(k) for k in ('velocities', 'accelerations')]
-    covariant = (method != 'lspb' and not (v0.any() or vf.any() or a0.any() or af.any())
+    covariant = (method != 'lspb' and not (v0.any() or vf.any())
+                 and not (uses_acc and (a0.any() or af.any()))
                  and not any(f is not None and not isinstance(f, str) for f in fixed))
     h = _initial_durations(qq, vmax, amax)
     if method == 'lspb':
