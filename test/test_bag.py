@@ -254,6 +254,25 @@ def test_truncated_file_reads_every_flushed_chunk(tmp_path):
         part.unlink()
 
 
+def test_recover_truncated_bag(tmp_path):
+    full = tmp_path / 'full'
+    written = write_bag(full, n=80, chunk_size=2048)
+    blob = bag.resolve_bag(full).read_bytes()
+    with open(bag.resolve_bag(full), 'rb') as f:
+        last_chunk = make_reader(f).get_summary().chunk_indexes[-1].chunk_start_offset
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(blob[:last_chunk + 20])              # killed while writing the last chunk
+    prefix = [(m.topic, m.data, m.log_time) for m in bag.read_messages(cut)]
+    assert 0 < len(prefix) < len(written) and prefix == written[:len(prefix)]
+    info = bag.recover(cut, tmp_path / 'fixed')
+    assert info['complete'] and info['message_count'] == len(prefix)
+    with AnyReader([tmp_path / 'fixed']) as reader:          # rosbags needs the footer
+        got = [(c.topic, raw, t) for c, t, raw in reader.messages()]
+        assert got == prefix
+        conn = next(c for c in reader.connections if c.topic == '/planned_trajectory')
+        assert conn.ext.offered_qos_profiles[0].durability.name == 'TRANSIENT_LOCAL'
+
+
 def test_writer_errors(tmp_path):
     with pytest.raises(BagError, match='compression'):
         BagWriter(tmp_path / 'x.mcap', compression='gzip')

@@ -38,7 +38,7 @@ from mcap.writer import CompressionType, Writer
 __all__ = [
     'BagError', 'BagMessage', 'BagWriter', 'TopicInfo', 'RECORDER_METADATA',
     'default_qos', 'qos_to_yaml', 'qos_from_yaml', 'message_definition', 'resolve_bag',
-    'read_messages', 'read_topics', 'read_metadata', 'bag_info', 'format_info',
+    'read_messages', 'read_topics', 'read_metadata', 'bag_info', 'format_info', 'recover',
 ]
 
 #: Name of the metadata record in which the recorder stores its received/written/lost counts.
@@ -660,6 +660,43 @@ def bag_info(path):
         'duration_s': (end - start) / 1e9 if start is not None else 0.0,
         'topics': topics, 'rosbag2': rosbag2, 'recorder': recorder,
     }
+
+
+def recover(src, dst, compression='zstd'):
+    """Rewrite a bag (typically one whose writer was killed) as a complete bag at ``dst``.
+
+    Every message that can still be read is copied with its log/publish times and sequence,
+    every channel with its QoS metadata, type hash and schema; metadata records other than
+    ``rosbag2`` are carried over too. Returns :func:`bag_info` of the new bag.
+    """
+    scan = _Scan(src)
+    writer = BagWriter(dst, compression=compression, flush_interval=None)
+    try:
+        added = {}
+        for record in scan.records():
+            if not isinstance(record, Message):
+                continue
+            channel = scan.channels.get(record.channel_id)
+            if channel is None:
+                continue
+            if channel.topic not in added:
+                schema = scan.schemas.get(channel.schema_id)
+                if schema is None:
+                    continue
+                writer.add_topic(channel.topic, schema.name,
+                                 qos_from_yaml(channel.metadata.get('offered_qos_profiles')),
+                                 channel.metadata.get('topic_type_hash', ''),
+                                 definition=schema.data.decode('utf-8'))
+                added[channel.topic] = True
+            writer.write(channel.topic, record.data, record.log_time, record.publish_time,
+                         record.sequence)
+        for name, data in scan.metadata:
+            if name != 'rosbag2':
+                writer.add_metadata(name, data)
+        writer.set_custom_data('recovered_from', str(scan.path))
+    finally:
+        writer.close()
+    return bag_info(dst)
 
 
 def _qos_summary(profiles):
