@@ -479,3 +479,23 @@ def test_plan_via_task_b_with_a_still_joint(method):
     assert pv[2] == 0.0 and pa[2] == 0.0
     assert pv.max() <= 1 + 1e-9 and pa.max() <= 1 + 1e-9
     assert binding(tr, 1.0, 1.0) > 1 - 1e-8
+
+
+@PROP
+@given(waypoints(min_points=2, max_points=6))
+def test_prop_lspb_via(wp):
+    t, q = wp
+    h = np.diff(t)
+    a = 16 * np.abs(np.diff(q, axis=0)).max() / h.min() ** 2 + 1.0   # blends << segments
+    tr = mp.lspb_via(t, q, a)
+    np.testing.assert_allclose(tr.position(t[[0, -1]]), q[[0, -1]], atol=1e-9)
+    np.testing.assert_allclose(tr.velocity(t[[0, -1]]), 0.0, atol=1e-9)
+    lft, rgt = one_sided(tr, 1)
+    np.testing.assert_allclose(lft, rgt, atol=1e-8 * a)
+    lft, rgt = one_sided(tr, 0)
+    np.testing.assert_allclose(lft, rgt, atol=1e-9 * max(1.0, a))
+    assert np.abs(tr.curve.c[0]).max() * 2 <= a * (1 + 1e-12)
+    # interior segments: the middle of the linear part is on the line through the two vias
+    for k in range(1, len(t) - 2):
+        mid = 0.5 * (t[k] + t[k + 1])
+        np.testing.assert_allclose(tr.position(mid), 0.5 * (q[k] + q[k + 1]), atol=1e-9)
