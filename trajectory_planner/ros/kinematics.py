@@ -1,0 +1,248 @@
+"""``kinematics`` node: forward kinematics, Jacobian and markers for every JointState.
+
+For each ``joint_states`` message (joints in any order, names must be the robot's) it publishes
+
+* ``ee_pose`` geometry_msgs/PoseStamped: the tool pose in ``base_frame``, stamped with the input's
+  stamp;
+* ``jacobian`` std_msgs/Float64MultiArray: the 6 x n geometric Jacobian (rows vx vy vz wx wy wz,
+  base frame), row-major, layout ``dim[0] = ('rows', 6, 6 n)``, ``dim[1] = ('cols', n, n)``.
+  Float64MultiArray has no header: it is published right after the ``ee_pose`` of the same input;
+* ``robot_markers`` visualization_msgs/MarkerArray (input's stamp, ``base_frame``): ``links``
+  LINE_STRIP through the frame origins (base, joints, tool), ``joints`` SPHERE_LIST, ``ee``
+  SPHERE and ``ee_trail`` LINE_STRIP of the last ``trail_length`` tool positions (a new point when
+  the tool moved ``trail_min_distance``), so Foxglove's 3D panel shows the arm moving;
+* ``/diagnostics``: WARN ``singularity`` while the manipulability (task rows; see
+  ``Robot.manipulability``) is below ``manipulability_threshold``, OK once it is back above;
+  ERROR ``joint_states`` for a rejected message (NaN/inf, names, lengths, outside the position
+  limits when ``check_limits``). The node keeps running.
+"""
+
+from collections import deque
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point, PoseStamped
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..errors import KinematicsError, PlanningError
+from ..kinematics import load_robot, quaternion_from_matrix
+from .convert import joint_state_to_arrays
+from .diagnostics import Diagnostics
+
+DEFAULT_ROBOT = 'lab_3dof'
+
+
+def _descriptor(description, read_only=False, fmin=None, fmax=None, imin=None, imax=None):
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if fmin is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(fmin),
+                                                     to_value=float(fmax), step=0.0)]
+    if imin is not None:
+        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
+    return d
+
+
+def _point(p):
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def jacobian_msg(J):
+    """Float64MultiArray of a (rows, cols) matrix, row-major, dims labelled 'rows' and 'cols'."""
+    J = np.asarray(J, dtype=float)
+    rows, cols = J.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='rows', size=rows, stride=rows * cols),
+                      MultiArrayDimension(label='cols', size=cols, stride=cols)]
+    msg.layout.data_offset = 0
+    msg.data = np.ascontiguousarray(J).ravel().tolist()
+    return msg
+
+
+def jacobian_from_msg(msg):
+    """(rows, cols) array from a Float64MultiArray written by :func:`jacobian_msg`."""
+    dims = {d.label: d.size for d in msg.layout.dim}
+    rows, cols = dims['rows'], dims['cols']
+    data = np.asarray(msg.data, dtype=float)[msg.layout.data_offset:]
+    return data[:rows * cols].reshape(rows, cols)
+
+
+class KinematicsNode(Node):
+    """The ``kinematics`` node (see the module docstring)."""
+
+    def __init__(self, node_name='kinematics', **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.declare_parameter('robot', DEFAULT_ROBOT, _descriptor(
+            'builtin robot name or robot file (YAML/URDF)', read_only=True))
+        self.declare_parameter('base_frame', 'base_link', _descriptor(
+            'frame_id of ee_pose and robot_markers'))
+        self.declare_parameter('manipulability_threshold', 0.01, _descriptor(
+            'WARN on /diagnostics while the manipulability is below this', fmin=0.0, fmax=1e3))
+        self.declare_parameter('trail_length', 500, _descriptor(
+            'number of end-effector positions kept in the ee_trail marker', imin=0,
+            imax=100000))
+        self.declare_parameter('trail_min_distance', 0.001, _descriptor(
+            'm the tool must move before a new trail point', fmin=0.0, fmax=10.0))
+        self.declare_parameter('check_limits', True, _descriptor(
+            'reject joint states outside the position limits'))
+        self.declare_parameter('marker_scale', 0.02, _descriptor(
+            'm: line width; joint spheres are twice this', fmin=1e-4, fmax=1.0))
+
+        self.robot = load_robot(self.get_parameter('robot').value)
+        self.joint_names = list(self.robot.joint_names)
+        self.rows = self.robot.task_rows()
+        self.position_limits = np.asarray(self.robot.limits.position, dtype=float)
+        self.base_frame = self.get_parameter('base_frame').value
+        self.threshold = self.get_parameter('manipulability_threshold').value
+        self.trail_min_distance = self.get_parameter('trail_min_distance').value
+        self.check_limits = self.get_parameter('check_limits').value
+        self.scale = self.get_parameter('marker_scale').value
+        self.trail = deque(maxlen=self.get_parameter('trail_length').value)
+        self._trail_last = None
+        self.singular = False
+        self.counts = {'received': 0, 'rejected': 0, 'singular': 0}
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.diag = Diagnostics(self, hardware_id=self.robot.name)
+        self.pose_pub = self.create_publisher(PoseStamped, 'ee_pose', 10)
+        self.jac_pub = self.create_publisher(Float64MultiArray, 'jacobian', 10)
+        self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 10)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_state, 10)
+        self.get_logger().info(f'kinematics: {self.robot.name} {self.joint_names}, '
+                               f'frame {self.base_frame!r}')
+
+    def _on_set_parameters(self, params):
+        for p in params:
+            if p.name == 'base_frame' and not p.value:
+                return SetParametersResult(successful=False, reason='base_frame: empty')
+        for p in params:
+            if p.name == 'base_frame':
+                self.base_frame = p.value
+            elif p.name == 'manipulability_threshold':
+                self.threshold = p.value
+            elif p.name == 'trail_length':
+                self.trail = deque(self.trail, maxlen=p.value)
+            elif p.name == 'trail_min_distance':
+                self.trail_min_distance = p.value
+            elif p.name == 'check_limits':
+                self.check_limits = p.value
+            elif p.name == 'marker_scale':
+                self.scale = p.value
+        return SetParametersResult(successful=True)
+
+    # -- callback ---------------------------------------------------------------------------
+    def _on_joint_state(self, msg):
+        self.counts['received'] += 1
+        try:
+            js = joint_state_to_arrays(
+                msg, self.joint_names,
+                position_limits=self.position_limits if self.check_limits else None)
+            T, J = self.robot.fk_jacobian(js.q)
+            frames = self.robot.fk_frames(js.q)
+        except (PlanningError, KinematicsError) as exc:
+            self.counts['rejected'] += 1
+            self.diag.reject('joint_states', str(exc))
+            return
+        stamp = msg.header.stamp
+        self.pose_pub.publish(self.pose_msg(T, stamp))
+        self.jac_pub.publish(jacobian_msg(J))
+        self._update_trail(T[:3, 3])
+        self.marker_pub.publish(self.markers_msg(frames, stamp))
+        self._check_singularity(js.q, J)
+
+    def pose_msg(self, T, stamp):
+        """PoseStamped of a 4x4 pose in base_frame with ``stamp``."""
+        msg = PoseStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.base_frame
+        p = msg.pose.position
+        p.x, p.y, p.z = (float(v) for v in T[:3, 3])
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in quaternion_from_matrix(T))
+        return msg
+
+    def _update_trail(self, p):
+        if self.trail.maxlen == 0:
+            return
+        if self._trail_last is None or np.linalg.norm(p - self._trail_last) >= \
+                self.trail_min_distance:
+            self.trail.append(_point(p))
+            self._trail_last = p.copy()
+
+    def _marker(self, mid, ns, kind, stamp, rgba, sx, sy=None, sz=None):
+        m = Marker()
+        m.header.stamp = stamp
+        m.header.frame_id = self.base_frame
+        m.ns = ns
+        m.id = mid
+        m.type = kind
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = sx
+        m.scale.y = sx if sy is None else sy
+        m.scale.z = sx if sz is None else sz
+        m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+        return m
+
+    def markers_msg(self, frames, stamp):
+        """MarkerArray: links, joints, ee and the ee trail (see the module docstring)."""
+        s = self.scale
+        origins = frames[:, :3, 3]
+        links = self._marker(0, 'links', Marker.LINE_STRIP, stamp, (0.2, 0.4, 0.9, 1.0), s)
+        links.points = [_point(p) for p in origins]
+        joints = self._marker(1, 'joints', Marker.SPHERE_LIST, stamp, (0.9, 0.6, 0.1, 1.0),
+                              2 * s)
+        joints.points = links.points[1:-1]
+        ee = self._marker(2, 'ee', Marker.SPHERE, stamp, (0.1, 0.8, 0.2, 1.0), 2 * s)
+        ee.pose.position = _point(origins[-1])
+        out = [links, joints, ee]
+        if len(self.trail) >= 2:
+            trail = self._marker(3, 'ee_trail', Marker.LINE_STRIP, stamp, (0.8, 0.1, 0.1, 0.8),
+                                 s / 2)
+            trail.points = list(self.trail)
+            out.append(trail)
+        arr = MarkerArray()
+        arr.markers = out
+        return arr
+
+    def _check_singularity(self, q, J):
+        sv = np.linalg.svd(J[self.rows], compute_uv=False)
+        w = float(np.prod(sv))
+        if w < self.threshold:
+            self.counts['singular'] += 1
+            self.singular = True
+            self.diag.warn('singularity', 'manipulability below threshold',
+                           manipulability=f'{w:.6g}', threshold=f'{self.threshold:g}',
+                           sigma_min=f'{sv[-1]:.6g}', q=np.round(q, 6).tolist())
+        elif self.singular:
+            self.singular = False
+            self.diag.ok('singularity', 'manipulability back above threshold', log=True,
+                         throttle=False, manipulability=f'{w:.6g}')
+
+
+def main(args=None):
+    """Run the kinematics node until Ctrl-C / SIGTERM."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = KinematicsNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
