@@ -747,12 +747,15 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         h = np.maximum(h * g, h_floor)
     if best_h is None:
         best_h = h
-    traj, _ = _final_scale(build, best_h, t0, vmax, amax, covariant)
+    traj, rep = _final_scale(build, best_h, t0, vmax, amax, covariant, fast)
     if method == 'polynomial':
         polynomial(traj.waypoint_times, qq, v0, vf, a0, af, joint_names)     # warns if needed
-    rep = traj.limit_report                          # check_limits of the returned trajectory
-    del traj.limit_report
-    if not rep.ok:
+    if rep is None:
+        # cubic methods: the exact closed-form peaks were checked above; state it explicitly
+        f = fast(np.diff(traj.waypoint_times), vmax, amax).max()
+        if not f <= 1.0 + 1e-9:
+            raise InfeasibleError(f'{who}: could not meet the limits (ratio {f:.12g})')
+    elif not rep.ok:
         raise InfeasibleError(f'{who}: could not meet the limits: {rep.worst}')
     return traj
 
@@ -782,58 +785,66 @@ def _initial_lspb(q, vmax, acc):
     return np.maximum(h, 1e-3 * h.max()) if h.max() > 0 else np.full(h.size, 0.1)
 
 
-def _final_scale(build, h, t0, vmax, amax, covariant):
+def _final_scale(build, h, t0, vmax, amax, covariant, fast=None):
     """Smallest uniform scale s of the durations h with every limit ratio <= 1.
 
-    Ratios come from :func:`timing.check_limits` (exact peaks), as
-    R = max(peak|qd|/vmax, sqrt(peak|qdd|/amax)). Scale-covariant methods (rest ends) divide qd by
-    s and qdd by s^2 when the times are stretched by s, so s = R is exact; the others bisect.
-    Returns (trajectory, times).
+    R(s) = max(peak|qd|/vmax, sqrt(peak|qdd|/amax)) from exact peaks: the closed form of the
+    cubic methods (``fast``) or :func:`timing.check_limits`. Scale-covariant methods (rest ends)
+    divide qd by s and qdd by s^2 when the times are stretched by s, so s = R is exact; the
+    others bisect. Returns (trajectory, check_limits report or None when ``fast`` verified it).
     """
+    cache = {}
+
+    def times(s):
+        return t0 + np.concatenate([[0.0], np.cumsum(h * s)])
+
     def evaluate(s):
-        tk = t0 + np.concatenate([[0.0], np.cumsum(h * s)])
+        if fast is not None:
+            return fast(h * s, vmax, amax).max()
         try:
-            tr = build(tk)
+            tr = build(times(s))
         except InfeasibleError:
-            return np.inf, None, tk
+            return np.inf
         rep = check_limits(tr, vmax, amax)
         R = 0.0
         if vmax is not None:
             R = (rep.peak_velocity / vmax).max()
         if amax is not None:
             R = max(R, np.sqrt((rep.peak_acceleration / amax).max()))
-        tr.limit_report = rep
-        return R, tr, tk
+        cache[s] = (tr, rep)
+        return R
+
+    def result(s):
+        if s in cache:
+            return cache[s]
+        return build(times(s)), None
 
     s = 1.0
-    R, tr, tk = evaluate(s)
+    R = evaluate(s)
     if R == 0:
-        return tr, tk
+        return result(s)
     if covariant:
         for _ in range(4):
             if 1.0 - 1e-10 <= R <= 1.0:
-                return tr, tk
+                return result(s)
             s = s * R * (1 + 1e-15)
-            R, tr, tk = evaluate(s)
+            R = evaluate(s)
         if R <= 1.0:
-            return tr, tk
+            return result(s)
     # not scale-covariant (end velocities/accelerations, LSPB blends): bracket and bisect
     if R <= 1:
-        hi, best = s, (tr, tk)
+        hi = s
         lo = s * 0.5
         while lo > 1e-9:
-            R, tr, tk = evaluate(lo)
-            if R > 1:
+            if evaluate(lo) > 1:
                 break
-            hi, best = lo, (tr, tk)
+            hi = lo
             lo *= 0.5
     else:
         lo = s
         hi = s * (R if np.isfinite(R) else 2.0)
         for _ in range(60):
-            R, tr, tk = evaluate(hi)
-            if R <= 1:
-                best = (tr, tk)
+            if evaluate(hi) <= 1:
                 break
             lo, hi = hi, hi * 2
         else:
@@ -841,9 +852,8 @@ def _final_scale(build, h, t0, vmax, amax, covariant):
                                   '(end conditions too close to the limits?)')
     while hi - lo > 1e-10 * hi:
         mid = 0.5 * (lo + hi)
-        R, tr, tk = evaluate(mid)
-        if R <= 1:
-            hi, best = mid, (tr, tk)
+        if evaluate(mid) <= 1:
+            hi = mid
         else:
             lo = mid
-    return best
+    return result(hi)
