@@ -610,3 +610,64 @@ def test_numbers_accept_pi_expressions_only():
     for bad in ('__import__("os")', 'pi.real', 'e', '1/0', '[1]'):
         with pytest.raises(SpecError):
             spec.number(bad, 'x')
+
+
+# ------------------------------------------------------------------------------------------------
+# properties: any mutation of a valid spec either plans or fails with a SpecError (never a crash)
+# ------------------------------------------------------------------------------------------------
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+JUNK = st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=True),
+                 st.text(max_size=5), st.lists(st.floats(-2, 2), max_size=4),
+                 st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+def _paths(obj, prefix=()):
+    yield prefix
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _paths(v, prefix + (k,))
+    elif isinstance(obj, list):
+        for i, v in enumerate(obj):
+            yield from _paths(v, prefix + (i,))
+
+
+BASES = [TASK_B, P2P, dict(P2P, profile='trapezoidal', waypoints=[
+    {'positions': [0, 0]}, {'positions': [1, -1]}], limits={'velocity': 1, 'acceleration': 2})]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(base=st.sampled_from(BASES), pick=st.integers(0, 10 ** 6), junk=JUNK)
+def test_mutated_specs_plan_or_raise_spec_error(base, pick, junk):
+    data = yaml.safe_load(yaml.safe_dump(base))
+    paths = [p for p in _paths(data) if p]
+    path = paths[pick % len(paths)]
+    obj = data
+    for k in path[:-1]:
+        obj = obj[k]
+    obj[path[-1]] = junk
+    try:
+        res = spec.plan_spec(data)
+    except SpecError as exc:
+        assert '\n' not in str(exc) and exc.field
+        return
+    t = np.linspace(res.trajectory.t0, res.trajectory.tf, 11)
+    assert np.all(np.isfinite(res.trajectory.position(t)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(profile=st.sampled_from(['cubic', 'quintic', 'spline', 'polynomial']),
+       steps=st.lists(st.floats(0.2, 3.0), min_size=1, max_size=5),
+       data=st.data())
+def test_random_timed_specs_pass_through_their_waypoints(profile, steps, data):
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    q = data.draw(st.lists(st.lists(st.floats(-3, 3), min_size=2, max_size=2),
+                           min_size=times.size, max_size=times.size))
+    wps = [{'time': float(t), 'positions': p} for t, p in zip(times, q)]
+    res = spec.plan_spec({'profile': profile, 'waypoints': wps})
+    np.testing.assert_allclose(res.trajectory.position(times), q, atol=1e-6)
+    doc = spec.result_to_dict(res, times)
+    assert [p['time_from_start'] for p in doc['points']] == times.tolist()
+

@@ -86,6 +86,9 @@ PLUGIN_MODULES = ['trajectory_planner.task_space']
 COMMON_FIELDS = ('profile', 'robot', 'joint_names', 'limits')
 """Top-level fields every profile accepts."""
 
+PLUGIN_ERRORS = {}
+"""Plugin module -> why it failed to import (reported with unknown-profile errors)."""
+
 _plugins_loaded = False
 
 
@@ -109,8 +112,10 @@ def _load_plugins():
         try:
             importlib.import_module(mod)
         except ModuleNotFoundError as exc:
-            if exc.name != mod:         # the plugin exists but is broken: say so
-                raise
+            if exc.name != mod:         # the plugin exists but is broken: say so when needed
+                PLUGIN_ERRORS[mod] = f'{type(exc).__name__}: {exc}'
+        except Exception as exc:        # noqa: BLE001 -- a broken plugin must not break the rest
+            PLUGIN_ERRORS[mod] = f'{type(exc).__name__}: {exc}'
 
 
 def known_profiles():
@@ -151,7 +156,7 @@ def _unique_pairs(pairs):
     out = {}
     for key, value in pairs:
         if key in out:
-            raise SpecError(str(key), 'given twice in the same mapping')
+            raise SpecError(_key_text(key), 'given twice in the same mapping')
         out[key] = value
     return out
 
@@ -171,7 +176,7 @@ class _UniqueKeyLoader(yaml.SafeLoader):
             if key in seen:
                 a, b = seen[key] + 1, key_node.start_mark.line + 1
                 where = f'line {a}' if a == b else f'lines {a} and {b}'
-                raise SpecError(str(key), f'given twice in the same mapping ({where})')
+                raise SpecError(_key_text(key), f'given twice in the same mapping ({where})')
             seen[key] = key_node.start_mark.line
         return super().construct_mapping(node, deep=deep)
 
@@ -309,12 +314,19 @@ def choice(value, field, options):
     return value
 
 
+def _key_text(key):
+    """A mapping key as it appears in a field path (quoted when it is not a plain word)."""
+    if isinstance(key, str) and key and key.isprintable() and key.strip() == key:
+        return key
+    return repr(key)
+
+
 def check_fields(mapping_, allowed, where=''):
     """Reject keys of ``mapping_`` not in ``allowed`` (with a did-you-mean hint)."""
     for key in mapping_:
         if key in allowed:
             continue
-        path = f'{where}.{key}' if where else str(key)
+        path = f'{where}.{_key_text(key)}' if where else _key_text(key)
         hint = difflib.get_close_matches(str(key), list(allowed), n=1)
         tip = f" (did you mean '{hint[0]}'?)" if hint else ''
         raise SpecError(path, f'unknown field{tip}; known fields: {", ".join(sorted(allowed))}')
@@ -796,9 +808,23 @@ def _plan_joint(spec, ctx):
     info = {'profile': req.profile, 'timing': 'given' if req.wp.times is not None else 'limits',
             'method': req.method if req.wp.m > 2 else req.profile,
             'guarded': req.guarded is not None}
+    check_finite(traj)
     result = PlanResult(traj, vmax=req.vmax, amax=req.amax, info=info)
     enforce_limits(ctx, result, hint=_min_time_hint(req))
     return result
+
+
+def check_finite(traj, field_name='waypoints'):
+    """Refuse a trajectory whose coefficients or values overflowed (extreme numbers or times)."""
+    c = getattr(traj.curve, 'c', None)
+    ok = c is None or bool(np.all(np.isfinite(c)))
+    if ok:
+        t = np.union1d(np.linspace(traj.t0, traj.tf, 257), traj.breakpoints)
+        with np.errstate(over='ignore', invalid='ignore'):
+            ok = all(np.all(np.isfinite(traj.evaluate(t, k))) for k in (0, 1, 2))
+    if not ok:
+        raise SpecError(field_name, 'the planned trajectory is not finite (positions, '
+                                    'velocities or times too extreme to represent)')
 
 
 def _min_time_hint(req):
@@ -928,8 +954,21 @@ def plan_spec(spec, allow_violations=False):
 
     With limits in force (spec ``limits`` or the robot's), the trajectory is checked under exact
     or dense sampling; a violation raises :class:`SpecError` naming the joint, or becomes a
-    warning in ``result.warnings`` when ``allow_violations`` is true. Never clamps.
+    warning in ``result.warnings`` when ``allow_violations`` is true. Never clamps. Error
+    messages are single lines.
     """
+    try:
+        return _plan_spec(spec, allow_violations)
+    except SpecError as exc:
+        text = str(exc)
+        if '\n' in text or '\r' in text:
+            head = f'{exc.field}: ' if exc.field else ''
+            rest = text[len(head):] if text.startswith(head) else text
+            raise SpecError(' '.join(str(exc.field).split()), ' '.join(rest.split())) from None
+        raise
+
+
+def _plan_spec(spec, allow_violations):
     if not isinstance(spec, dict):
         spec = load_spec(spec)
     if 'profile' not in spec or spec['profile'] is None:
@@ -939,8 +978,9 @@ def plan_spec(spec, allow_violations=False):
     if not isinstance(profile, str) or profile not in PROFILES:
         hint = difflib.get_close_matches(str(profile), known, n=1)
         tip = f" (did you mean '{hint[0]}'?)" if hint else ''
+        broken = ''.join(f' (plugin {m} failed to load: {e})' for m, e in PLUGIN_ERRORS.items())
         raise SpecError('profile', f'unknown profile {profile!r}{tip}; known profiles: '
-                                   f'{", ".join(known)}')
+                                   f'{", ".join(known)}{broken}')
     entry = PROFILES[profile]
     check_fields(spec, set(COMMON_FIELDS) | set(entry.fields))
     ctx = SpecContext(spec, allow_violations=allow_violations)
@@ -1004,6 +1044,17 @@ def _extra_values(extra, t):
     return out
 
 
+def _finite_samples(traj, t):
+    s = traj.sample_at(t)
+    for name, v in (('positions', s.q), ('velocities', s.qd), ('accelerations', s.qdd)):
+        bad = ~np.isfinite(v)
+        if bad.any():
+            i = int(np.argwhere(bad)[0][0])
+            raise SpecError('waypoints', f'the trajectory {name} are not finite at t = '
+                                         f'{t[i]:g} s (numbers too extreme to represent)')
+    return s
+
+
 def trajectory_to_dict(traj, times, extra=None):
     """JointTrajectory-shaped dict: joint_names, duration, points with time_from_start, q, qd, qdd.
 
@@ -1011,7 +1062,7 @@ def trajectory_to_dict(traj, times, extra=None):
     tf - t0. ``extra`` (name -> f(t) -> (N, k)) adds a field to every point.
     """
     t = np.asarray(times, dtype=float).ravel()
-    s = traj.sample_at(t)
+    s = _finite_samples(traj, t)
     ex = {k: v.tolist() for k, v in _extra_values(extra, t).items()}
     q, qd, qdd, tl = s.q.tolist(), s.qd.tolist(), s.qdd.tolist(), t.tolist()
     points = []
@@ -1040,7 +1091,7 @@ def result_to_csv(result, times):
     """
     traj = result.trajectory
     t = np.asarray(times, dtype=float).ravel()
-    s = traj.sample_at(t)
+    s = _finite_samples(traj, t)
     n = traj.n_joints
     cols = [t[:, None]]
     header = ['t']
