@@ -324,5 +324,11 @@ def test_info_command(tmp_path, capsys):
     assert 'sensor_msgs/msg/JointState' in text and 'transient_local' in text
     assert main(['info', str(tmp_path / 'nothing')]) == 2
     assert 'no such bag' in capsys.readouterr().err
+    blob = bag.resolve_bag(path).read_bytes()
+    (tmp_path / 'cut.mcap').write_bytes(blob[:len(blob) // 3])
+    assert main(['info', str(tmp_path / 'cut.mcap'), '--recover', str(tmp_path / 'ok')]) == 0
+    text = capsys.readouterr()
+    assert 'TRUNCATED' in text.out and 'wrote' in text.err
+    assert bag.bag_info(tmp_path / 'ok')['complete']
     (tmp_path / 'junk.mcap').write_bytes(b'not an mcap file at all')
     assert main(['info', str(tmp_path / 'junk.mcap')]) == 2

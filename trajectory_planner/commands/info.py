@@ -13,11 +13,14 @@ def add_arguments(parser):
     parser.add_argument('bag', metavar='BAG', help='rosbag2 directory or .mcap file')
     parser.add_argument('--format', choices=('text', 'json'), default='text',
                         help='output format (default text)')
+    parser.add_argument('--recover', metavar='OUT',
+                        help='also rewrite the bag as a complete bag OUT (directory or .mcap), '
+                             'e.g. after the recorder was killed')
 
 
 def run(args):
     """Print the summary of the bag; exit code 2 when it cannot be read."""
-    from ..bag import BagError, bag_info, format_info
+    from ..bag import BagError, bag_info, format_info, recover
 
     try:
         info = bag_info(args.bag)
@@ -27,6 +30,14 @@ def run(args):
     if info['profile'] is None:
         print(f'trajectory-planner info: error: {args.bag}: not an MCAP file', file=sys.stderr)
         return 2
+    if args.recover:
+        try:
+            fixed = recover(args.bag, args.recover)
+        except (BagError, OSError) as exc:
+            print(f'trajectory-planner info: error: {exc}', file=sys.stderr)
+            return 2
+        print(f'trajectory-planner info: wrote {fixed["path"]} ({fixed["message_count"]} '
+              f'messages)', file=sys.stderr)
     if args.format == 'json':
         sys.stdout.write(json.dumps(info, indent=2) + '\n')
     else:
