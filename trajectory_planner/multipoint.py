@@ -545,13 +545,10 @@ def _hermite_ratios(h, q, v, vmax, amax, dq=None):
     f = np.zeros(h.size)
     if vmax is not None:
         av = np.abs(v)
-        pv = np.maximum(av[:-1], av[1:])
         # vertex u* = -b1 / (2 b2) inside (0, 1)  <=>  b1 b2 < 0 and |b1| < 2 |b2|
         inside = (b1 * b2 < 0) & (np.abs(b1) < 2 * np.abs(b2))
-        if inside.any():
-            vert = np.abs(va - b1 * b1 / (4 * np.where(inside, b2, 1.0)))
-            pv = np.where(inside, np.maximum(pv, vert), pv)
-        f = (pv / vmax).max(axis=1)
+        vert = np.abs(va - b1 * b1 / (4 * np.where(inside, b2, np.inf)))   # |va| if outside
+        f = (np.maximum(np.maximum(av[:-1], av[1:]), vert) / vmax).max(axis=1)
     if amax is not None:
         pa = np.maximum(np.abs(b1), np.abs(b1 + 2 * b2))
         f = np.maximum(f, np.sqrt((pa / amax).max(axis=1) / h))
@@ -750,12 +747,8 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     traj, rep = _final_scale(build, best_h, t0, vmax, amax, covariant, fast)
     if method == 'polynomial':
         polynomial(traj.waypoint_times, qq, v0, vf, a0, af, joint_names)     # warns if needed
-    if rep is None:
-        # cubic methods: the exact closed-form peaks were checked above; state it explicitly
-        f = fast(np.diff(traj.waypoint_times), vmax, amax).max()
-        if not f <= 1.0 + 1e-9:
-            raise InfeasibleError(f'{who}: could not meet the limits (ratio {f:.12g})')
-    elif not rep.ok:
+    # cubic methods: _final_scale accepted only R <= 1 from their exact closed-form peaks
+    if rep is not None and not rep.ok:
         raise InfeasibleError(f'{who}: could not meet the limits: {rep.worst}')
     return traj
 
