@@ -52,7 +52,8 @@ class Harness:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
         self.node = KinematicsNode(context=self.ctx, parameter_overrides=[
-            Parameter('trail_length', value=TRAIL), Parameter('base_frame', value='world')])
+            Parameter('trail_length', value=TRAIL), Parameter('base_frame', value='world'),
+            Parameter('marker_rate', value=0.0)])
         self.node.diag.min_interval = 0.05
         self.cli = rclpy.create_node('kinematics_test_client', context=self.ctx)
         self.pub = self.cli.create_publisher(JointState, 'joint_states', 10)
@@ -205,3 +206,18 @@ def test_bad_joint_states_rejected_node_keeps_running(h, names, q, reason):
     assert h.count('pose') == n            # nothing published for bad input
     send_and_wait(h, NAMES, [0.2, 0.3, 0.4], stamp=301.0)    # still serving
     assert time_to_sec(h.last('pose').header.stamp) == 301.0
+
+
+def test_marker_rate_decimates_by_input_stamps(h):
+    assert h.node.set_parameters([Parameter('marker_rate', value=10.0)])[0].successful
+    try:
+        n_pose, n_markers = h.count('pose'), h.count('markers')
+        for k in range(30):      # 0.3 s of 100 Hz stamps
+            h.pub.publish(joint_state_msg(NAMES, [0.2, 0.3, 0.001 * k], stamp=500.0 + 0.01 * k))
+            time.sleep(0.005)
+        assert wait_for(lambda: h.count('pose') == n_pose + 30, 3.0)
+        time.sleep(0.1)
+        # stamps 500.00, 500.10, 500.20 are due at 10 Hz; every message still gets its ee_pose
+        assert h.count('markers') - n_markers == 3
+    finally:
+        h.node.set_parameters([Parameter('marker_rate', value=0.0)])

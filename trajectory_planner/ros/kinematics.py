@@ -7,7 +7,8 @@ For each ``joint_states`` message (joints in any order, names must be the robot'
 * ``jacobian`` std_msgs/Float64MultiArray: the 6 x n geometric Jacobian (rows vx vy vz wx wy wz,
   base frame), row-major, layout ``dim[0] = ('rows', 6, 6 n)``, ``dim[1] = ('cols', n, n)``.
   Float64MultiArray has no header: it is published right after the ``ee_pose`` of the same input;
-* ``robot_markers`` visualization_msgs/MarkerArray (input's stamp, ``base_frame``): ``links``
+* ``robot_markers`` visualization_msgs/MarkerArray (input's stamp, ``base_frame``; at most
+  ``marker_rate`` Hz of input stamps, 0 = for every message): ``links``
   LINE_STRIP through the frame origins (base, joints, tool), ``joints`` SPHERE_LIST, ``ee``
   SPHERE and ``ee_trail`` LINE_STRIP of the last ``trail_length`` tool positions (a new point when
   the tool moved ``trail_min_distance``), so Foxglove's 3D panel shows the arm moving;
@@ -94,6 +95,10 @@ class KinematicsNode(Node):
             'm the tool must move before a new trail point', fmin=0.0, fmax=10.0))
         self.declare_parameter('check_limits', True, _descriptor(
             'reject joint states outside the position limits'))
+        self.declare_parameter('marker_rate', 30.0, _descriptor(
+            'Hz (input stamps): robot_markers at most this often, 0 = for every JointState; '
+            'a 500-point trail costs about 1 ms per MarkerArray to serialize', fmin=0.0,
+            fmax=10000.0))
         self.declare_parameter('marker_scale', 0.02, _descriptor(
             'm: line width; joint spheres are twice this', fmin=1e-4, fmax=1.0))
 
@@ -106,6 +111,8 @@ class KinematicsNode(Node):
         self.trail_min_distance = self.get_parameter('trail_min_distance').value
         self.check_limits = self.get_parameter('check_limits').value
         self.scale = self.get_parameter('marker_scale').value
+        self.marker_rate = self.get_parameter('marker_rate').value
+        self._last_marker_stamp = None
         self.trail = deque(maxlen=self.get_parameter('trail_length').value)
         self._trail_last = None
         self.singular = False
@@ -137,6 +144,8 @@ class KinematicsNode(Node):
                 self.check_limits = p.value
             elif p.name == 'marker_scale':
                 self.scale = p.value
+            elif p.name == 'marker_rate':
+                self.marker_rate = p.value
         return SetParametersResult(successful=True)
 
     # -- callback ---------------------------------------------------------------------------
@@ -156,8 +165,18 @@ class KinematicsNode(Node):
         self.pose_pub.publish(self.pose_msg(T, stamp))
         self.jac_pub.publish(jacobian_msg(J))
         self._update_trail(T[:3, 3])
-        self.marker_pub.publish(self.markers_msg(frames, stamp))
+        if self._marker_due(js.stamp):
+            self.marker_pub.publish(self.markers_msg(frames, stamp))
         self._check_singularity(js.q, J)
+
+    def _marker_due(self, t):
+        """True when robot_markers should go out for an input stamped t (s)."""
+        last = self._last_marker_stamp
+        if (self.marker_rate <= 0 or last is None or t < last
+                or t - last >= 1.0 / self.marker_rate - 1e-9):
+            self._last_marker_stamp = t
+            return True
+        return False
 
     def pose_msg(self, T, stamp):
         """PoseStamped of a 4x4 pose in base_frame with ``stamp``."""
