@@ -206,25 +206,31 @@ def test_loss_accounting_from_sequence_numbers(tmp_path):
             rclpy.parameter.Parameter('output', value=str(tmp_path / 'acc.mcap')),
             rclpy.parameter.Parameter('topics', value=['joint_states'])])
         rec.writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
-        state = _TopicState('/joint_states', 'sensor_msgs/msg/JointState')
-        state.publishers = 1
-        rec.topics['/joint_states'] = state
+        rec.writer.add_topic('/diagnostics', 'sensor_msgs/msg/JointState')
+        single = _TopicState('/joint_states', 'sensor_msgs/msg/JointState')
+        single.publishers = single.max_publishers = 1
+        multi = _TopicState('/diagnostics', 'sensor_msgs/msg/JointState')
+        multi.publishers = multi.max_publishers = 2
+        rec.topics.update({'/joint_states': single, '/diagnostics': multi})
         data = serialize_message(JointState())
-        for seq in (1, 2, 5, 6, 10):                      # 3, 4, 7, 8, 9 never arrived
-            rec._on_message(state, data, {'publication_sequence_number': seq,
-                                          'received_timestamp': 10 ** 18 + seq,
-                                          'source_timestamp': 10 ** 18})
+
+        def feed(state, seqs):
+            for seq in seqs:
+                rec._on_message(state, data, {'publication_sequence_number': seq,
+                                              'received_timestamp': 10 ** 18 + seq,
+                                              'source_timestamp': 10 ** 18})
+
+        feed(single, (4, 5, 8, 9, 13))             # 1-3 sent before the match; 6, 7, 10-12 lost
+        feed(multi, (1, 7, 2, 8))                  # two interleaved publishers: no inference
         stats = rec.stats()
-        assert (stats['received'], stats['written'], stats['sequence_gaps'], stats['lost']) == (
-            5, 5, 5, 5)
-        state.publishers = 2                              # interleaved publishers: no inference
-        for seq in (1, 7):
-            rec._on_message(state, data, {'publication_sequence_number': seq,
-                                          'received_timestamp': 2 * 10 ** 18,
-                                          'source_timestamp': 0})
-        assert rec.stats()['sequence_gaps'] == 5
+        assert stats['topics']['/joint_states'] == {
+            'type': 'sensor_msgs/msg/JointState', 'received': 5, 'written': 5,
+            'sequence_gaps': 5, 'gaps_checked': True, 'before_match': 3, 'lost': 5}
+        assert stats['topics']['/diagnostics']['sequence_gaps'] == 0
+        assert stats['topics']['/diagnostics']['gaps_checked'] is False
+        assert (stats['received'], stats['written'], stats['lost']) == (9, 9, 5)
         report = rec.finish()
-        assert report['final'] and report['written'] == 7
+        assert report['final'] and report['written'] == 9
     finally:
         if rec is not None:
             rec.finish()

@@ -8,10 +8,14 @@ time, publish time = source time). ``~/stop`` (std_srvs/Trigger), SIGINT and SIG
 file; chunks are written out at least every ``flush_interval`` seconds, so after a SIGKILL the
 bag still reads up to the last flush.
 
-Loss accounting: ``received`` counts callbacks, ``written`` successful writes; on a topic with
-a single publisher, gaps in the DDS publication sequence numbers count messages published but
-never received. ``lost = (received - written) + gaps``. The counts go into a metadata record
-(``trajectory_planner.recorder``, refreshed on every flush) and the rosbag2 ``custom_data``.
+Loss accounting: ``received`` counts callbacks, ``written`` successful writes; on a topic that
+only ever had one publisher, gaps in the DDS publication sequence numbers count messages
+published but never received (rclpy does not say which publisher sent a message, so with
+several publishers the gaps cannot be attributed and are not counted).
+``lost = (received - written) + gaps``; ``before_match`` (not loss) is how many messages the
+single publisher had sent before the recorder's subscription matched. The counts go into a
+metadata record (``trajectory_planner.recorder``, refreshed on every flush) and the rosbag2
+``custom_data``.
 """
 
 import importlib
@@ -74,8 +78,8 @@ class _SafeLogger:
 
 
 class _TopicState:
-    __slots__ = ('name', 'type_name', 'received', 'written', 'gaps', 'last_seq', 'publishers',
-                 'sub')
+    __slots__ = ('name', 'type_name', 'received', 'written', 'gaps', 'last_seq', 'first_seq',
+                 'publishers', 'max_publishers', 'sub')
 
     def __init__(self, name, type_name):
         self.name = name
@@ -84,7 +88,9 @@ class _TopicState:
         self.written = 0
         self.gaps = 0
         self.last_seq = None
+        self.first_seq = None
         self.publishers = 0
+        self.max_publishers = 0
         self.sub = None
 
 
@@ -173,7 +179,7 @@ class Recorder(Node):
                 self.topics[name] = None
                 continue
             state = _TopicState(name, type_name)
-            state.publishers = len(infos)
+            state.publishers = state.max_publishers = len(infos)
             qos = request_for_offers(offers, depth=self.queue_depth)
             state.sub = self.create_subscription(
                 msg_type, name, lambda data, info, s=state: self._on_message(s, data, info),
@@ -185,6 +191,7 @@ class Recorder(Node):
         for state in self.topics.values():
             if state is not None:
                 state.publishers = self.count_publishers(state.name)
+                state.max_publishers = max(state.max_publishers, state.publishers)
 
     # -- messages ------------------------------------------------------------------------
     def _on_message(self, state, data, info):
@@ -193,13 +200,14 @@ class Recorder(Node):
             return
         state.received += 1
         seq = info.get('publication_sequence_number')
-        if seq is not None and state.publishers == 1:
+        if seq is not None:
+            # Counted always (cheap); only reported for topics with a single publisher.
             last = state.last_seq
-            if last is not None and seq > last + 1:
+            if last is None:
+                state.first_seq = seq
+            elif seq > last + 1:
                 state.gaps += seq - last - 1
             state.last_seq = seq
-        else:
-            state.last_seq = None
         recv = info.get('received_timestamp') or time.time_ns()
         try:
             writer.write(state.name, data, recv, info.get('source_timestamp') or recv,
@@ -216,11 +224,14 @@ class Recorder(Node):
         for name, s in sorted(self.topics.items()):
             if s is None:
                 continue
+            single = s.max_publishers <= 1
+            gaps = s.gaps if single else 0
             topics[name] = {'type': s.type_name, 'received': s.received, 'written': s.written,
-                            'sequence_gaps': s.gaps,
-                            'lost': (s.received - s.written) + s.gaps}
+                            'sequence_gaps': gaps, 'gaps_checked': single,
+                            'before_match': (s.first_seq - 1) if single and s.first_seq else 0,
+                            'lost': (s.received - s.written) + gaps}
         total = {k: sum(t[k] for t in topics.values())
-                 for k in ('received', 'written', 'sequence_gaps', 'lost')}
+                 for k in ('received', 'written', 'sequence_gaps', 'before_match', 'lost')}
         missing = sorted(self.wanted - set(self.topics)) if not self.all_topics else []
         return dict(total, topics=topics, never_seen=missing, final=final)
 
