@@ -879,7 +879,8 @@ def _raise_singular(task, law, s, q, ratio, singular_tol, ik_tol):
                         f'would grow without bound)')
 
 
-def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None):
+def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None,
+                  start_tol=1e-6):
     """IK at adaptive path parameters from 0 to S, each seeded by the previous solution.
 
     Returns knots s (K,), q (K, n), q' (K, n). Refuses branch jumps (a corrector step larger
@@ -894,10 +895,13 @@ def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None):
     q = np.asarray(q_start, dtype=float)[None]
     p, x1, _ = task.targets(np.array([0.0]))
     o = task.orientation_target(np.array([0.0]))
+    off = float(np.abs(task.error(robot.fk_batch(q), p, o)).max())
+    if off > start_tol:
+        ee = robot.fk(q[0])[:3, 3]
+        raise PlanningError(f'the path does not start at the arm: it starts at '
+                            f'{_where(path, law, 0.0)}, the end effector is at {_fmt(ee)} m (FK of q_start; task error '
+                            f'{off:.3g} m/rad)')
     q, r = _newton(task, q, np.array([0.0]), p, o)
-    if r[0] > ik_tol:
-        raise PlanningError(f'the path does not start at the arm: {_where(path, law, 0.0)} is '
-                            f'{r[0]:.3g} away from the end effector at q_start')
     T, J = robot.fk_jacobian_batch(q)
     Jt = J[:, task.rows]
     if _sigma_ratio(Jt)[0] < singular_tol:
@@ -1054,10 +1058,10 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
         Also speed the law up until the first joint limit is reached (shortest uniformly scaled
         motion); used when no timing is given.
     verify : bool
-        Check the final joint trajectory with :func:`~.timing.check_limits` (exact peaks) and
-        store the report in ``TaskPlan.limits``. The slow-down factor itself comes from a rigorous
-        upper bound of every segment's peak (Bernstein coefficients), so the limits hold either
-        way; ``verify`` proves it.
+        Take the slow-down factor from the exact peaks (:func:`~.timing.check_limits`), check the
+        final joint trajectory again and store the report in ``TaskPlan.limits``. Without it the
+        factor comes from a rigorous upper bound of every segment's peaks (Bernstein
+        coefficients, slightly conservative): faster to compute, the limits hold either way.
 
     Raises :class:`PlanningError` naming the path parameter, time and position where the path
     leaves the workspace, crosses a singularity, would make the IK jump between branches, or
@@ -1105,7 +1109,11 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     # 4. joint velocity / acceleration limits: uniform time scaling of the law
     slowdown, report, warnings = 1.0, None, []
     if vlim is not None or alim is not None:
-        pv, pa = _peak_bound(traj, 1), _peak_bound(traj, 2)
+        if verify:
+            rep0 = check_limits(traj, vlim, alim)          # exact peaks
+            pv, pa = rep0.peak_velocity, rep0.peak_acceleration
+        else:
+            pv, pa = _peak_bound(traj, 1), _peak_bound(traj, 2)
         rv = float(np.max(pv / vlim)) if vlim is not None else 0.0
         ra = float(np.sqrt(np.max(pa / alim))) if alim is not None else 0.0
         k = max(rv, ra) if fit_to_limits else max(1.0, rv, ra)
