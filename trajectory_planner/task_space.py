@@ -899,8 +899,8 @@ def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None,
     if off > start_tol:
         ee = robot.fk(q[0])[:3, 3]
         raise PlanningError(f'the path does not start at the arm: it starts at '
-                            f'{_where(path, law, 0.0)}, the end effector is at {_fmt(ee)} m (FK of q_start; task error '
-                            f'{off:.3g} m/rad)')
+                            f'{_where(path, law, 0.0)}, the end effector is at {_fmt(ee)} m '
+                            f'(FK of q_start; task error {off:.3g} m/rad)')
     q, r = _newton(task, q, np.array([0.0]), p, o)
     T, J = robot.fk_jacobian_batch(q)
     Jt = J[:, task.rows]
