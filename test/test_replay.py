@@ -274,6 +274,19 @@ def test_bad_arguments(tmp_path):
     make_bag(path, n=2)
     with pytest.raises(BagError, match='not in bag'):
         start_replay(path, topics=['/nope'])
+    odd = tmp_path / 'odd.mcap'
+    with BagWriter(odd) as w:
+        w.add_topic('/x', 'nope_msgs/msg/X', definition='int32 x\n')
+        w.add_topic('/a', 'sensor_msgs/msg/JointState')
+        w.write('/x', b'\x00\x01\x00\x00\x05\x00\x00\x00', T0)
+        w.write('/a', serialize_message(joint_state(1)), T0 + 1)
+    with pytest.raises(BagError, match='not available here'):
+        start_replay(odd, topics=['/x'])
+    player = start_replay(odd)                    # unknown types are skipped, the rest plays
+    try:
+        assert player.node.play() == {'/a': 1}
+    finally:
+        player.close()
     r = subprocess.run(CLI + ['replay', str(path), '--remap', 'nocolon'], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and 'FROM:=TO' in r.stderr

@@ -107,11 +107,20 @@ class Replay(Node):
         self.output_names = {}
         for name in sorted(selected):
             tinfo = available[name]
+            try:
+                msg_type = import_message(tinfo.type_name)
+            except (ImportError, AttributeError, BagError) as exc:
+                if wanted:
+                    raise BagError(f'{name}: type {tinfo.type_name} is not available here '
+                                   f'({exc})') from None
+                self.get_logger().warning(f'skipping {name}: type {tinfo.type_name} is not '
+                                          f'available here ({exc})')
+                continue
             out = remaps.get(name, name)
             qos = offer_for_recorded(tinfo.qos_profiles)
-            self.bag_publishers[name] = self.create_publisher(
-                import_message(tinfo.type_name), out, qos)
+            self.bag_publishers[name] = self.create_publisher(msg_type, out, qos)
             self.output_names[name] = out
+        selected = set(self.bag_publishers)
         counts = {t['name']: t['count'] for t in self.info['topics']}
         self.total = sum(counts.get(t, 0) for t in selected)
         self.clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
