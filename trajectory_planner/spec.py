@@ -14,14 +14,21 @@ mapping and a :class:`SpecContext` and returns a :class:`PlanResult`.
 Joint-space profile mapping (2 waypoints = point-to-point law, more = via-point method):
 
 - ``cubic``: ``profiles.cubic``; via points: ``multipoint.piecewise_cubic`` with
-  ``via_velocities`` (heuristic | zero | given; ``continuous`` = the C2 cubic spline).
-- ``quintic``: ``profiles.quintic``; via points: ``multipoint.piecewise_quintic``.
+  ``via_velocities`` (heuristic (default) | zero | given; ``continuous`` = the C2 cubic spline).
+- ``quintic``: ``profiles.quintic``; via points: ``multipoint.piecewise_quintic`` (via qd/qdd
+  from the C2 spline by default = ``continuous``; heuristic | zero | given: via qdd = 0 unless
+  every via gives ``accelerations``).
 - ``sinusoidal``: ``profiles.sinusoidal``; point-to-point only.
-- ``lspb``: ``profiles.lspb`` (``cruise_velocity`` V with times, else the limits);
-  via points: ``multipoint.lspb_via`` (parabolic blends).
-- ``trapezoidal``: ``profiles.trapezoidal`` (needs limits); via points: ``multipoint.lspb_via``.
+- ``lspb``: ``profiles.lspb`` with ``cruise_velocity`` V (times needed), else
+  ``profiles.trapezoidal`` (time-optimal, or stretched to the given tf); via points:
+  ``multipoint.lspb_via`` with blend acceleration = the acceleration limit (passes near vias).
+- ``trapezoidal``: ``profiles.trapezoidal`` (needs limits); via points as ``lspb``.
 - ``spline``: ``multipoint.cubic_spline`` (C2, clamped end velocities).
 - ``polynomial``: ``multipoint.polynomial`` (one polynomial through all waypoints).
+
+Times omitted (all of them): ``multipoint.plan_via`` / the profiles' limit-driven timing pick
+the shortest synchronized times (velocity and acceleration limits both required). Times given
+with limits in force: the result is checked (:func:`enforce_limits`), never clamped.
 """
 
 import ast
@@ -40,10 +47,12 @@ import yaml
 from .errors import InfeasibleError, KinematicsError, LimitError, PlanningError, SpecError
 
 __all__ = [
-    'PROFILES', 'PLUGIN_MODULES', 'PlanResult', 'ProfileEntry', 'SpecContext', 'Waypoints',
-    'register_profile', 'known_profiles', 'load_spec', 'plan_spec', 'sample_times',
-    'parse_times', 'result_to_dict', 'trajectory_to_dict', 'result_to_csv', 'number', 'vector',
-    'check_fields', 'parse_waypoints',
+    'PROFILES', 'PLUGIN_MODULES', 'PLUGIN_ERRORS', 'COMMON_FIELDS', 'MAX_SAMPLES', 'PlanResult',
+    'ProfileEntry', 'SpecContext', 'Waypoints', 'JointRequest', 'register_profile',
+    'known_profiles', 'load_spec', 'parse_spec_text', 'plan_spec', 'parse_joint_request',
+    'plan_joint_request', 'enforce_limits', 'check_finite', 'sample_times', 'parse_times',
+    'result_to_dict', 'trajectory_to_dict', 'result_to_csv', 'number', 'vector', 'mapping',
+    'choice', 'check_fields', 'parse_waypoints',
 ]
 
 # ------------------------------------------------------------------------------------------------
@@ -348,6 +357,7 @@ class SpecContext:
         self.spec = spec
         self.allow_violations = bool(allow_violations)
         self.warnings = []
+        self.limit_source = {}
         self._robot = False
 
     @property
@@ -442,7 +452,15 @@ class SpecContext:
                 if val is None:
                     continue
                 arr = np.asarray(val, dtype=float).ravel()
-                if arr.shape != (n,) or not np.all(np.isfinite(arr) & (arr > 0)):
+                if arr.shape != (n,):
+                    continue
+                usable = np.isfinite(arr) & (arr > 0)
+                if not usable.all():
+                    if usable.any():
+                        j = int(np.argmin(usable))
+                        self.warn(f'robot: {_robot_name(robot)} gives no {key} limit for '
+                                  f'{robot.joint_names[j]}, so its {key} limits are not used; '
+                                  f'give limits.{key} to have them checked')
                     continue
                 if key == 'velocity':
                     vmax = arr
