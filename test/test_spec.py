@@ -678,3 +678,18 @@ def test_random_timed_specs_pass_through_their_waypoints(profile, steps, data):
     doc = spec.result_to_dict(res, times)
     assert [p['time_from_start'] for p in doc['points']] == times.tolist()
 
+
+
+def test_position_limit_overshoot_between_waypoints(capsys, tmp_path):
+    # joint1 passes 3.1 rad at t = 3 s moving at 0.5 rad/s and comes back to 3.0 at 8 s: the
+    # second cubic (by hand: a2 = -0.212, a3 = 0.0216) peaks near 3.45 rad, over lab_3dof's pi
+    data = {'robot': 'lab_3dof', 'profile': 'cubic', 'via_velocities': 'given',
+            'waypoints': [{'time': 0, 'positions': [0, 0, 0]},
+                          {'time': 3, 'positions': [3.1, 0, 0], 'velocities': [0.5, 0, 0]},
+                          {'time': 8, 'positions': [3.0, 0, 0]}]}
+    rc, out, err = run(capsys, tmp_path, data)
+    assert rc == 2 and err.count('\n') == 1
+    assert err.startswith('trajectory-planner plan: error: waypoints: joint1 reaches 3.4')
+    assert 'outside its position limits [-3.14159, 3.14159]' in err
+    rc, out, err = run(capsys, tmp_path, data, '--allow-violations', '--at', '2')
+    assert rc == 0 and 'warning: waypoints: joint1 reaches' in err
