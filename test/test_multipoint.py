@@ -499,3 +499,13 @@ def test_prop_lspb_via(wp):
     for k in range(1, len(t) - 2):
         mid = 0.5 * (t[k] + t[k + 1])
         np.testing.assert_allclose(tr.position(mid), 0.5 * (q[k] + q[k + 1]), atol=1e-9)
+
+
+def test_plan_via_non_covariant_path_matches_rest_limit():
+    # a vanishing end velocity takes the bisection path: it must land on the rest-to-rest times
+    q = np.cumsum(np.random.default_rng(0).uniform(-1, 1, (10, 6)), axis=0)
+    rest = mp.plan_via(q, method='spline', vmax=1.5, amax=3.0)
+    tiny = mp.plan_via(q, method='spline', vmax=1.5, amax=3.0, v0=1e-9)
+    np.testing.assert_allclose(tiny.waypoint_times, rest.waypoint_times, rtol=1e-6)
+    with pytest.raises(LimitError, match='blend acceleration'):
+        mp.plan_via(q, method='lspb', vmax=1.5, amax=3.0, acceleration=4.0)

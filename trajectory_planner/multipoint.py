@@ -616,12 +616,11 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
 
 def _ratios(traj, times, vmax, amax):
     """Per via segment max over joints of max(peak_v/vmax, sqrt(peak_a/amax)) -> (m,)."""
-    f = None
+    f = np.zeros(times.size - 1)
     if vmax is not None:
         f = (segment_peaks(traj, 1, times) / vmax).max(axis=1)
     if amax is not None:
-        fa = np.sqrt((segment_peaks(traj, 2, times) / amax).max(axis=1))
-        f = fa if f is None else np.maximum(f, fa)
+        f = np.maximum(f, np.sqrt((segment_peaks(traj, 2, times) / amax).max(axis=1)))
     return f
 
 
@@ -658,8 +657,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     required and the times start at ``t0``: the segment durations are found by iterated
     per-segment stretching from the exact peaks (all joints share the times, so they are
     synchronized), then scaled uniformly so the binding limit is met exactly (peak/limit = 1 for
-    the binding joint; every peak/limit <= 1 + 1e-9, checked with
-    :func:`~trajectory_planner.timing.check_limits` before returning). The stretching stops when
+    the binding joint; every peak/limit <= 1 + 1e-9, verified on exact peaks before returning:
+    closed forms for 'cubic'/'spline', :func:`~trajectory_planner.timing.check_limits` for the
+    others). The stretching stops when
     an iteration shortens the total duration by less than ``rtol`` (relative) or after
     ``max_iter`` iterations; the result approximates a local optimum of the segment durations
     (with the default rtol=1e-3, C2 splines through 10 random points come out a median 0.14 %,
@@ -710,11 +710,21 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     h_floor = 1e-6 * h.sum()
     best_h, best_total = None, np.inf
 
+    # LSPB blends use the acceleration limit by construction: only the velocities shape its times
+    amax_loop = None if method == 'lspb' else amax
+    if method == 'lspb' and amax is not None:
+        acc = np.broadcast_to(np.asarray(blend_acc, dtype=float), qq.shape)
+        over = acc > amax * (1 + 1e-12)
+        if over.any():
+            i, j = np.argwhere(over)[0]
+            raise LimitError(f'{who}: blend acceleration[{i}][{j}] = {acc[i, j]:g} exceeds amax '
+                             f'{amax[j]:g}')
+
     def ratios(h):
         if fast is not None:
             return fast(h, vmax, amax)
         times_k = t0 + np.concatenate([[0.0], np.cumsum(h)])
-        return _ratios(build(times_k), times_k, vmax, amax)
+        return _ratios(build(times_k), times_k, vmax, amax_loop)
 
     for _ in range(max_iter):
         try:
@@ -726,22 +736,18 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         if s == 0:                                   # no joint moves at all
             best_h, best_total = h, h.sum()
             break
-        if covariant:
-            # uniform scaling by s makes this candidate exactly binding
-            total = s * h.sum()
-            if total < best_total:
-                improved = total < best_total * (1 - rtol)
-                best_h, best_total = h * s, total
-                if not improved:
-                    break
-            else:
-                break
-        elif s <= 1 and h.sum() < best_total:
-            best_h, best_total = h.copy(), h.sum()
-        # equalize: segments with slack shrink, violating ones stretch (at most 4x either way);
-        # for an isolated segment peak|qd| ~ 1/h and sqrt(peak|qdd|) ~ 1/h, so h * f is binding
-        g = np.clip(f / s, 0.25, 1.0) if covariant else np.clip(f, 0.25, 4.0)
-        h = np.maximum(h * g, h_floor)
+        # uniform scaling by s makes this candidate binding: exactly for scale-covariant
+        # methods, approximately otherwise (_final_scale then bisects on the exact peaks)
+        total = s * h.sum()
+        if total >= best_total:
+            break
+        improved = total < best_total * (1 - rtol)
+        best_h, best_total = h * s, total
+        if not improved:
+            break
+        # equalize: segments with slack shrink, binding ones keep their (scaled) length (at most
+        # 4x per step); for an isolated segment peak|qd| ~ 1/h and sqrt(peak|qdd|) ~ 1/h
+        h = np.maximum(h * s * np.clip(f / s, 0.25, 1.0), h_floor)
     if best_h is None:
         best_h = h
     traj, rep = _final_scale(build, best_h, t0, vmax, amax, covariant, fast)
