@@ -239,3 +239,16 @@ def test_loss_accounting_from_sequence_numbers(tmp_path):
     info = bag.bag_info(tmp_path / 'acc.mcap')
     assert info['complete'] and info['recorder']['lost'] == 5
     assert info['rosbag2']['custom_data']['recorder.lost'] == '5'
+
+
+def test_bad_output_and_compression_exit_2(tmp_path):
+    (tmp_path / 'exists').mkdir()
+    for params in (['output:=' + str(tmp_path / 'exists')],
+                   ['output:=' + str(tmp_path / 'x.mcap'), 'compression:=gzip']):
+        cmd = [sys.executable, '-m', 'trajectory_planner.ros.recorder', '--ros-args']
+        for p in params:
+            cmd += ['-p', p]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2
+        assert 'exists already' in r.stderr or "'gzip' is not one of" in r.stderr
+    assert not (tmp_path / 'x.mcap').exists()

@@ -286,12 +286,16 @@ def main(args=None):
     # makes spin raise ExternalShutdownException; ``finally`` then finishes the bag.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
     node = None
+    status = 0
     try:
         node = Recorder()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok() and not (node.stopped and node.exit_on_stop):
             executor.spin_once(timeout_sec=0.5)
+    except BagError as exc:
+        print(f'recorder: error: {exc}', file=sys.stderr)
+        status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -299,6 +303,7 @@ def main(args=None):
             node.finish()
             node.destroy_node()
         rclpy.try_shutdown()
+    return status
 
 
 # --------------------------------------------------------------------------------------------
@@ -387,4 +392,4 @@ def measure_recorder(rate_hz=1000.0, duration_s=60.0, n_joints=6, output=None,
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
