@@ -102,8 +102,10 @@ def bench_a(repeats=50):
 
     bare()
     t_ours, t_scipy = _median_pair(ours, bare, repeats)
+    t_plan, _ = _median(lambda: multipoint.plan_via(q, method='spline', vmax=VMAX, amax=AMAX),
+                        repeats)
     exact = max(np.max(peak_abs(traj, 1) / VMAX), np.max(peak_abs(traj, 2) / AMAX))
-    res = {'ours_s': t_ours, 'scipy_s': t_scipy, 'duration': traj.duration,
+    res = {'ours_s': t_ours, 'scipy_s': t_scipy, 'plan_s': t_plan, 'duration': traj.duration,
            'ours_ratio': exact, 'samples': t_s.size}
     tp = _toppra(q, max(5, repeats // 5))
     if tp is not None:
@@ -139,13 +141,16 @@ def run(repeats=101):
           f"({a['samples']} samples of q, qd, qdd):")
     print(f"    ours (plan_via + sample): {a['ours_s'] * 1e3:8.3f} ms median   "
           f"[target < 2 ms: {'met' if a['ours_s'] < 2e-3 else 'NOT met'}]")
+    print(f"    of which plan_via alone: {a['plan_s'] * 1e3:8.3f} ms median")
     print(f"    bare scipy CubicSpline + sampling (our times): {a['scipy_s'] * 1e3:8.3f} ms median "
           f"(ratio {a['ours_s'] / a['scipy_s']:.2f}x)")
     print(f"    duration ours {a['duration']:.4f} s, peak/limit (exact) {a['ours_ratio']:.12f}")
     if 'toppra_s' in a:
         print(f"    TOPP-RA (spline path, const-accel parametrizer, + 1 kHz sampling): "
               f"{a['toppra_s'] * 1e3:8.3f} ms median, duration {a['toppra_duration']:.4f} s, "
-              f"peak/limit at 1 kHz {a['toppra_ratio']:.6f}")
+              f"peak/limit at 1 kHz {a['toppra_ratio']:.6f} (limits are enforced at its grid "
+              f"points only; its path is a spline in the path parameter, not through the "
+              f"waypoints at our times)")
         print(f"    duration ours/TOPP-RA: {a['duration'] / a['toppra_duration']:.4f}")
     else:
         print('    TOPP-RA: not installed (pip install toppra)')
