@@ -693,3 +693,23 @@ def test_position_limit_overshoot_between_waypoints(capsys, tmp_path):
     assert 'outside its position limits [-3.14159, 3.14159]' in err
     rc, out, err = run(capsys, tmp_path, data, '--allow-violations', '--at', '2')
     assert rc == 0 and 'warning: waypoints: joint1 reaches' in err
+
+
+@pytest.mark.parametrize('name', ['task_b', 'limits_goal', 'lspb_cruise', 'guarded_move',
+                                  'via_spline_limits'])
+def test_example_specs_plan_cleanly(capsys, name):
+    rc = cli.main(['plan', f'config/{name}.yaml', '--rate', '200'])
+    out, err = capsys.readouterr()
+    assert rc == 0 and err == '', err
+    doc = json.loads(out)
+    t, q, qd, qdd = arrays(doc)
+    assert t[0] == 0.0 and t[-1] == pytest.approx(doc['duration'], abs=1e-12)
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)     # all examples are rest to rest
+
+
+def test_lspb_cruise_example_blend_times():
+    tr = spec.plan_spec('config/lspb_cruise.yaml').trajectory
+    # tb = T - |dq|/V: joint1 2 - 1/0.75 = 2/3, joint2 2 - 0.4/0.3 = 2/3; blend acc = V/tb
+    np.testing.assert_allclose(tr.acceleration(0.3), [0.75 * 1.5, -0.3 * 1.5], rtol=1e-12)
+    np.testing.assert_allclose(tr.velocity(1.0), [0.75, -0.3], rtol=1e-12)
+    np.testing.assert_allclose(tr.acceleration(1.0), 0.0, atol=1e-12)

@@ -9,9 +9,23 @@ line and turns into exit code 2.
 import json
 import sys
 
+EPILOG = """\
+profiles: cubic, quintic, sinusoidal, lspb, trapezoidal, spline, polynomial (joint space;
+2 waypoints = point-to-point, more = via points) and the task-space profiles (line, circle, ...).
+Omit every waypoint time to have the limits choose the shortest times.
+
+example:
+  trajectory-planner plan config/task_b.yaml --at 0,1.25,2.5,5
+  trajectory-planner plan config/limits_goal.yaml --rate 50 --format csv
+  (times starting with '-' need the = form: --at=-1,0,1)
+"""
+
 
 def add_arguments(parser):
     """Declare the options of ``plan``."""
+    import argparse
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EPILOG
     parser.add_argument('spec', metavar='SPEC',
                         help="plan spec: a YAML or JSON file, or '-' for stdin")
     when = parser.add_mutually_exclusive_group()
