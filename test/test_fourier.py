@@ -1,0 +1,171 @@
+"""Fourier-series fitting of periodic joint motion and its regeneration."""
+import numpy as np
+import pytest
+
+from trajectory_planner import fourier
+from trajectory_planner.errors import LimitError, PlanningError, SpecError
+from trajectory_planner.timing import check_limits
+
+T_TRUE = 2.3
+A0 = np.array([0.3, -0.1])
+# (harmonic k, joint j) -> cosine / sine coefficient
+COS = {(1, 0): 0.5, (3, 0): -0.05, (2, 1): 0.08}
+SIN = {(2, 0): 0.2, (1, 1): 0.4, (3, 1): -0.03}
+
+
+def _signal(t, period=T_TRUE, t0=0.0):
+    w = 2 * np.pi / period
+    q = np.tile(A0, (t.size, 1)).astype(float)
+    for (k, j), c in COS.items():
+        q[:, j] += c * np.cos(k * w * (t - t0))
+    for (k, j), c in SIN.items():
+        q[:, j] += c * np.sin(k * w * (t - t0))
+    return q
+
+
+def _coeff_arrays(H=3):
+    a, b = np.zeros((H, 2)), np.zeros((H, 2))
+    for (k, j), c in COS.items():
+        a[k - 1, j] = c
+    for (k, j), c in SIN.items():
+        b[k - 1, j] = c
+    return a, b
+
+
+def test_round_trip_with_the_period_given():
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
+    a, b = _coeff_arrays()
+    assert np.allclose(fit.a0, A0, atol=1e-12)
+    assert np.allclose(fit.a, a, atol=1e-12) and np.allclose(fit.b, b, atol=1e-12)
+    assert fit.rms_error.max() < 1e-12 and fit.period_source == 'given'
+
+
+def test_round_trip_with_the_period_found():
+    t = np.arange(0.4, 0.4 + 4.2 * T_TRUE, 0.01)          # not a whole number of periods
+    fit = fourier.fit_fourier(t, _signal(t, t0=0.4), 3)
+    assert fit.period_source == 'found'
+    assert fit.period == pytest.approx(T_TRUE, rel=1e-7)
+    a, b = _coeff_arrays()
+    assert np.allclose(fit.a, a, atol=1e-6) and np.allclose(fit.b, b, atol=1e-6)
+    assert np.allclose(fit.evaluate(t), _signal(t, t0=0.4), atol=1e-6)
+
+
+def test_noisy_data_fit_error_is_the_noise():
+    rng = np.random.default_rng(7)
+    t = np.arange(0, 5 * T_TRUE, 0.005)
+    sigma = 0.01
+    fit = fourier.fit_fourier(t, _signal(t) + sigma * rng.standard_normal((t.size, 2)), 3)
+    assert fit.period == pytest.approx(T_TRUE, rel=1e-3)
+    assert np.allclose(fit.rms_error, sigma, rtol=0.1)
+    # too few harmonics: the error shows the missing third harmonic (amplitude 0.05, 0.03)
+    fit2 = fourier.fit_fourier(t, _signal(t), 2, period=T_TRUE)
+    assert fit2.rms_error == pytest.approx(np.array([0.05, 0.03]) / np.sqrt(2), rel=1e-3)
+
+
+def test_speed_factor_two_halves_the_period():
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
+    base, _ = fit.regenerate(cycles=1)
+    fast, _ = fit.regenerate(speed=2.0, cycles=2)
+    assert base.duration == pytest.approx(T_TRUE)
+    assert fast.duration == pytest.approx(T_TRUE)            # two cycles of T/2
+    tt = np.linspace(0, T_TRUE / 2, 101)
+    assert np.allclose(fast.position(tt + T_TRUE / 2), fast.position(tt), atol=1e-12)
+    assert np.allclose(fast.position(tt), base.position(2 * tt), atol=1e-12)
+    assert np.allclose(fast.velocity(tt), 2 * base.velocity(2 * tt), atol=1e-12)
+    assert np.allclose(fast.acceleration(tt), 4 * base.acceleration(2 * tt), atol=1e-10)
+    # starts where the data start
+    assert np.allclose(base.position(0.0), _signal(np.array([0.0]))[0], atol=1e-12)
+
+
+def test_amplitude_factor_scales_about_the_mean():
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
+    half, _ = fit.regenerate(amplitude=0.5)
+    tt = np.linspace(0, T_TRUE, 50)
+    assert np.allclose(half.position(tt) - A0, 0.5 * (_signal(tt) - A0), atol=1e-12)
+
+
+def _dense_peaks(fit, speed=1.0):
+    tr, _ = fit.regenerate(speed=speed)
+    tt = np.linspace(0, tr.tf, 200001)
+    return np.abs(tr.velocity(tt)).max(axis=0), np.abs(tr.acceleration(tt)).max(axis=0)
+
+
+def test_limits_refuse_or_rescale():
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
+    pv, pa = _dense_peaks(fit)
+    vmax, amax = np.array([5.0, 5.0]), np.array([20.0, 20.0])
+    # largest speed factor c: c pv <= vmax and c^2 pa <= amax
+    c_fit = min((vmax / pv).min(), np.sqrt(amax / pa).min())
+    assert 1.0 < c_fit < 3.0
+    with pytest.raises(LimitError, match='largest speed that fits is'):
+        fit.regenerate(speed=3.0, vmax=vmax, amax=amax)
+    tr, notes = fit.regenerate(speed=3.0, vmax=vmax, amax=amax, on_limit='rescale')
+    assert notes and 'rescaled' in notes[0]
+    assert T_TRUE / tr.duration == pytest.approx(c_fit, rel=1e-6)
+    assert check_limits(tr, vmax, amax).ok
+    # position limits and the amplitude
+    P = np.array([[-1.0, 1.0], [-0.45, 0.45]])
+    with pytest.raises(LimitError, match='position limits'):
+        fit.regenerate(amplitude=2.0, position_limits=P)
+    tr, notes = fit.regenerate(amplitude=2.0, position_limits=P, on_limit='rescale')
+    q = tr.position(np.linspace(0, tr.tf, 20001))
+    assert np.all(q >= P[:, 0] - 1e-9) and np.all(q <= P[:, 1] + 1e-9)
+    assert np.min(q[:, 1]) == pytest.approx(-0.45, abs=1e-6)   # the binding limit is reached
+
+
+def test_period_not_found_on_short_data():
+    t = np.arange(0, 0.8 * T_TRUE, 0.01)
+    with pytest.raises(PlanningError, match='give period'):
+        fourier.fit_fourier(t, _signal(t), 3)
+
+
+def test_csv_input_and_plan_spec(tmp_path):
+    from trajectory_planner import spec
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    q = _signal(t)
+    path = tmp_path / 'motion.csv'
+    lines = ['t,joint1,joint2'] + [f'{a:.6f},{b:.12f},{c:.12f}' for a, b, c in
+                                   zip(t, q[:, 0], q[:, 1])]
+    path.write_text('\n'.join(lines) + '\n')
+    tt, qq, names = fourier.load_joint_samples(path)
+    assert names == ['joint1', 'joint2'] and np.allclose(qq, q, atol=1e-11)
+    res = spec.plan_spec({'profile': 'fourier', 'data': str(path), 'harmonics': 3,
+                          'speed': 2.0, 'cycles': 3})
+    assert res.info['period'] == pytest.approx(T_TRUE, rel=1e-5)
+    assert res.trajectory.duration == pytest.approx(1.5 * T_TRUE, rel=1e-5)
+    assert any('rms error' in w for w in res.warnings)
+    with pytest.raises(SpecError, match='^speed'):
+        spec.plan_spec({'profile': 'fourier', 'data': str(path), 'harmonics': 3,
+                        'speed': 50.0, 'limits': {'velocity': 1.0, 'acceleration': 2.0}})
+
+
+def test_bag_joint_states_input(tmp_path):
+    rosbags = pytest.importorskip('rosbags.typesys')
+    from trajectory_planner.bag import BagWriter
+    store = rosbags.get_typestore(rosbags.Stores.ROS2_JAZZY)
+    JS = store.types['sensor_msgs/msg/JointState']
+    Header = store.types['std_msgs/msg/Header']
+    Time = store.types['builtin_interfaces/msg/Time']
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    q = _signal(t)
+    path = tmp_path / 'js.mcap'
+    w = BagWriter(str(path))
+    w.add_topic('/joint_states', 'sensor_msgs/msg/JointState')
+    t_base = 1_700_000_000
+    for k in range(t.size):
+        ns = int(round(t[k] * 1e9))
+        msg = JS(header=Header(stamp=Time(sec=t_base + ns // 10**9, nanosec=ns % 10**9),
+                               frame_id=''),
+                 name=['joint2', 'joint1'], position=np.array([q[k, 1], q[k, 0]]),
+                 velocity=np.zeros(2), effort=np.zeros(0))
+        w.write('/joint_states', bytes(store.serialize_cdr(msg, 'sensor_msgs/msg/JointState')),
+                t_base * 10**9 + ns)
+    w.close()
+    tt, qq, names = fourier.load_joint_samples(path, joints=['joint1', 'joint2'])
+    assert np.allclose(tt, t, atol=1e-6) and np.allclose(qq, q, atol=1e-12)
+    fit = fourier.fit_fourier(tt, qq, 3)
+    assert fit.period == pytest.approx(T_TRUE, rel=1e-6)
