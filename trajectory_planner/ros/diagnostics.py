@@ -10,8 +10,9 @@ Usage in a node::
 Status names are ``'<node name>: <what>'`` (``'sim_arm: joint_command'``), ``hardware_id`` is the
 node's fully qualified name unless given, and keyword values become KeyValue pairs (str()).
 Identical reports (same what, level and message) are throttled to one per ``min_interval``
-seconds, and any one ``what`` to ``max_rate`` reports per second (messages that differ only in a
-number would otherwise all go out); the next one that goes out carries ``suppressed`` = how many
+seconds, and the throttled reports of any one ``what`` to ``max_rate`` per second (messages that
+differ only in a number would otherwise all go out; ``throttle=False`` reports are never dropped
+and do not count); the next one that goes out carries ``suppressed`` = how many
 were dropped, so a 1 kHz stream of bad input cannot flood ``/diagnostics`` or the log (rclpy
 logging costs about 1 ms per call). Safe to call from any thread.
 """
@@ -32,7 +33,7 @@ LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 class Diagnostics:
     """Publishes DiagnosticArray on ``topic`` for ``node`` and mirrors reports in its log."""
 
-    def __init__(self, node, hardware_id=None, min_interval=0.5, max_rate=10.0,
+    def __init__(self, node, hardware_id=None, min_interval=0.5, max_rate=20.0,
                  topic='/diagnostics'):
         self.node = node
         self.hardware_id = hardware_id if hardware_id is not None else \
@@ -66,13 +67,14 @@ class Diagnostics:
             if throttle and last is not None and now - last[0] < self.min_interval:
                 self._last[key] = (last[0], last[1] + 1)
                 return False
-            recent = self._recent.setdefault(what, deque())
-            while recent and now - recent[0] > 1.0:
-                recent.popleft()
-            if throttle and len(recent) >= self.max_rate:
-                self._dropped[what] = self._dropped.get(what, 0) + 1
-                return False
-            recent.append(now)
+            if throttle:    # the rate cap counts throttled reports only
+                recent = self._recent.setdefault(what, deque())
+                while recent and now - recent[0] > 1.0:
+                    recent.popleft()
+                if len(recent) >= self.max_rate:
+                    self._dropped[what] = self._dropped.get(what, 0) + 1
+                    return False
+                recent.append(now)
             suppressed = (last[1] if last is not None else 0) + self._dropped.pop(what, 0)
             self._last[key] = (now, 0)
             if len(self._last) > 256:
