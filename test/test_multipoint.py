@@ -509,3 +509,21 @@ def test_plan_via_non_covariant_path_matches_rest_limit():
     np.testing.assert_allclose(tiny.waypoint_times, rest.waypoint_times, rtol=1e-6)
     with pytest.raises(LimitError, match='blend acceleration'):
         mp.plan_via(q, method='lspb', vmax=1.5, amax=3.0, acceleration=4.0)
+
+
+def test_lspb_via_through_passes_the_vias():
+    t = np.array([0.0, 2.0, 4.0, 6.0, 8.0])
+    q = np.array([[0.0, 1.0], [2.0, 0.0], [1.0, 1.0], [3.0, 2.0], [3.5, 0.0]])
+    near = mp.lspb_via(t, q, 4.0)
+    assert np.abs(near.position(t[1:-1]) - q[1:-1]).max() > 1e-2      # Craig: near, not through
+    tr = mp.lspb_via(t, q, 4.0, through=True)
+    np.testing.assert_allclose(tr.position(t), q, atol=1e-10)
+    np.testing.assert_allclose(tr.velocity(t[[0, -1]]), 0.0, atol=1e-12)
+    acc = np.abs(tr.acceleration(np.linspace(0, 8, 20001)))
+    assert np.all(np.isclose(acc, 4.0) | np.isclose(acc, 0.0, atol=1e-12))
+    lft, rgt = one_sided(tr, 1)
+    np.testing.assert_allclose(lft, rgt, atol=1e-12)
+    planned = mp.plan_via(q, method='lspb', vmax=1.5, amax=4.0, through=True)
+    np.testing.assert_allclose(planned.position(planned.waypoint_times), q, atol=1e-10)
+    pv, pa = dense_peaks(planned)
+    assert pv.max() <= 1.5 * (1 + 1e-9) and pa.max() <= 4.0 * (1 + 1e-9)

@@ -17,7 +17,8 @@ Methods (the lecture's "via points" part and the lab report's Task B):
 - :func:`cubic_spline` -- C2 cubic spline with clamped end velocities.
 - :func:`piecewise_quintic` -- quintic segments, continuous velocity and acceleration (C2) or the
   C4 quintic interpolating spline.
-- :func:`lspb_via` -- linear segments with parabolic blends (Craig); passes *near* the via points.
+- :func:`lspb_via` -- linear segments with parabolic blends (Craig); passes *near* the via points
+  (``through=True``: through them, by shifted pseudo via points).
 - :func:`plan_via` -- any of the above; without times it picks the shortest times that keep every
   joint within its velocity/acceleration limits, all joints synchronized.
 """
@@ -286,7 +287,7 @@ def piecewise_quintic(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, velocities='spli
 
 
 # -- 5. LSPB through via points --------------------------------------------------------------
-def lspb_via(times, q, acceleration, joint_names=None):
+def lspb_via(times, q, acceleration, joint_names=None, through=False):
     """Linear segments with parabolic blends through via points (Craig, sec. 7.3), rest to rest.
 
     The motion starts at q_0 at times[0] and stops at q_N-1 at times[-1], both at rest. Between
@@ -297,10 +298,34 @@ def lspb_via(times, q, acceleration, joint_names=None):
     through, interior via points** (it cuts the corner; the closer the larger the acceleration).
     The first and last points are reached exactly.
 
+    ``through=True`` makes it pass *through* every interior via point at its time: the straight
+    lines are laid through pseudo via points p_k instead, shifted so that each blend, centred on
+    t_k, reaches q_k (the blend's value at t_k is the lines' corner p_k plus dv |dv|/(8 a));
+    found by fixed-point iteration p_k += q_k - q(t_k) to 1e-12. The blends then overshoot
+    the corner the other way, and the linear velocities change accordingly.
+
     Raises :class:`InfeasibleError` naming joint and segment when an acceleration is too small:
     the first/last segment needs ``acc >= 2 |dq| / h^2`` (h its duration), and adjacent blends must
     not overlap (a linear part of negative duration).
     """
+    if through:
+        t, q = _as_waypoints(times, q, who='lspb_via')
+        p = q.copy()
+        tr = lspb_via(t, p, acceleration, joint_names)
+        scale = max(1.0, np.abs(q).max())
+        for _ in range(100):
+            if q.shape[0] < 3:
+                break
+            err = q[1:-1] - tr.position(t[1:-1])
+            if np.abs(err).max() <= 1e-12 * scale:
+                break
+            p[1:-1] += err
+            tr = lspb_via(t, p, acceleration, joint_names)
+        else:
+            raise InfeasibleError('lspb_via: through=True did not converge (blends too long for '
+                                  'their segments); raise the blend acceleration')
+        tr.pseudo_via_points = p
+        return tr
     who = 'lspb_via'
     t, q = _as_waypoints(times, q, who=who)
     N, n = q.shape
@@ -610,7 +635,8 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
                                 f"(acceleration=... or amax=...)")
         if v0.any() or vf.any() or a0.any() or af.any():
             raise PlanningError(f"{who}: method 'lspb' is rest to rest; v0, vf, a0, af must be 0")
-        return (lambda t: lspb_via(t, q, acc, names)), acc, None
+        through = kwargs.pop('through', False)
+        return (lambda t: lspb_via(t, q, acc, names, through)), acc, None
     raise PlanningError(f'{who}: unknown method {method!r}; expected one of {", ".join(METHODS)}')
 
 
@@ -648,8 +674,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
-    default ``amax``; rest to rest). ``a0``/``af`` are imposed by 'polynomial' and 'quintic' only;
-    the cubic methods ('cubic', 'spline') cannot impose end accelerations and do not use them.
+    default ``amax``, and ``through``; rest to rest). ``a0``/``af`` are imposed by 'polynomial'
+    and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations and
+    do not use them.
 
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
