@@ -4,8 +4,9 @@ All functions take waypoint times ``times`` (N,) in seconds, strictly increasing
 ``q`` (N, n) -- one row per waypoint, one column per joint (a 1-D ``q`` is one joint). End
 conditions ``v0, vf`` (velocity) and ``a0, af`` (acceleration) are scalars (all joints) or (n,)
 arrays and default to rest. Every function returns a :class:`~trajectory_planner.trajectory.
-Trajectory` on a scipy ``PPoly`` whose breakpoints are the waypoint times (``lspb_via`` adds the
-blend boundaries), so peaks and continuity can be checked exactly; the waypoint times (given or
+Trajectory` on a scipy ``PPoly`` whose breakpoints are the waypoint times (``lspb_via``: the
+blend boundaries; ``polynomial``: one piece), so peaks and continuity can be checked exactly; the
+waypoint times (given or
 chosen by :func:`plan_via`) are attached to it as ``traj.waypoint_times`` (N,).
 
 Methods (the lecture's "via points" part and the lab report's Task B):
@@ -407,9 +408,8 @@ def lspb_via(times, q, acceleration, joint_names=None, through=False):
     bstart[0] = t[0]
     bstart[-1] = t[-1] - tb[-1]
     bend = bstart + tb
-    # state at each blend start: the linear motion of the incoming segment, extended
-    # position of the straight line of segment s at time tau: line through the segment's
-    # linear part. Build the pieces by integrating from the start.
+    # pieces per joint: start time, start velocity, constant acceleration and duration; the
+    # positions follow by integrating from q_0 (exact: each piece is a parabola or a line)
     P = 2 * N - 1
     starts = np.empty((P, n))
     starts[0::2] = bstart
