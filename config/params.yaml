@@ -16,6 +16,7 @@ planner:
     command_rate: 200.0          # Hz of the joint_command setpoint stream
     max_points: 1000             # waypoints messages with more points are rejected
     joint_states_timeout: 0.5    # s: no plan without joint_states newer than this
+    rest_velocity: 0.001         # rad/s: idle start with every |qd| below this = from rest
     start_tolerance: 0.05        # rad: a waypoint at t=0 must be this close to the start state
 
 sim_arm:

@@ -256,6 +256,7 @@ def test_bad_input_is_rejected_with_reason_and_the_arm_holds(graph, topic, make,
     if not graph.msgs['planned_trajectory']:
         _go(graph, [0.0, 0.0, 0.0])
     assert graph.wait_settled(graph.last_state()[0], NAMES, 5.0, tol=1e-3)
+    graph.spin(0.1)                           # the previous (tiny) plan has ended
     held = np.array(graph.msgs['joint_command'][-1].points[0].positions)
     n_plan, n_diag = len(graph.msgs['planned_trajectory']), len(graph.msgs['diagnostics'])
     pub = graph.goal_pub if topic == 'goal' else graph.waypoints_pub

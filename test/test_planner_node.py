@@ -244,3 +244,20 @@ def test_node_refuses_with_stale_joint_states(ros):
         assert 'old' in _reason(ros, 'goal', n0)
     finally:
         node.set_parameters([Parameter('joint_states_timeout', value=0.5)])
+
+
+@pytest.mark.parametrize('method', ['cubic', 'spline', 'quintic'])
+def test_via_from_a_moving_state_keeps_the_state_the_points_and_the_limits(method):
+    from trajectory_planner.ros.planner import via_from_state
+    rng = np.random.default_rng(3)
+    vmax, amax = np.array([2.0, 2.0, 3.0]), np.array([4.0, 4.0, 6.0])
+    for _ in range(10):
+        Q = rng.uniform(-1.5, 1.5, (6, 3))
+        v0 = rng.uniform(-1, 1, 3) * vmax * 0.6
+        tr = via_from_state(Q, method, vmax, amax, v0, np.zeros(3), t0=1.0)
+        np.testing.assert_allclose(tr.position(1.0), Q[0], atol=1e-12)
+        np.testing.assert_allclose(tr.velocity(1.0), v0, atol=1e-9)
+        # every via point is passed, in order, at the trajectory's own breakpoints
+        np.testing.assert_allclose(tr.position(tr.breakpoints), Q, atol=1e-9)
+        np.testing.assert_allclose(tr.velocity(tr.tf - 1e-12), 0.0, atol=1e-6)
+        assert check_limits(tr, vmax, amax, tol=1e-6).ok

@@ -10,8 +10,9 @@ arm to rest with a synchronized deceleration within the acceleration limits.
 
 Where a plan starts: while a trajectory runs, from the current *setpoint* (q, qd, qdd), so that a
 new goal replaces the running one with q and qd continuous (and qdd too for ``profile:=quintic``);
-when idle, from the measured ``joint_states`` (q and qd). Without a ``joint_states`` message newer
-than ``joint_states_timeout`` nothing is planned.
+when idle, from the measured ``joint_states`` (q and qd; qd counts as zero when every joint is
+within ``rest_velocity``, the noise floor of an arm at rest). Without a ``joint_states`` message
+newer than ``joint_states_timeout`` nothing is planned.
 
 Goal profiles (parameter ``profile``):
 
@@ -224,6 +225,48 @@ def plan_goal(profile, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names), ''
 
 
+def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, stretch=1.15,
+                   tries=8, **method_kwargs):
+    """Untimed via points Q (m, n) from the state (Q[0], v0, a0), timed from the limits.
+
+    At rest (v0 = a0 = 0, no given via velocities) this is ``multipoint.plan_via`` with
+    ``times=None`` (the shortest limit-respecting times). From a moving state, the rest-to-rest
+    times are taken as a start and all of them stretched by ``stretch`` until the plan with the
+    actual v0/a0 keeps the limits (at most ``tries`` times; then plan_via's own search), which
+    is much cheaper than plan_via's search from a moving state and within a few percent of it.
+    Given via velocities (``velocities=...``) are kept; the times come from the cubic method.
+    """
+    from ..errors import LimitError
+    from ..multipoint import plan_via
+
+    n = Q.shape[1]
+    zeros = np.zeros(n)
+    moving = bool(np.any(v0) or np.any(a0))
+    if not moving and not method_kwargs:
+        return plan_via(Q, None, method, vmax, amax, t0=t0, joint_names=joint_names)
+    ref = plan_via(Q, None, 'cubic' if method_kwargs else method, vmax, amax, t0=t0,
+                   joint_names=joint_names)
+    times = ref.breakpoints - t0
+    if times.size != len(Q):                 # blends add breakpoints (lspb): no per-point times
+        if method_kwargs:
+            times = np.linspace(0.0, ref.duration, len(Q))
+        else:
+            return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
+                            joint_names=joint_names)
+    error = None
+    for _ in range(tries):
+        try:
+            return plan_via(Q, times + t0, method, vmax, amax, v0=v0, vf=zeros, a0=a0,
+                            joint_names=joint_names, **method_kwargs)
+        except LimitError as exc:
+            error = exc
+            times = times * stretch
+    if method_kwargs:
+        raise error
+    return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
+                    joint_names=joint_names)
+
+
 def check_plan_positions(traj, position_limits, rate=200.0, tol=1e-9):
     """Raise PlanningError when the plan leaves the position limits (sampled at rate + breaks)."""
     lim = np.asarray(position_limits, dtype=float)
@@ -321,6 +364,9 @@ def _make_node_class():
                 integer_range=[IntegerRange(from_value=1, to_value=1000000, step=1)]))
             self.declare_parameter('joint_states_timeout', 0.5, frange(
                 0.001, 3600.0, 's; no plan without joint_states newer than this'))
+            self.declare_parameter('rest_velocity', 1e-3, frange(
+                0.0, 1.0, 'idle start: measured |qd| at or below this on every joint counts as '
+                'rest (v0 = 0; the arm settles to numerical noise, not to exactly zero)'))
             self.declare_parameter('start_tolerance', 0.05, frange(
                 0.0, 10.0, 'largest distance of a waypoints point at t=0 from the start state'))
             for name in ('max_velocity', 'max_acceleration'):
@@ -427,7 +473,10 @@ def _make_node_class():
                 q, v, a = self.setpoint(t)
                 return q, v, a, 'setpoint'
             _, q, v = self._measured
-            return q.copy(), v.copy(), np.zeros_like(q), 'joint_states'
+            v = v.copy()
+            if np.abs(v).max() <= self._cfg['rest_velocity']:
+                v[:] = 0.0
+            return q.copy(), v, np.zeros_like(q), 'joint_states'
 
         # -- callbacks --------------------------------------------------------------------
         def _on_joint_states(self, msg):
@@ -521,19 +570,8 @@ def _make_node_class():
                 else:
                     method, kw = 'cubic', {'velocities': qd}
             if times is None:
-                if qd is not None:
-                    # times from the limits with the method's own via velocities, then rebuilt
-                    # with the given ones (checked against the limits below)
-                    ref = multipoint.plan_via(Q, None, 'cubic', vmax, amax, v0=v0, t0=t,
-                                              joint_names=self.joint_names)
-                    times = ref.breakpoints - t
-                    if times.size != len(Q):
-                        times = np.linspace(0.0, ref.duration, len(Q))
-                else:
-                    traj = multipoint.plan_via(Q, None, method, vmax, amax, v0=v0,
-                                               vf=np.zeros(n), a0=a0, t0=t,
-                                               joint_names=self.joint_names)
-                    return traj, src
+                return via_from_state(Q, method, vmax, amax, v0, a0, t, self.joint_names,
+                                      **kw), src
             traj = multipoint.plan_via(Q, times + t, method, vmax, amax, v0=v0, vf=np.zeros(n),
                                        a0=a0, joint_names=self.joint_names, **kw)
             return traj, src

@@ -1,0 +1,292 @@
+"""Graph figures from one run: planner latency, sim_arm loop, recorder loss/CPU, conversion.
+
+    .venv/bin/python benchmarks/graph.py [--goals 200] [--recorder-seconds 60]
+
+1. Latency over ``--goals`` requests to a planner process for a 6-joint arm (puma560) with 10 via
+   points (untimed ``waypoints``: timed from the limits), and as many point-to-point ``goal``s:
+   publish -> ``planned_trajectory`` received, and publish -> first ``joint_command`` of the new
+   plan received (p50/p99). Each request starts from the arm at rest (small motions; the next
+   one is sent when the previous plan has ended); then a quarter as many that each replace a
+   running plan ("preempting": planned from the moving setpoint). Reference, same run and graph:
+   publish -> the planner's rejection on ``/diagnostics`` for a goal outside the limits (DDS both
+   ways plus validation, no planning), and the planning call alone in this process.
+2. sim_arm at 1 kHz: achieved loop rate and period jitter from its ``loop`` diagnostics while it
+   tracks the planner's commands. Reference: a bare Python loop sleeping to 1 kHz deadlines in
+   this process.
+3. recorder at 1 kHz ``joint_states`` (6 joints) for ``--recorder-seconds``: loss and CPU
+   (``recorder.measure_recorder``); reference: the publisher's achieved rate.
+4. A 1000-point 6-joint trajectory to a JointTrajectory (``convert.bench_conversion``);
+   reference: the same message built point by point through the checked message setters.
+Targets: latency p99 < 10 ms; loop rate >= 98 % of 1 kHz; zero loss; conversion < 3 ms.
+"""
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+from trajectory_planner.ros.graph import Client, Graph, private_env
+
+
+def pct(x, p):
+    return float(np.percentile(np.asarray(x) * 1e3, p))
+
+
+def line(name, ours, ref, target=''):
+    print(f'{name:<56} {ours:<34} {ref:<42} {target}')
+
+
+def random_vias(rng, lim, n_points):
+    lo, hi = lim[:, 0], lim[:, 1]
+    mid, half = 0.5 * (lo + hi), 0.25 * (hi - lo)
+    return mid + half * rng.uniform(-1, 1, (n_points, lim.shape[0]))
+
+
+def _first_after(client, key, n0, pred=None):
+    """Index of the first message of ``key`` after n0 (satisfying pred), or None."""
+    msgs = client.msgs[key]
+    for j in range(n0, len(msgs)):
+        if pred is None or pred(msgs[j]):
+            return j
+    return None
+
+
+def _stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _request(client, kind, names, lim, rng, i, around=None):
+    """(publisher, what, message) of one request; ``around``: small motions near it."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    if kind == 'waypoints':
+        msg = JointTrajectory(joint_names=names)
+        Q = random_vias(rng, lim, 10) if around is None else \
+            around + 0.02 * rng.uniform(-1, 1, (10, len(names)))
+        for q in Q:
+            msg.points.append(JointTrajectoryPoint(positions=q.tolist(),
+                                                   time_from_start=Duration()))
+        return client.waypoints_pub, 'waypoints', msg
+    q = random_vias(rng, lim, 1)[0] if around is None else \
+        around + 0.05 * rng.uniform(-1, 1, len(names))
+    if kind == 'reject':
+        q[-1] = lim[-1, 1] + 0.1 + 1e-4 * i          # distinct reasons (no throttling)
+    return client.goal_pub, 'goal', client.JointState(name=names, position=q.tolist())
+
+
+def bench_latency(client, names, lim, n_goals, rng, from_rest):
+    """{kind: (plan latencies, first-command latencies, failures)}.
+
+    from_rest: every request starts from the arm at rest (small motions, the next one sent once
+    the previous plan has ended); otherwise requests follow each other every ~20 ms and each
+    replaces a running plan (planned from the moving setpoint).
+    """
+    kinds = ('waypoints', 'goal', 'reject') if from_rest else ('waypoints', 'goal')
+    out = {}
+    for kind in kinds:
+        plan_lat, cmd_lat, failures = [], [], []
+        for i in range(n_goals):
+            around = None
+            if from_rest:
+                state = client.last_state()
+                around = state[0] if state is not None else 0.5 * (lim[:, 0] + lim[:, 1])
+            pub, what, msg = _request(client, kind, names, lim, rng, i, around)
+            n_plan = len(client.msgs['planned_trajectory'])
+            n_cmd = len(client.msgs['joint_command'])
+            n_diag = len(client.msgs['diagnostics'])
+            t_pub = time.monotonic()
+            pub.publish(msg)
+            if kind == 'reject':
+                def rejected(n_diag=n_diag, what=what):
+                    return [k for k, st in client.statuses(n_diag, what)
+                            if st.message.startswith('rejected')]
+                found = client.wait(rejected, 2.0)
+                if found:
+                    plan_lat.append(client.recv['diagnostics'][found[0]] - t_pub)
+                else:
+                    failures.append('timeout')
+                continue
+            got = client.wait(lambda n_plan=n_plan: len(client.msgs['planned_trajectory'])
+                              > n_plan, 2.0)
+            if not got:
+                failures.append(next((st.message for _, st in client.statuses(n_diag, what)),
+                                     'timeout'))
+                continue
+            plan = client.msgs['planned_trajectory'][n_plan]
+            plan_lat.append(client.recv['planned_trajectory'][n_plan] - t_pub)
+            stamp = _stamp(plan)
+            j = client.wait(lambda n_cmd=n_cmd, stamp=stamp: _first_after(
+                client, 'joint_command', n_cmd, lambda m: _stamp(m) >= stamp), 2.0)
+            if j is not None:
+                cmd_lat.append(client.recv['joint_command'][j] - t_pub)
+            if from_rest:
+                last = plan.points[-1].time_from_start
+                client.spin(last.sec + last.nanosec * 1e-9 + 0.03)
+            else:
+                client.spin(0.02)
+        out[kind] = (plan_lat, cmd_lat, failures)
+    return out
+
+
+def bench_plan_call(names, lim, vmax, amax, n, rng):
+    from trajectory_planner.multipoint import plan_via
+    from trajectory_planner.ros.convert import trajectory_to_msg
+    from trajectory_planner.ros.planner import trapezoid_from_state
+    via, p2p = [], []
+    for _ in range(n):
+        Q = random_vias(rng, lim, 10)
+        t0 = time.perf_counter()
+        tr = plan_via(Q, None, 'cubic', vmax, amax, joint_names=names)
+        trajectory_to_msg(tr, rate=100.0)
+        via.append(time.perf_counter() - t0)
+        q0, qf = random_vias(rng, lim, 2)
+        t0 = time.perf_counter()
+        tr = trapezoid_from_state(q0, np.zeros(len(names)), qf, vmax, amax, joint_names=names)
+        trajectory_to_msg(tr, rate=100.0)
+        p2p.append(time.perf_counter() - t0)
+    return via, p2p
+
+
+def bare_loop(seconds=3.0, rate=1000.0):
+    period = 1.0 / rate
+    n = int(seconds * rate)
+    starts = np.empty(n)
+    t0 = time.perf_counter()
+    for k in range(n):
+        deadline = t0 + k * period
+        while True:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                break
+            if left > 2e-4:
+                time.sleep(left - 1e-4)
+        starts[k] = time.perf_counter()
+    dt = np.diff(starts)
+    return (n - 1) / (starts[-1] - starts[0]), float(np.percentile(np.abs(dt - period), 99) * 1e6)
+
+
+def sim_loop_stats(client):
+    out = []
+    for arr in client.msgs['diagnostics']:
+        for st in arr.status:
+            if st.name == 'sim_arm: loop':
+                out.append({kv.key: kv.value for kv in st.values})
+    return out
+
+
+def naive_conversion(n_points=1000, n_joints=6, repeat=20):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    t = np.linspace(0, 5, n_points)
+    q = np.sin(t)[:, None] * np.ones(n_joints)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        msg = JointTrajectory(joint_names=[f'j{i}' for i in range(n_joints)])
+        for k in range(n_points):
+            sec = int(t[k])
+            msg.points.append(JointTrajectoryPoint(
+                positions=q[k].tolist(), velocities=q[k].tolist(), accelerations=q[k].tolist(),
+                time_from_start=Duration(sec=sec, nanosec=int((t[k] - sec) * 1e9))))
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e3)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--goals', type=int, default=200)
+    ap.add_argument('--recorder-seconds', type=float, default=60.0)
+    ap.add_argument('--robot', default='puma560')
+    args = ap.parse_args()
+
+    env = private_env()
+    os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from trajectory_planner.kinematics import load_robot
+    from trajectory_planner.ros.convert import bench_conversion
+    from trajectory_planner.ros.recorder import measure_recorder
+
+    robot = load_robot(args.robot)
+    names = list(robot.joint_names)
+    lim = np.asarray(robot.limits.position, dtype=float)
+    vmax = np.asarray(robot.limits.velocity, dtype=float)
+    amax = np.asarray(robot.limits.acceleration, dtype=float)
+    rng = np.random.default_rng(1)
+    print(f'graph benchmark: robot {robot.name} ({len(names)} joints), ROS_DOMAIN_ID='
+          f'{env["ROS_DOMAIN_ID"]}, python {sys.version.split()[0]}, {os.cpu_count()} CPUs')
+    print(f'{"":<56} {"ours":<34} {"reference (same run)":<42} target')
+
+    # conversion first (no graph running)
+    conv = bench_conversion(1000, 6)
+    naive = naive_conversion()
+    line('1000x6 trajectory -> JointTrajectory', f'{conv:.2f} ms (median)',
+         f'{naive:.2f} ms point by point ({naive / conv:.0f}x)', '< 3 ms')
+
+    via_call, p2p_call = bench_plan_call(names, lim, vmax, amax, 50, rng)
+
+    robot_param = {'robot': args.robot}
+    q_home = (0.5 * (lim[:, 0] + lim[:, 1])).tolist()
+    graph = Graph(['planner', 'sim_arm'], env=env,
+                  params={'planner': robot_param,
+                          'sim_arm': dict(robot_param, initial_positions=q_home)})
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    client = None
+    try:
+        graph.start()
+        client = Client(name='bench_client')
+        if not client.wait_ready(timeout=30.0):
+            print(f'error: graph not ready (dead: {graph.dead()})', file=sys.stderr)
+            return 1
+        client.spin(0.5)
+        lat = bench_latency(client, names, lim, args.goals, rng, from_rest=True)
+        moving = bench_latency(client, names, lim, max(args.goals // 4, 10), rng,
+                               from_rest=False)
+        client.spin(1.5)
+        loop = sim_loop_stats(client)
+    finally:
+        if client is not None:
+            client.close()
+        rclpy.try_shutdown()
+        graph.stop()
+    ref = lat['reject'][0]
+    rows = [(lat, kind, label, call) for kind, label, call in (
+        ('waypoints', '10 via points', via_call), ('goal', 'point to point', p2p_call))]
+    rows += [(moving, kind, label + ', preempting', call) for _, kind, label, call in rows]
+    for res, kind, label, call in rows:
+        plan_lat, cmd_lat, fails = res[kind]
+        if not plan_lat:
+            line(f'{kind} -> planned_trajectory', 'no plans', f'failures: {fails[:3]}')
+            continue
+        line(f'{kind} ({label}) -> planned_trajectory',
+             f'p50 {pct(plan_lat, 50):.2f} p99 {pct(plan_lat, 99):.2f} ms',
+             f'reject p50 {pct(ref, 50):.2f} p99 {pct(ref, 99):.2f} ms', 'p99 < 10 ms')
+        line(f'{kind} ({label}) -> first joint_command',
+             f'p50 {pct(cmd_lat, 50):.2f} p99 {pct(cmd_lat, 99):.2f} ms',
+             f'plan call alone p50 {pct(call, 50):.2f} p99 {pct(call, 99):.2f} ms',
+             'p99 < 10 ms')
+        if fails:
+            print(f'    {len(fails)} {kind} requests not planned, e.g.: {fails[0]}')
+    bare_rate, bare_p99 = bare_loop()
+    if loop:
+        last = loop[-1]
+        rates = [float(s['rate_hz']) for s in loop]
+        line('sim_arm loop at 1 kHz (while tracking)',
+             f'{np.median(rates):.1f} Hz, jitter p99 {float(last["period_p99_us"]):.0f} us',
+             f'bare loop {bare_rate:.1f} Hz, p99 {bare_p99:.0f} us', '>= 980 Hz')
+        print(f'    sim_arm period std {last["period_std_us"]} us, max {last["period_max_us"]} us,'
+              f' overruns {last["overruns"]} ({len(loop)} reports)')
+    else:
+        line('sim_arm loop at 1 kHz', 'no loop diagnostics received', '')
+    rec = measure_recorder(rate_hz=1000.0, duration_s=args.recorder_seconds, n_joints=6)
+    line(f'recorder 1 kHz joint_states, {args.recorder_seconds:g} s',
+         f'lost {rec["lost"]} of {rec["published"]}, CPU {rec["cpu_percent"]:.0f} %',
+         f'published at {rec["publish_rate_hz"]:.1f} Hz', 'zero loss')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
