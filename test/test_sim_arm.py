@@ -234,3 +234,22 @@ def test_loop_statistics_on_diagnostics(h):
         assert key in values
     assert float(values['rate_hz']) > 0 and float(values['target_hz']) == 1000.0
     assert h.arm.loop_stats()['steps'] > 100
+
+
+def test_operational_space_control_mode(h):
+    res = h.arm.set_parameters([Parameter('control_mode', value='cartesian')])
+    assert not res[0].successful and 'control_mode' in res[0].reason
+    target = [0.4, 0.9, -0.3]
+    try:
+        res = h.arm.set_parameters([Parameter('control_mode', value='operational')])
+        assert res[0].successful, res[0].reason
+        assert type(h.arm.arm.controller).__name__ == 'OperationalSpacePD'
+        h.pub.publish(command_to_msg(NAMES, target))
+        # the task-space law drives the tool pose to FK(target): for this non-redundant arm
+        # away from singularities that is the joint target itself
+        assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - target)) < 1e-3, 5.0)
+    finally:
+        h.arm.set_parameters([Parameter('control_mode', value='joint')])
+    assert type(h.arm.arm.controller).__name__ == 'JointPD'
+    time.sleep(0.1)
+    assert h.last_state()[1] == pytest.approx(target, abs=1e-3)     # switching holds

@@ -249,6 +249,11 @@ class SimArm:
         self.setpoint = self.controller.hold_setpoint(self.state)
         self.mode = DECELERATE if np.any(self.qd != 0) else REST
 
+    def set_initial_state(self, q0=None, qd0=None):
+        """Change the state :meth:`reset` returns to (zeros when None); validated there."""
+        self._q0 = _vector(q0, self.n, 'q0', np.zeros(self.n))
+        self._qd0 = _vector(qd0, self.n, 'qd0', np.zeros(self.n))
+
     def command(self, setpoint):
         """Track ``setpoint`` (for :class:`JointPD`: ``(q_d, qd_d, qdd_d)``; None entries = 0).
 

@@ -120,6 +120,9 @@ class SimArmNode(Node):
         self.declare_parameter('publish_rate', 100.0, _descriptor(
             'joint_states rate (Hz): every round(control_rate/publish_rate)-th step',
             fmin=1.0, fmax=5000.0))
+        self.declare_parameter('control_mode', 'joint', _descriptor(
+            "'joint': qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q); 'operational': the same law "
+            'on the task pose through a damped Jacobian inverse (kp/kv are then task gains)'))
         self.declare_parameter('kp', [400.0], _descriptor(
             'position gain(s) 1/s^2: one value for all joints or one per joint'))
         self.declare_parameter('kv', [40.0], _descriptor(
@@ -145,12 +148,14 @@ class SimArmNode(Node):
         self._setup_robot()
         self.control_rate = self._param('control_rate')
         self.dt = 1.0 / self.control_rate
-        kp, kv = self._gains(self._param('kp'), self._param('kv'))
+        kp, kv = self._gains(self._param('kp'), self._param('kv'),
+                             self._param('control_mode'))
         self._q0, self._qd0 = self._initial(self._param('initial_positions'),
                                             self._param('initial_velocities'))
+        self.control_mode = self._param('control_mode')
         self.arm = SimArm(self.n, self.dt, self.position_limits, self.velocity_limits,
                           self.acceleration_limits, q0=self._q0, qd0=self._qd0,
-                          controller=JointPD(kp, kv))
+                          controller=self._controller(self.control_mode, kp, kv))
         self._apply_rates(self._param('publish_rate'))
         self.command_timeout = self._param('command_timeout')
         self.stats_period = self._param('stats_period')
@@ -193,6 +198,7 @@ class SimArmNode(Node):
         if robot_name:
             from ..kinematics import load_robot
             robot = load_robot(robot_name)
+            self.robot = robot
             self.robot_name = robot.name
             self.joint_names = list(robot.joint_names)
             lim = robot.limits
@@ -202,6 +208,7 @@ class SimArmNode(Node):
             if not names:
                 raise PlanningError("sim_arm: robot is '' and joint_names is empty")
             self.robot_name = 'custom'
+            self.robot = None
             self.joint_names = list(names)
         self.n = n = len(self.joint_names)
 
@@ -221,16 +228,37 @@ class SimArmNode(Node):
         self.velocity_limits = v if v is not None else _limits_array(lim_vel, (n,))
         self.acceleration_limits = a if a is not None else _limits_array(lim_acc, (n,))
 
-    def _gains(self, kp, kv):
+    def _gains(self, kp, kv, mode='joint'):
+        """Validated gain arrays: joint mode (n,) (one value = all joints); operational mode as
+        given (one value or one per task row, checked by the controller)."""
         out = []
         for name, g in (('kp', kp), ('kv', kv)):
             a = np.asarray(g, dtype=float).ravel()
-            if a.size not in (1, self.n):
-                raise PlanningError(f'{name}: expected 1 or {self.n} values, got {a.size}')
-            if not np.all(np.isfinite(a)) or np.any(a < 0):
+            if not np.all(np.isfinite(a)) or np.any(a < 0) or a.size == 0:
                 raise PlanningError(f'{name}: gains must be finite and >= 0, got {a.tolist()}')
-            out.append(np.broadcast_to(a, (self.n,)).copy())
+            if mode == 'joint':
+                if a.size not in (1, self.n):
+                    raise PlanningError(f'{name}: expected 1 or {self.n} values, got {a.size}')
+                a = np.broadcast_to(a, (self.n,)).copy()
+            out.append(a)
         return out
+
+    def _controller(self, mode, kp, kv):
+        """The control law for ``control_mode`` (see control.Controller)."""
+        if mode == 'joint':
+            return JointPD(kp, kv)
+        if mode == 'operational':
+            from ..opspace import make_controller
+            return make_controller(mode, self.robot, kp if kp.size > 1 else float(kp[0]),
+                                   kv if kv.size > 1 else float(kv[0]))
+        raise PlanningError(f"control_mode: {mode!r} is not one of 'joint', 'operational'")
+
+    def _install(self, controller):
+        """Switch the control law; joint setpoints (commands, holds) are kept as they are."""
+        sp = self.arm.setpoint
+        self.arm.controller = controller
+        if not isinstance(sp, JointSetpoint):
+            self.arm.setpoint = controller.hold_setpoint(self.arm.state)
 
     def _initial(self, q0, qd0):
         out = []
@@ -266,8 +294,12 @@ class SimArmNode(Node):
     def _on_set_parameters(self, params):
         changes = {p.name: p.value for p in params}
         try:
+            mode = changes.get('control_mode', self.control_mode)
             kp, kv = self._gains(changes.get('kp', self._param('kp')),
-                                 changes.get('kv', self._param('kv')))
+                                 changes.get('kv', self._param('kv')), mode)
+            controller = None
+            if {'kp', 'kv', 'control_mode'} & set(changes):
+                controller = self._controller(mode, kp, kv)
             q0, qd0 = self._initial(
                 changes.get('initial_positions', self._param('initial_positions')),
                 changes.get('initial_velocities',
@@ -276,12 +308,14 @@ class SimArmNode(Node):
             if rate > self.control_rate:
                 raise PlanningError(f'publish_rate: {rate:g} Hz is above control_rate '
                                     f'{self.control_rate:g} Hz')
-        except (PlanningError, TypeError, ValueError) as exc:
+        except (PlanningError, TypeError, ValueError, ImportError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
-            self.arm.controller.kp, self.arm.controller.kv = kp, kv
+            if controller is not None:
+                self._install(controller)
+                self.control_mode = mode
             self._q0, self._qd0 = q0, qd0
-            self.arm._q0, self.arm._qd0 = q0, qd0
+            self.arm.set_initial_state(q0, qd0)
             self._apply_rates(rate)
             self.command_timeout = changes.get('command_timeout', self.command_timeout)
             self.stats_period = changes.get('stats_period', self.stats_period)
