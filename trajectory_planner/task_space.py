@@ -31,6 +31,7 @@ from .trajectory import Trajectory
 __all__ = [
     'LinePath', 'CirclePath', 'SinusoidPath', 'CubicPath', 'SplinePath', 'cubic_path_coefficients',
     'TIME_LAWS', 'make_time_law', 'time_optimal_law', 'lspb_switch_times', 'lab_circle_law',
+    'LAB_CIRCLE', 'lab_circle_plan', 'quintic_hermite',
     'TaskPlan', 'plan_path', 'plan_ee_goal', 'plan_ee_path', 'task_rows',
 ]
 
@@ -368,6 +369,27 @@ def lab_circle_law():
     """The lab's three circles: the angle accelerates at 2 pi/25 rad/s^2 to 2 pi/5 rad/s,
     cruises and brakes to rest after 6 pi (switches at 5 s and 15 s, end at 20 s)."""
     return make_time_law('lspb', 6 * np.pi, velocity=2 * np.pi / 5, acceleration=2 * np.pi / 25)
+
+
+LAB_CIRCLE = {
+    'robot': 'lab_3dof', 'profile': 'circle', 'center': [0.55, -0.48, 0.0], 'normal': [0, 0, 1],
+    'turns': 3, 'time_law': 'lspb', 'path_velocity': '2*pi/5', 'path_acceleration': '2*pi/25',
+    'start': {'positions': [0.0, 1.2, 0.3]},
+}
+"""Plan spec of the lab's circle on the builtin lab_3dof: three turns of radius 0.1429 m through
+FK(0, 1.2, 0.3), phi held; LSPB switches at 5 s and 15 s, rest at 20 s. (DESIGN.md's example
+centre [0.6, 0.2, 0] is out of this arm's reach.)"""
+
+
+def lab_circle_plan(rate=100.0, robot=None, **kwargs):
+    """:class:`TaskPlan` of :data:`LAB_CIRCLE` (for ``demo --scenario circle``)."""
+    from .kinematics import load_robot
+    robot = load_robot('lab_3dof') if robot is None else robot
+    q0 = np.array(LAB_CIRCLE['start']['positions'], dtype=float)
+    circ = CirclePath(LAB_CIRCLE['center'], LAB_CIRCLE['normal'], robot.fk(q0)[:3, 3],
+                      turns=LAB_CIRCLE['turns'])
+    return plan_path(robot, q0, circ, time_law='lspb', path_velocity=2 * np.pi / 5,
+                     path_acceleration=2 * np.pi / 25, rate=rate, **kwargs)
 
 
 def make_time_law(kind, S, duration=None, velocity=None, acceleration=None, t0=0.0, path=None,
@@ -922,16 +944,24 @@ def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None,
         step = float(np.abs(q1 - q).max())
         ok = r1 <= ik_tol and step <= jump_tol and corr <= max(0.5 * step, 1e-6)
         if ok:
-            ratio = _sigma_ratio(Jt)[0]
+            J0 = Jt[0]
+            m_, n_ = J0.shape
+            if m_ <= n_:
+                Jinv = np.linalg.inv(J0) if m_ == n_ else J0.T @ np.linalg.inv(J0 @ J0.T)
+                # cheap lower bound of sigma_min/sigma_max: 1/(|J|_F |J^+|_F); SVD only below
+                est = 1.0 / (np.sqrt((J0 * J0).sum()) * np.sqrt((Jinv * Jinv).sum()))
+                ratio = _sigma_ratio(Jt)[0] if est < singular_tol else est
+                qp1 = (Jinv @ x1[0])[None]
+            else:
+                ratio = _sigma_ratio(Jt)[0]
+                qp1 = np.linalg.lstsq(J0, x1[0], rcond=None)[0][None]
             if ratio < singular_tol:
                 _raise_singular(task, law, s1[0], q1, ratio, singular_tol, ik_tol)
             if det_sign:
-                sg = np.sign(np.linalg.det(Jt[0]))
+                sg = np.sign(np.linalg.det(J0))
                 if sg != det_sign:
                     raise PlanningError(f'the path crosses a singularity between s = {s:.6g} '
                                         f'and {_where(path, law, s1[0])}: det J changes sign')
-            qp1 = np.linalg.lstsq(Jt[0], x1[0], rcond=None)[0][None] if Jt.shape[1] > Jt.shape[2] \
-                else _solve(Jt, x1)
         if not ok:
             if h > h_min:
                 h *= 0.5
