@@ -112,7 +112,7 @@ def test_signal_finishes_complete_bag(node, procs, tmp_path, sig):
     out = tmp_path / 'bag'
     rec = start_recorder(procs, tmp_path, out,
                          'topics:=[joint_states,planned_trajectory,goal]')
-    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    js_pub = node.create_publisher(JointState, 'joint_states', 1000)
     wait_for(lambda: js_pub.get_subscription_count() > 0 and
              plan_pub.get_subscription_count() > 0, STARTUP, 'recorder subscriptions')
     sent = publish_all(js_pub, joint_states(200), 0.002)
@@ -153,7 +153,7 @@ def test_sigkill_leaves_readable_prefix(node, procs, tmp_path):
     out = tmp_path / 'killed'
     rec = start_recorder(procs, tmp_path, out, 'topics:=[joint_states]',
                          'chunk_size:=16777216')        # only the time-based flush writes chunks
-    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    js_pub = node.create_publisher(JointState, 'joint_states', 1000)
     wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
     sent = publish_all(js_pub, joint_states(300), 0.003)
     time.sleep(0.8)                                      # several flush intervals of quiet
@@ -172,8 +172,8 @@ def test_sigkill_leaves_readable_prefix(node, procs, tmp_path):
 
 def test_stop_service_finishes_and_exits(node, procs, tmp_path):
     out = tmp_path / 'stopped.mcap'
-    rec = start_recorder(procs, tmp_path, out, 'topics:=[joint_states]')
-    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    rec = start_recorder(procs, tmp_path, out, 'topics:=[]', 'all_topics:=true')
+    js_pub = node.create_publisher(JointState, 'joint_states', 1000)
     client = node.create_client(Trigger, '/recorder/stop')
     wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
     sent = publish_all(js_pub, joint_states(20), 0.005)
@@ -191,6 +191,7 @@ def test_stop_service_finishes_and_exits(node, procs, tmp_path):
     assert rec.wait(timeout=10) == 0
     info = bag.bag_info(out)
     assert info['complete'] and info['message_count'] == 20
+    assert [t['name'] for t in info['topics']] == ['/joint_states']   # not /rosout etc.
     assert decoded(m.data for m in bag.read_messages(out)) == sent
 
 

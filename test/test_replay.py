@@ -118,7 +118,7 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
          '-p', f'output:={out}', '-p', 'topics:=[joint_states,planned_trajectory]',
          '-p', 'discovery_period:=0.1'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs.append(rec)
-    js_pub = node.create_publisher(JointState, 'joint_states', 50)
+    js_pub = node.create_publisher(JointState, 'joint_states', 1000)
     wait_for(lambda: js_pub.get_subscription_count() > 0 and
              plan_pub.get_subscription_count() > 0, STARTUP, 'recorder subscriptions')
     period = 0.01

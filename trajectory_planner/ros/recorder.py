@@ -27,6 +27,7 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -47,6 +48,16 @@ def import_message(type_name):
         raise BagError(f'message type {type_name!r}: expected pkg/msg/Type')
     module = importlib.import_module(f'{parts[0]}.{parts[1]}')
     return getattr(module, parts[2])
+
+
+def string_list(node, name):
+    """A string-array parameter as a list without empty entries (``[]`` from the command line
+    leaves the parameter unset, which reads as empty)."""
+    try:
+        value = node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return []
+    return [str(v) for v in (value or []) if v]
 
 
 def default_output():
@@ -132,7 +143,7 @@ class Recorder(Node):
         compression = gp('compression').value
         output = gp('output').value or default_output()
         self.all_topics = bool(gp('all_topics').value)
-        self.wanted = {self.resolve_topic_name(t) for t in gp('topics').value if t}
+        self.wanted = {self.resolve_topic_name(t) for t in string_list(self, 'topics')}
         self.queue_depth = int(gp('queue_depth').value)
         self.exit_on_stop = bool(gp('exit_on_stop').value)
         self.writer = BagWriter(output, compression=compression,

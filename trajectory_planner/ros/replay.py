@@ -25,7 +25,7 @@ from rosgraph_msgs.msg import Clock
 
 from trajectory_planner.bag import BagError, bag_info, read_messages, read_topics
 from trajectory_planner.ros.qos import offer_for_recorded
-from trajectory_planner.ros.recorder import import_message
+from trajectory_planner.ros.recorder import import_message, string_list
 
 
 def parse_remaps(items):
@@ -88,8 +88,8 @@ class Replay(Node):
         self.delay = float(gp('delay').value)
         self.wait_for_subscribers = int(gp('wait_for_subscribers').value)
         self.wait_timeout = float(gp('wait_timeout').value)
-        wanted = [t for t in gp('topics').value if t]
-        remaps = parse_remaps([r for r in gp('remap').value if r])
+        wanted = string_list(self, 'topics')
+        remaps = parse_remaps(string_list(self, 'remap'))
         remaps = {self.resolve_topic_name(k): self.resolve_topic_name(v)
                   for k, v in remaps.items()}
 
