@@ -430,3 +430,22 @@ def test_plan_spec_line_sinusoid_and_cubic(p_start):
     c = ts.cubic_path_coefficients(p_start[0], p_start[1], p_start[0] - 0.15, p_start[1] + 0.1,
                                    0.5, -1.0)
     assert np.abs(ee[:, 1] - np.polynomial.polynomial.polyval(ee[:, 0], c)).max() < 1e-9
+
+
+def test_plan_spec_line_to_a_joint_goal_interpolates_phi(robot):
+    from trajectory_planner import spec
+    q_goal = np.array([0.2, 1.0, 0.1])
+    r = spec.plan_spec({'robot': 'lab_3dof', 'profile': 'line',
+                        'start': {'positions': Q_START.tolist()},
+                        'goal': {'positions': q_goal.tolist()}, 'duration': 2.0})
+    # the same EE pose (x, y, phi) as the goal configuration, reached on the same elbow
+    assert np.allclose(robot.task_pose(r.trajectory.position(2.0)), robot.task_pose(q_goal),
+                       atol=1e-9)
+    t = np.linspace(0, 2, 21)
+    T = robot.fk_batch(r.trajectory.position(t))
+    phi = np.unwrap(np.arctan2(T[:, 1, 0], T[:, 0, 0]))
+    p = T[:, :3, 3]
+    # phi moves in proportion to the distance travelled along the line (same law)
+    frac_p = np.linalg.norm(p - p[0], axis=1) / np.linalg.norm(p[-1] - p[0])
+    frac_phi = (phi - phi[0]) / (phi[-1] - phi[0])
+    assert np.allclose(frac_p, frac_phi, atol=1e-9)

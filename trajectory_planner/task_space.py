@@ -1460,9 +1460,21 @@ def _spec_line(spec, ctx):
     goal = spec.get('goal')
     if goal is None:
         raise SpecError('goal', 'missing: the end position [x, y, z] (m) or {positions: q}')
+    goal_rot = None
     if isinstance(goal, dict):
-        sp.check_fields(goal, ('position', 'positions'), 'goal')
+        sp.check_fields(goal, ('position', 'positions', 'orientation', 'phi'), 'goal')
+        if goal.get('orientation') is not None:
+            quat = sp.vector(goal['orientation'], 'goal.orientation', 4)
+            if not np.linalg.norm(quat) > 1e-9:
+                raise SpecError('goal.orientation', 'expected a non-zero quaternion x, y, z, w')
+            goal_rot = _quat_matrix(quat)
+        if goal.get('phi') is not None:
+            goal_rot = np.array([sp.number(goal['phi'], 'goal.phi')])
         if 'positions' in goal:
+            if goal_rot is not None:
+                raise SpecError('goal', 'give positions (joint values) or position with an '
+                                        'orientation, not both')
+            goal_rot = robot.fk(sp.vector(goal['positions'], 'goal.positions', robot.n))[:3, :3]
             pf = robot.fk(sp.vector(goal['positions'], 'goal.positions', robot.n))[:3, 3]
         elif 'position' in goal:
             pf = _vec3(sp.vector(goal['position'], 'goal.position'), 'goal.position')
@@ -1472,7 +1484,15 @@ def _spec_line(spec, ctx):
         pf = _vec3(sp.vector(goal, 'goal'), 'goal')
     if robot.planar and abs(pf[2] - p0[2]) > 1e-9 and np.size(goal) == 2:
         pf[2] = p0[2]
-    return _spec_result(ctx, robot, q0, LinePath(p0, pf), _spec_timing(spec), 'goal')
+    kw = _spec_timing(spec)
+    if goal_rot is not None:
+        if kw['orientation'] == 'free':
+            raise SpecError('orientation', 'free, but the goal gives an orientation')
+        if robot.planar and goal_rot.shape == (3, 3):
+            goal_rot = np.array([np.arctan2(goal_rot[1, 0], goal_rot[0, 0])])
+        kw['orientation'] = 'slerp'
+        kw['goal_orientation'] = goal_rot
+    return _spec_result(ctx, robot, q0, LinePath(p0, pf), kw, 'goal')
 
 
 def _spec_circle(spec, ctx):
