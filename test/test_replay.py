@@ -103,8 +103,10 @@ def joint_state(k):
 
 def raw_collector(node, topic, cls, qos=50):
     got = []
+    # (bytes, publish time in s from the DDS source timestamp: the replay's own timing,
+    # independent of when this process gets to run its callbacks)
     node.create_subscription(cls, topic, lambda data, info: got.append(
-        (bytes(data), time.monotonic())), qos, raw=True)
+        (bytes(data), info['source_timestamp'] / 1e9)), qos, raw=True)
     return got
 
 
@@ -161,7 +163,7 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
     # recorded timing at twice the speed (loose bounds: scheduling noise only)
     recorded_span = (js_times[-1] - js_times[0]) / 1e9
     replayed_span = got_js[-1][1] - got_js[0][1]
-    assert recorded_span / rate * 0.7 < replayed_span < recorded_span / rate * 1.3 + 0.1
+    assert recorded_span / rate * 0.8 < replayed_span < recorded_span / rate * 1.25 + 0.05
     err = play.stderr.read()
     assert '100.0%' in err and '61/61 msgs' in err
 
