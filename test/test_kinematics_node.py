@@ -209,7 +209,8 @@ def test_bad_joint_states_rejected_node_keeps_running(h, names, q, reason):
 
 
 def test_marker_rate_decimates_by_input_stamps(h):
-    assert h.node.set_parameters([Parameter('marker_rate', value=10.0)])[0].successful
+    assert not h.node.set_parameters([Parameter('marker_rate', value=-5)])[0].successful
+    assert h.node.set_parameters([Parameter('marker_rate', value=10)])[0].successful
     try:
         n_pose, n_markers = h.count('pose'), h.count('markers')
         for k in range(30):      # 0.3 s of 100 Hz stamps

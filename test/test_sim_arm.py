@@ -221,7 +221,14 @@ def test_parameters_validated(h):
     assert not res[0].successful and 'outside' in res[0].reason
     res = h.arm.set_parameters([Parameter('control_rate', value=500.0)])
     assert not res[0].successful     # read-only
-    res = h.arm.set_parameters([Parameter('kp', value=[100.0, 200.0, 300.0])])
+    # integers are accepted for float parameters (publish_rate:=200 on the command line)
+    res = h.arm.set_parameters([Parameter('publish_rate', value=200)])
+    assert res[0].successful and h.arm.publish_every == 5
+    res = h.arm.set_parameters([Parameter('command_timeout', value='soon')])
+    assert not res[0].successful and 'expected a number' in res[0].reason
+    res = h.arm.set_parameters([Parameter('command_timeout', value=-1)])
+    assert not res[0].successful and 'outside' in res[0].reason
+    res = h.arm.set_parameters([Parameter('kp', value=[100, 200, 300])])
     assert res[0].successful and h.arm.arm.controller.kp.tolist() == [100.0, 200.0, 300.0]
     h.arm.set_parameters([Parameter('kp', value=[400.0])])
 

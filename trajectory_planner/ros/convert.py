@@ -397,3 +397,41 @@ def bench_conversion(n_points=1000, n_joints=6, repeat=50):
         samples.append(time.perf_counter() - t0)
     assert len(msg.points) == n_points
     return float(np.median(samples) * 1e3)
+
+
+# -- parameters ------------------------------------------------------------------------------
+def number_descriptor(description, lo, hi, read_only=False):
+    """ParameterDescriptor for a float parameter that also accepts integers (``rate:=100``).
+
+    ``dynamic_typing`` lets an INTEGER value through (rclpy would refuse it for a DOUBLE
+    parameter); the node converts and range-checks it with :func:`as_number`. The floating-point
+    range still shows in ``describe_parameters`` and is enforced by rclpy for float values.
+    """
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    return ParameterDescriptor(
+        description=f'{description} [{lo:g}, {hi:g}]', read_only=read_only, dynamic_typing=True,
+        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                 step=0.0)])
+
+
+def as_number(name, value, lo=-math.inf, hi=math.inf):
+    """A parameter value (int or float, not bool) as float within [lo, hi], else PlanningError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise PlanningError(f'{name}: expected a number, got {value!r}')
+    v = float(value)
+    if not (lo <= v <= hi):
+        raise PlanningError(f'{name}: {v:g} is outside [{lo:g}, {hi:g}]')
+    return v
+
+
+def as_float_array(name, value):
+    """A parameter value (number or array of numbers) as a 1-D float array, else PlanningError."""
+    if isinstance(value, (bool, str, bytes)) or value is None:
+        raise PlanningError(f'{name}: expected numbers, got {value!r}')
+    try:
+        a = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise PlanningError(f'{name}: expected numbers, got {value!r}') from None
+    if any(isinstance(v, (bool, str)) for v in np.atleast_1d(np.asarray(value, dtype=object))):
+        raise PlanningError(f'{name}: expected numbers, got {value!r}')
+    return a

@@ -37,10 +37,20 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot, quaternion_from_matrix
-from .convert import joint_state_to_arrays
+from .convert import as_number, joint_state_to_arrays, number_descriptor
 from .diagnostics import Diagnostics
 
 DEFAULT_ROBOT = 'lab_3dof'
+# float parameters (integers accepted): default, min, max, description
+NUMBERS = {
+    'manipulability_threshold': (0.01, 0.0, 1e3,
+                                 'WARN on /diagnostics while the manipulability is below this'),
+    'trail_min_distance': (0.001, 0.0, 10.0, 'm the tool must move before a new trail point'),
+    'marker_rate': (30.0, 0.0, 10000.0,
+                    'Hz (input stamps): robot_markers at most this often, 0 = for every '
+                    'JointState; a 500-point trail costs about 1 ms per MarkerArray'),
+    'marker_scale': (0.02, 1e-4, 1.0, 'm: line width; joint spheres are twice this'),
+}
 
 
 def _descriptor(description, read_only=False, fmin=None, fmax=None, imin=None, imax=None):
@@ -86,32 +96,26 @@ class KinematicsNode(Node):
             'builtin robot name or robot file (YAML/URDF)', read_only=True))
         self.declare_parameter('base_frame', 'base_link', _descriptor(
             'frame_id of ee_pose and robot_markers'))
-        self.declare_parameter('manipulability_threshold', 0.01, _descriptor(
-            'WARN on /diagnostics while the manipulability is below this', fmin=0.0, fmax=1e3))
+        for name, (default, lo, hi, what) in NUMBERS.items():
+            self.declare_parameter(name, default, number_descriptor(what, lo, hi))
         self.declare_parameter('trail_length', 500, _descriptor(
             'number of end-effector positions kept in the ee_trail marker', imin=0,
             imax=100000))
-        self.declare_parameter('trail_min_distance', 0.001, _descriptor(
-            'm the tool must move before a new trail point', fmin=0.0, fmax=10.0))
         self.declare_parameter('check_limits', True, _descriptor(
             'reject joint states outside the position limits'))
-        self.declare_parameter('marker_rate', 30.0, _descriptor(
-            'Hz (input stamps): robot_markers at most this often, 0 = for every JointState; '
-            'a 500-point trail costs about 1 ms per MarkerArray to serialize', fmin=0.0,
-            fmax=10000.0))
-        self.declare_parameter('marker_scale', 0.02, _descriptor(
-            'm: line width; joint spheres are twice this', fmin=1e-4, fmax=1.0))
 
         self.robot = load_robot(self.get_parameter('robot').value)
         self.joint_names = list(self.robot.joint_names)
         self.rows = self.robot.task_rows()
         self.position_limits = np.asarray(self.robot.limits.position, dtype=float)
         self.base_frame = self.get_parameter('base_frame').value
-        self.threshold = self.get_parameter('manipulability_threshold').value
-        self.trail_min_distance = self.get_parameter('trail_min_distance').value
+        num = {name: as_number(name, self.get_parameter(name).value, lo, hi)
+               for name, (_, lo, hi, _) in NUMBERS.items()}
+        self.threshold = num['manipulability_threshold']
+        self.trail_min_distance = num['trail_min_distance']
         self.check_limits = self.get_parameter('check_limits').value
-        self.scale = self.get_parameter('marker_scale').value
-        self.marker_rate = self.get_parameter('marker_rate').value
+        self.scale = num['marker_scale']
+        self.marker_rate = num['marker_rate']
         self._last_marker_stamp = None
         self.trail = deque(maxlen=self.get_parameter('trail_length').value)
         self._trail_last = None
@@ -128,24 +132,30 @@ class KinematicsNode(Node):
                                f'frame {self.base_frame!r}')
 
     def _on_set_parameters(self, params):
-        for p in params:
-            if p.name == 'base_frame' and not p.value:
-                return SetParametersResult(successful=False, reason='base_frame: empty')
-        for p in params:
-            if p.name == 'base_frame':
-                self.base_frame = p.value
-            elif p.name == 'manipulability_threshold':
-                self.threshold = p.value
-            elif p.name == 'trail_length':
-                self.trail = deque(self.trail, maxlen=p.value)
-            elif p.name == 'trail_min_distance':
-                self.trail_min_distance = p.value
-            elif p.name == 'check_limits':
-                self.check_limits = p.value
-            elif p.name == 'marker_scale':
-                self.scale = p.value
-            elif p.name == 'marker_rate':
-                self.marker_rate = p.value
+        values = {}
+        try:
+            for p in params:
+                if p.name == 'base_frame' and not p.value:
+                    raise PlanningError('base_frame: must not be empty')
+                values[p.name] = (as_number(p.name, p.value, *NUMBERS[p.name][1:3])
+                                  if p.name in NUMBERS else p.value)
+        except PlanningError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        for name, v in values.items():
+            if name == 'base_frame':
+                self.base_frame = v
+            elif name == 'manipulability_threshold':
+                self.threshold = v
+            elif name == 'trail_length':
+                self.trail = deque(self.trail, maxlen=v)
+            elif name == 'trail_min_distance':
+                self.trail_min_distance = v
+            elif name == 'check_limits':
+                self.check_limits = v
+            elif name == 'marker_scale':
+                self.scale = v
+            elif name == 'marker_rate':
+                self.marker_rate = v
         return SetParametersResult(successful=True)
 
     # -- callback ---------------------------------------------------------------------------

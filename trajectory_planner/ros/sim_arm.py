@@ -36,17 +36,39 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
-from .convert import joint_state_msg, msg_to_command
+from .convert import as_float_array, as_number, joint_state_msg, msg_to_command, number_descriptor
 from .diagnostics import OK, WARN, Diagnostics
 
 DEFAULT_ROBOT = 'lab_3dof'
+# float parameters (integers accepted): default, min, max, read-only, description
+NUMBERS = {
+    'control_rate': (1000.0, 10.0, 5000.0, True, 'integration and control loop rate (Hz)'),
+    'publish_rate': (100.0, 1.0, 5000.0, False,
+                     'joint_states rate (Hz): every round(control_rate/publish_rate)-th step'),
+    'command_timeout': (0.5, 0.0, 60.0, False,
+                        's without joint_command before decelerating to rest (0 = never)'),
+    'extrapolation_limit': (0.05, 0.0, 1.0, False,
+                            's: between commands the setpoint is advanced with its velocity/'
+                            'acceleration for at most this long (0 = hold each command)'),
+    'stats_period': (1.0, 0.05, 60.0, False, 's between loop statistics on /diagnostics'),
+}
+# array parameters: default (None = not set), read-only, description
+ARRAYS = (
+    ('position_limits', None, True, 'lower/upper pairs, flat [lo1, hi1, lo2, ...]; overrides '
+     'the robot file when given'),
+    ('velocity_limits', None, True, 'rad/s (or m/s) per joint; overrides the robot file'),
+    ('acceleration_limits', None, True, 'rad/s^2 (or m/s^2) per joint; overrides the robot'),
+    ('kp', [400.0], False, 'position gain(s) 1/s^2: one value for all joints or one per joint'),
+    ('kv', [40.0], False, 'velocity gain(s) 1/s: one value for all joints or one per joint'),
+    ('initial_positions', None, False, 'initial (and ~/reset) positions; default zeros'),
+    ('initial_velocities', None, False, 'initial (and ~/reset) velocities; default zeros'),
+)
 SWITCH_INTERVAL = 2e-4   # s, sys.setswitchinterval for the control thread
 
 
@@ -103,42 +125,20 @@ class SimArmNode(Node):
 
     def __init__(self, node_name='sim_arm', **kwargs):
         super().__init__(node_name, **kwargs)
-        P = Parameter.Type
         self.declare_parameter('robot', DEFAULT_ROBOT, _descriptor(
             "builtin robot name or robot file; '' = use joint_names and the limit parameters",
             read_only=True))
-        self.declare_parameter('joint_names', P.STRING_ARRAY, _descriptor(
-            'joint names when robot is empty', read_only=True, type_=P.STRING_ARRAY))
-        for name, what in (('position_limits', 'lower/upper pairs, flat [lo1, hi1, lo2, ...]'),
-                           ('velocity_limits', 'rad/s (or m/s) per joint'),
-                           ('acceleration_limits', 'rad/s^2 (or m/s^2) per joint')):
-            self.declare_parameter(name, P.DOUBLE_ARRAY, _descriptor(
-                f'{what}; overrides the robot file when given', read_only=True,
-                type_=P.DOUBLE_ARRAY))
-        self.declare_parameter('control_rate', 1000.0, _descriptor(
-            'integration and control loop rate (Hz)', read_only=True, fmin=10.0, fmax=5000.0))
-        self.declare_parameter('publish_rate', 100.0, _descriptor(
-            'joint_states rate (Hz): every round(control_rate/publish_rate)-th step',
-            fmin=1.0, fmax=5000.0))
+        self.declare_parameter('joint_names', None, ParameterDescriptor(
+            description='joint names when robot is empty', read_only=True, dynamic_typing=True))
         self.declare_parameter('control_mode', 'joint', _descriptor(
             "'joint': qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q); 'operational': the same law "
             'on the task pose through a damped Jacobian inverse (kp/kv are then task gains)'))
-        self.declare_parameter('kp', [400.0], _descriptor(
-            'position gain(s) 1/s^2: one value for all joints or one per joint'))
-        self.declare_parameter('kv', [40.0], _descriptor(
-            'velocity gain(s) 1/s: one value for all joints or one per joint'))
-        self.declare_parameter('initial_positions', P.DOUBLE_ARRAY, _descriptor(
-            'initial (and ~/reset) positions; default zeros', type_=P.DOUBLE_ARRAY))
-        self.declare_parameter('initial_velocities', P.DOUBLE_ARRAY, _descriptor(
-            'initial (and ~/reset) velocities; default zeros', type_=P.DOUBLE_ARRAY))
-        self.declare_parameter('command_timeout', 0.5, _descriptor(
-            's without joint_command before decelerating to rest (0 = never)',
-            fmin=0.0, fmax=60.0))
-        self.declare_parameter('extrapolation_limit', 0.05, _descriptor(
-            's: between commands the setpoint is advanced with its velocity/acceleration for '
-            'at most this long (0 = hold each command as given)', fmin=0.0, fmax=1.0))
-        self.declare_parameter('stats_period', 1.0, _descriptor(
-            's between loop statistics on /diagnostics', fmin=0.05, fmax=60.0))
+        # arrays: dynamic typing so that integer lists ([0, 0, 0]) are accepted too
+        for name, default, read_only, what in ARRAYS:
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=what, read_only=read_only, dynamic_typing=True))
+        for name, (default, lo, hi, read_only, what) in NUMBERS.items():
+            self.declare_parameter(name, default, number_descriptor(what, lo, hi, read_only))
         self.declare_parameter('busy_wait_us', 100, _descriptor(
             'spin this long before each deadline instead of sleeping (jitter vs CPU)',
             imin=0, imax=1000))
@@ -188,9 +188,12 @@ class SimArmNode(Node):
     def _param(self, name):
         """The parameter's value, None when declared without a value."""
         try:
-            return self.get_parameter(name).value
+            value = self.get_parameter(name).value
         except ParameterUninitializedException:
             return None
+        if name in NUMBERS:
+            return as_number(name, value, *NUMBERS[name][1:3])
+        return value
 
     def _setup_robot(self):
         robot_name = self._param('robot')
@@ -205,8 +208,8 @@ class SimArmNode(Node):
             lim_pos, lim_vel, lim_acc = lim.position, lim.velocity, lim.acceleration
         else:
             names = self._param('joint_names')
-            if not names:
-                raise PlanningError("sim_arm: robot is '' and joint_names is empty")
+            if not names or not all(isinstance(x, str) and x for x in names):
+                raise PlanningError("sim_arm: robot is '' and joint_names is not a list of names")
             self.robot_name = 'custom'
             self.robot = None
             self.joint_names = list(names)
@@ -214,9 +217,9 @@ class SimArmNode(Node):
 
         def override(name, shape):
             v = self._param(name)
-            if v is None or len(v) == 0:
+            if v is None or np.size(v) == 0:
                 return None
-            a = np.asarray(v, dtype=float)
+            a = as_float_array(name, v)
             if a.size != int(np.prod(shape)):
                 raise PlanningError(f'{name}: expected {int(np.prod(shape))} values, got {a.size}')
             return a.reshape(shape)
@@ -233,7 +236,7 @@ class SimArmNode(Node):
         given (one value or one per task row, checked by the controller)."""
         out = []
         for name, g in (('kp', kp), ('kv', kv)):
-            a = np.asarray(g, dtype=float).ravel()
+            a = as_float_array(name, g)
             if not np.all(np.isfinite(a)) or np.any(a < 0) or a.size == 0:
                 raise PlanningError(f'{name}: gains must be finite and >= 0, got {a.tolist()}')
             if mode == 'joint':
@@ -263,10 +266,10 @@ class SimArmNode(Node):
     def _initial(self, q0, qd0):
         out = []
         for name, v in (('initial_positions', q0), ('initial_velocities', qd0)):
-            if v is None or len(v) == 0:
+            if v is None or np.size(v) == 0:
                 out.append(np.zeros(self.n))
                 continue
-            a = np.asarray(v, dtype=float)
+            a = as_float_array(name, v)
             if a.size != self.n:
                 raise PlanningError(f'{name}: expected {self.n} values, got {a.size}')
             if not np.all(np.isfinite(a)):
@@ -294,6 +297,9 @@ class SimArmNode(Node):
     def _on_set_parameters(self, params):
         changes = {p.name: p.value for p in params}
         try:
+            for name in changes:
+                if name in NUMBERS:
+                    changes[name] = as_number(name, changes[name], *NUMBERS[name][1:3])
             mode = changes.get('control_mode', self.control_mode)
             kp, kv = self._gains(changes.get('kp', self._param('kp')),
                                  changes.get('kv', self._param('kv')), mode)
