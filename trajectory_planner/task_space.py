@@ -1143,7 +1143,7 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
             rep0 = check_limits(traj, vlim, alim)          # exact peaks
             pv, pa = rep0.peak_velocity, rep0.peak_acceleration
         else:
-            pv, pa = _peak_bound(traj, 1), _peak_bound(traj, 2)
+            pv, pa = _peak_bounds(traj)
         rv = float(np.max(pv / vlim)) if vlim is not None else 0.0
         ra = float(np.sqrt(np.max(pa / alim))) if alim is not None else 0.0
         k = max(rv, ra) if fit_to_limits else max(1.0, rv, ra)
@@ -1167,20 +1167,36 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     return TaskPlan(traj, law, path, robot, task, slowdown, report, info, warnings)
 
 
-def _peak_bound(traj, order):
-    """Upper bound of |d^order q/dt^order| per joint over a PPoly trajectory (Bernstein hull)."""
+def _bernstein_matrix(d):
     from math import comb
-    pp = traj.curve.derivative(order) if order else traj.curve
-    c = pp.c[::-1]                                   # ascending powers (d+1, m, n)
-    d = c.shape[0] - 1
-    h = np.diff(pp.x)
-    a = c * h[None, :, None] ** np.arange(d + 1)[:, None, None]
     M = np.zeros((d + 1, d + 1))
     for i in range(d + 1):
         for k in range(i + 1):
             M[i, k] = comb(i, k) / comb(d, k)
-    b = np.einsum('ik,kmn->imn', M, a)
-    return np.abs(b).max(axis=(0, 1))
+    return M
+
+
+def _peak_bounds(traj):
+    """Upper bounds of max |qd| and max |qdd| per joint over a PPoly trajectory.
+
+    Each segment's derivative is written in the Bernstein basis on [0, 1] (local time / h); the
+    largest |Bernstein coefficient| bounds the polynomial there (convex hull property).
+    """
+    pp = traj.curve
+    c = pp.c[::-1]                                   # ascending local powers (k+1, m, n)
+    d = c.shape[0] - 1
+    h = np.diff(pp.x)[:, None]
+    hp = h[None] ** np.arange(d)[:, None, None]      # h^0 .. h^(d-1)
+    out = []
+    for order in (1, 2):
+        k = np.arange(d + 1 - order)
+        fac = np.ones(k.size)
+        for j in range(1, order + 1):
+            fac = fac * (k + j)
+        a = c[order:] * fac[:, None, None] * hp[:k.size]
+        b = np.einsum('ik,kmn->imn', _bernstein_matrix(k.size - 1), a)
+        out.append(np.abs(b).max(axis=(0, 1)))
+    return out
 
 
 def _knot_interpolant(task, ks, kq, kqp):
@@ -1202,7 +1218,7 @@ def _jdot_qp(task, q, qp):
     return np.einsum('nij,nj->ni', (Jp - Jm), qp) / (2 * eps)
 
 
-def _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol=None):
+def _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol=None, seed=None):
     """IK (q, q', q'') at path parameters s from the continuation knots (batched Newton).
 
     q' = J^+ x'(s) and q'' = J^+ (x''(s) - (dJ/ds) q'), with dJ/ds q' the directional derivative
@@ -1210,7 +1226,7 @@ def _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol=None):
     (bounded below cheaply by 1/(|J|_F |J^-1|_F), confirmed by an SVD) is below it are refused.
     """
     s = np.clip(s, 0.0, task.path.length)
-    guess = _knot_interpolant(task, ks, kq, kqp).position(s)
+    guess = (seed if seed is not None else _knot_interpolant(task, ks, kq, kqp)).position(s)
     p, x1, x2 = task.targets(s)
     o = task.orientation_target(s)
     q, r, J = _newton(task, guess, s, p, o, iters=8, tol=ik_tol, with_jacobian=True)
@@ -1261,7 +1277,15 @@ def _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_t
     s = np.clip(law.position(t)[:, 0], 0.0, task.path.length)
     sd = law.velocity(t)[:, 0]
     sdd, sdd_left = _law_acceleration_sides(law, t)
-    q, qp, qpp = _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol)
+    seed = None
+    if s.size > 24 * ks.size:
+        # two levels: exact IK on 16 points per knot interval, then its quintic interpolant
+        # (error ~1e-12) seeds the dense samples, which then need no Newton step
+        u = np.linspace(0.0, 1.0, 17)[:-1]
+        sm = np.append((ks[:-1, None] + np.diff(ks)[:, None] * u).ravel(), ks[-1])
+        qm, qpm, qppm = _dense_ik(task, ks, kq, kqp, sm, ik_tol, jump_tol, law)
+        seed = quintic_hermite(sm, qm, qpm, qppm)
+    q, qp, qpp = _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol, seed)
     qd = qp * sd[:, None]
     base = qpp * sd[:, None] ** 2
     return quintic_hermite(t, q, qd, base + qp * sdd[:, None], task.robot.joint_names,
