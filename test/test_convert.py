@@ -193,3 +193,30 @@ def test_samples_to_msg_shape_errors():
 def test_bench_conversion_returns_a_time():
     ms = convert.bench_conversion(n_points=200, n_joints=6, repeat=3)
     assert ms > 0.0
+
+
+try:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from hypothesis.extra.numpy import arrays
+except ImportError:    # pragma: no cover - hypothesis is a test dependency
+    given = None
+
+if given is not None:
+    @settings(max_examples=40, deadline=None)
+    @given(st.integers(1, 30), st.integers(1, 7), st.data())
+    def test_samples_roundtrip_property(N, n, data):
+        floats = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+        q = data.draw(arrays(float, (N, n), elements=floats))
+        qd = data.draw(arrays(float, (N, n), elements=floats))
+        steps = data.draw(arrays(float, (N,), elements=st.floats(1e-3, 100.0)))
+        t = np.cumsum(steps) - steps[0]           # strictly increasing from 0
+        names = [f'j{i}' for i in range(n)]
+        msg = roundtrip(convert.samples_to_msg(names, t, q, qd))
+        wp = convert.msg_to_waypoints(msg, names[::-1])     # reordered on the way back
+        assert wp.joint_names == names[::-1]
+        np.testing.assert_array_equal(wp.q, q[:, ::-1])
+        np.testing.assert_array_equal(wp.qd, qd[:, ::-1])
+        assert wp.qdd is None
+        if N > 1:
+            assert wp.times == pytest.approx(t, abs=1e-9)   # nanosecond resolution

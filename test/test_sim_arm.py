@@ -260,3 +260,16 @@ def test_operational_space_control_mode(h):
     assert type(h.arm.arm.controller).__name__ == 'JointPD'
     time.sleep(0.1)
     assert h.last_state()[1] == pytest.approx(target, abs=1e-3)     # switching holds
+
+
+def test_limit_bites_are_reported(h):
+    reset(h)
+    h.clear()
+    # a 1 rad step: the PD term asks for 400 rad/s^2, the arm gives 4 and says so
+    h.pub.publish(command_to_msg(NAMES, [Q0[0] + 1.0, Q0[1], Q0[2]]))
+    assert wait_for(lambda: h.statuses('limits', 'joint1: acceleration'), 2.0)
+    assert h.statuses('limits')[0].level == b'\x01'
+    assert wait_for(lambda: abs(h.last_state()[1][0] - (Q0[0] + 1.0)) < 1e-3, 5.0)
+    with h.lock:
+        qd = np.array([s[2][0] for s in h.states])
+    assert np.max(np.abs(qd)) <= 2.0 + 1e-12    # lab_3dof velocity limit
