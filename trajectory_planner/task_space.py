@@ -550,11 +550,39 @@ def _topp(s, xcap, lin, norms):
     x = mvc.copy()
     x[0] = x[-1] = 0.0
 
+    # per grid point, plain floats: the passes are sequential, numpy per point is overhead
+    rows = [[] for _ in range(G)]
+    for a, b, c in lin:
+        cc = np.broadcast_to(np.asarray(c, dtype=float), a.shape[1:]).tolist()
+        for k, (ak, bk) in enumerate(zip(a.tolist(), b.tolist())):
+            rows[k].extend((0, ai, bi, ci) for ai, bi, ci in zip(ak, bk, cc))
+    for a, b, c in norms:
+        aa = np.einsum('gi,gi->g', a, a).tolist()
+        ab = np.einsum('gi,gi->g', a, b).tolist()
+        bb = np.einsum('gi,gi->g', b, b).tolist()
+        for k in range(G):
+            rows[k].append((1, aa[k], ab[k], bb[k], float(c)))
+    inf = float('inf')
+    sqrt = np.sqrt
+
     def bounds(k, xk):
-        sl = [(a[k:k + 1], b[k:k + 1], c) for a, b, c in lin]
-        sn = [(a[k:k + 1], b[k:k + 1], c) for a, b, c in norms]
-        lo, hi, _ = _u_bounds(np.array([xk]), sl, sn)
-        return float(lo[0]), float(hi[0])
+        lo, hi = -inf, inf
+        for r in rows[k]:
+            if r[0] == 0:
+                _, ai, bi, ci = r
+                if abs(ai) > 1e-12:
+                    l1, h1 = (-ci - bi * xk) / ai, (ci - bi * xk) / ai
+                    if ai < 0:
+                        l1, h1 = h1, l1
+                    lo, hi = max(lo, l1), min(hi, h1)
+            else:
+                _, aa_, ab_, bb_, ci = r
+                if aa_ > 1e-24:
+                    abx = ab_ * xk
+                    disc = abx * abx - aa_ * (bb_ * xk * xk - ci * ci)
+                    sq = float(sqrt(disc)) if disc > 0 else 0.0
+                    lo, hi = max(lo, (-abx - sq) / aa_), min(hi, (-abx + sq) / aa_)
+        return lo, hi
 
     # backward: the largest x from which the arm can still brake to rest at the end
     for k in range(G - 2, -1, -1):
@@ -1148,7 +1176,7 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
         ra = float(np.sqrt(np.max(pa / alim))) if alim is not None else 0.0
         k = max(rv, ra) if fit_to_limits else max(1.0, rv, ra)
         if k != 1.0 and k > 0:
-            if k > 1:
+            if k > 1 + 1e-6:
                 j = int(np.argmax(pv / vlim)) if rv >= ra else int(np.argmax(pa / alim))
                 which = 'velocity' if rv >= ra else 'acceleration'
                 lim = (vlim if rv >= ra else alim)[j]
@@ -1460,7 +1488,7 @@ def _spec_timing(spec, default_law='quintic', default_duration=None):
 def _spec_result(ctx, robot, q0, path, kw, field_):
     from .spec import PlanResult
     vmax, amax = ctx.limits(robot.n)
-    ctx.joint_names(robot.n)
+    names = ctx.joint_names(robot.n)
     try:
         plan = plan_path(robot, q0, path, vmax=vmax, amax=amax, **kw)
     except SpecError:
@@ -1472,8 +1500,10 @@ def _spec_result(ctx, robot, q0, path, kw, field_):
     for w in plan.warnings:
         ctx.warn(w)
     info = dict(plan.info, slowdown=plan.slowdown, path_length=path.length, path_unit=path.unit)
-    return PlanResult(plan.trajectory, extra={'ee_position': plan.ee_position}, vmax=vmax,
-                      amax=amax, info=info)
+    traj = plan.trajectory if names == list(robot.joint_names) else \
+        Trajectory(plan.trajectory.curve, names)
+    return PlanResult(traj, extra={'ee_position': plan.ee_position}, vmax=vmax, amax=amax,
+                      info=info)
 
 
 def _spec_line(spec, ctx):
