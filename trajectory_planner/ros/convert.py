@@ -400,6 +400,15 @@ def bench_conversion(n_points=1000, n_joints=6, repeat=50):
 
 
 # -- parameters ------------------------------------------------------------------------------
+def descriptor(description, read_only=False, imin=None, imax=None):
+    """ParameterDescriptor with a description, read-only flag and optional integer range."""
+    from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if imin is not None:
+        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
+    return d
+
+
 def number_descriptor(description, lo, hi, read_only=False):
     """ParameterDescriptor for a float parameter that also accepts integers (``rate:=100``).
 

@@ -24,9 +24,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Point, PoseStamped
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
     SetParametersResult,
 )
 from rclpy.executors import ExternalShutdownException
@@ -37,7 +34,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot, quaternion_from_matrix
-from .convert import as_number, joint_state_to_arrays, number_descriptor
+from .convert import as_number, descriptor, joint_state_to_arrays, number_descriptor
 from .diagnostics import Diagnostics
 
 DEFAULT_ROBOT = 'lab_3dof'
@@ -51,16 +48,6 @@ NUMBERS = {
                     'JointState; a 500-point trail costs about 1 ms per MarkerArray'),
     'marker_scale': (0.02, 1e-4, 1.0, 'm: line width; joint spheres are twice this'),
 }
-
-
-def _descriptor(description, read_only=False, fmin=None, fmax=None, imin=None, imax=None):
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if fmin is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(fmin),
-                                                     to_value=float(fmax), step=0.0)]
-    if imin is not None:
-        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
-    return d
 
 
 def _point(p):
@@ -92,16 +79,16 @@ class KinematicsNode(Node):
 
     def __init__(self, node_name='kinematics', **kwargs):
         super().__init__(node_name, **kwargs)
-        self.declare_parameter('robot', DEFAULT_ROBOT, _descriptor(
+        self.declare_parameter('robot', DEFAULT_ROBOT, descriptor(
             'builtin robot name or robot file (YAML/URDF)', read_only=True))
-        self.declare_parameter('base_frame', 'base_link', _descriptor(
+        self.declare_parameter('base_frame', 'base_link', descriptor(
             'frame_id of ee_pose and robot_markers'))
         for name, (default, lo, hi, what) in NUMBERS.items():
             self.declare_parameter(name, default, number_descriptor(what, lo, hi))
-        self.declare_parameter('trail_length', 500, _descriptor(
+        self.declare_parameter('trail_length', 500, descriptor(
             'number of end-effector positions kept in the ee_trail marker', imin=0,
             imax=100000))
-        self.declare_parameter('check_limits', True, _descriptor(
+        self.declare_parameter('check_limits', True, descriptor(
             'reject joint states outside the position limits'))
 
         self.robot = load_robot(self.get_parameter('robot').value)

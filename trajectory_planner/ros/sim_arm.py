@@ -28,8 +28,6 @@ import time
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
     ParameterDescriptor,
     SetParametersResult,
 )
@@ -42,7 +40,14 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
-from .convert import as_float_array, as_number, joint_state_msg, msg_to_command, number_descriptor
+from .convert import (
+    as_float_array,
+    as_number,
+    descriptor,
+    joint_state_msg,
+    msg_to_command,
+    number_descriptor,
+)
 from .diagnostics import OK, WARN, Diagnostics
 
 DEFAULT_ROBOT = 'lab_3dof'
@@ -70,19 +75,6 @@ ARRAYS = (
     ('initial_velocities', None, False, 'initial (and ~/reset) velocities; default zeros'),
 )
 SWITCH_INTERVAL = 2e-4   # s, sys.setswitchinterval for the control thread
-
-
-def _descriptor(description, read_only=False, fmin=None, fmax=None, imin=None, imax=None,
-                type_=None):
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if type_ is not None:
-        d.type = type_.value
-    if fmin is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(fmin),
-                                                     to_value=float(fmax), step=0.0)]
-    if imin is not None:
-        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
-    return d
 
 
 class LoopStats:
@@ -125,12 +117,12 @@ class SimArmNode(Node):
 
     def __init__(self, node_name='sim_arm', **kwargs):
         super().__init__(node_name, **kwargs)
-        self.declare_parameter('robot', DEFAULT_ROBOT, _descriptor(
+        self.declare_parameter('robot', DEFAULT_ROBOT, descriptor(
             "builtin robot name or robot file; '' = use joint_names and the limit parameters",
             read_only=True))
         self.declare_parameter('joint_names', None, ParameterDescriptor(
             description='joint names when robot is empty', read_only=True, dynamic_typing=True))
-        self.declare_parameter('control_mode', 'joint', _descriptor(
+        self.declare_parameter('control_mode', 'joint', descriptor(
             "'joint': qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q); 'operational': the same law "
             'on the task pose through a damped Jacobian inverse (kp/kv are then task gains)'))
         # arrays: dynamic typing so that integer lists ([0, 0, 0]) are accepted too
@@ -139,7 +131,7 @@ class SimArmNode(Node):
                 description=what, read_only=read_only, dynamic_typing=True))
         for name, (default, lo, hi, read_only, what) in NUMBERS.items():
             self.declare_parameter(name, default, number_descriptor(what, lo, hi, read_only))
-        self.declare_parameter('busy_wait_us', 100, _descriptor(
+        self.declare_parameter('busy_wait_us', 100, descriptor(
             'spin this long before each deadline instead of sleeping (jitter vs CPU)',
             imin=0, imax=1000))
 
