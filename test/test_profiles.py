@@ -417,3 +417,15 @@ def test_lspb_random_feasible_velocity(q0, qf, t0, T, k):
     np.testing.assert_allclose(timing.peak_abs(traj, 1), V, rtol=1e-9)
     np.testing.assert_allclose(timing.peak_abs(traj, 2), V / tb, rtol=1e-9)
     np.testing.assert_allclose(traj.position(t0 + T / 2), (q0 + qf) / 2, atol=1e-9)
+
+
+def test_trapezoid_at_large_t0_stays_within_limits():
+    # Regression (found by hypothesis): at t0 = 32 the breakpoints' rounding defeated the fixed
+    # ulp margin of the final stretch.
+    vmax, amax = np.array([1.375, 1.0, 1.0]), np.array([3.5, 3.0, 1.0])
+    traj = profiles.trapezoidal([1.0, 0.0, 0.0], [-1.0, 1.0, 0.0], vmax, amax, t0=32.0)
+    t = np.linspace(traj.t0, traj.tf, 100001)
+    assert np.all(np.abs(traj.velocity(t)) <= vmax * (1 + 1e-9))
+    assert np.all(np.abs(traj.acceleration(t)) <= amax * (1 + 1e-9))
+    base = profiles.trapezoidal([1.0, 0.0, 0.0], [-1.0, 1.0, 0.0], vmax, amax)
+    assert traj.duration == pytest.approx(base.duration, rel=1e-12)

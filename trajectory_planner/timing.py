@@ -230,7 +230,10 @@ def stretch_to_limits(traj, vmax=None, amax=None, jmax=None):
     n = traj.n_joints
     lims = [(as_limit(lim, n, name), order) for lim, name, order in
             ((vmax, 'vmax', 1), (amax, 'amax', 2), (jmax, 'jmax', 3)) if lim is not None]
-    for _ in range(4):
+    # The margin grows when rounding defeats it: rescaled breakpoints far from zero (large t0)
+    # carry absolute errors of ulp(t0), which short segments turn into larger relative errors.
+    margin = 8 * np.finfo(float).eps
+    for _ in range(10):
         s = 1.0
         for lim, order in lims:
             r = float(np.max(peak_abs(traj, order) / lim))
@@ -238,7 +241,8 @@ def stretch_to_limits(traj, vmax=None, amax=None, jmax=None):
                 s = max(s, r ** (1.0 / order))
         if s == 1.0:
             return traj
-        traj = traj.scaled(s * (1.0 + 8 * np.finfo(float).eps))
+        traj = traj.scaled(s * (1.0 + margin))
+        margin *= 16.0
     raise LimitError('stretch_to_limits: could not bring the trajectory within its limits')
 
 
