@@ -449,3 +449,27 @@ def test_plan_spec_line_to_a_joint_goal_interpolates_phi(robot):
     frac_p = np.linalg.norm(p - p[0], axis=1) / np.linalg.norm(p[-1] - p[0])
     frac_phi = (phi - phi[0]) / (phi[-1] - phi[0])
     assert np.allclose(frac_p, frac_phi, atol=1e-9)
+
+
+def test_free_orientation_redundant_mapping(robot, p_start):
+    # orientation free: 3 joints for (x, y); the joint trajectory is a C2 spline through the IK
+    # samples, so positions and velocities agree and the EE stays on the circle
+    circ = ts.CirclePath(CENTER, [0, 0, 1], p_start, turns=1)
+    plan = ts.plan_path(robot, Q_START, circ, time_law='quintic', duration=6.0,
+                        orientation='free', rate=200)
+    assert plan.task.orientation == 'free'
+    t = np.linspace(0, plan.law.tf, 20001)
+    assert np.abs(plan.ee_position(t) - plan.ee_desired(t)).max() < 1e-7
+    h = 1e-6
+    tt = np.linspace(0.5, 5.5, 41)
+    fd = (plan.trajectory.position(tt + h) - plan.trajectory.position(tt - h)) / (2 * h)
+    assert np.abs(fd - plan.trajectory.velocity(tt)).max() < 1e-6
+    assert check_limits(plan.trajectory, robot.limits.velocity, robot.limits.acceleration).ok
+
+
+def test_planar_arm_refuses_a_tilted_circle(robot, p_start):
+    n = np.array([0.0, 0.3, 1.0])
+    c = p_start - 0.1 * np.cross(n / np.linalg.norm(n), [1.0, 0.0, 0.0])
+    circ = ts.CirclePath(c, n, p_start, turns=1)
+    with pytest.raises(PlanningError, match='leaves the plane z = 0'):
+        ts.plan_path(robot, Q_START, circ, duration=5.0)

@@ -1256,6 +1256,13 @@ def _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol=None, se
     s = np.clip(s, 0.0, task.path.length)
     guess = (seed if seed is not None else _knot_interpolant(task, ks, kq, kqp)).position(s)
     p, x1, x2 = task.targets(s)
+    if task.planar:
+        dz = np.abs(p[:, 2] - task.T0[2, 3])
+        if dz.max() > 1e-9:
+            i = int(np.argmax(dz > 1e-9))
+            where = _where(task.path, law, s[i], p[i])
+            raise PlanningError(f'the path leaves the plane z = {task.T0[2, 3]:.6g} m of planar '
+                                f'robot {task.robot.name!r} at {where}')
     o = task.orientation_target(s)
     q, r, J = _newton(task, guess, s, p, o, iters=8, tol=ik_tol, with_jacobian=True)
     bad = (r > ik_tol) | (np.abs(q - guess).max(axis=1) > jump_tol)
@@ -1314,6 +1321,13 @@ def _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_t
         qm, qpm, qppm = _dense_ik(task, ks, kq, kqp, sm, ik_tol, jump_tol, law)
         seed = quintic_hermite(sm, qm, qpm, qppm)
     q, qp, qpp = _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol, seed)
+    if task.m < task.robot.n:
+        # redundant task (orientation free): J^+ x' is one of many velocities consistent with
+        # the task, not necessarily the derivative of these IK samples; a C2 spline through
+        # the samples keeps positions and velocities consistent (clamped to J^+ xd at the ends)
+        from scipy.interpolate import CubicSpline
+        ends = ((1, qp[0] * sd[0]), (1, qp[-1] * sd[-1]))
+        return Trajectory(CubicSpline(t, q, bc_type=ends), task.robot.joint_names)
     qd = qp * sd[:, None]
     base = qpp * sd[:, None] ** 2
     return quintic_hermite(t, q, qd, base + qp * sdd[:, None], task.robot.joint_names,
