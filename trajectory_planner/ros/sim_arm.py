@@ -21,6 +21,8 @@ Diagnostics (``/diagnostics``, name ``'sim_arm: <what>'``):
   ``late_max_us``, ``overruns``, counts of commands/rejections/limited steps. benchmarks read it.
 """
 
+import os
+import queue
 import sys
 import threading
 import time
@@ -131,6 +133,9 @@ class SimArmNode(Node):
                 description=what, read_only=read_only, dynamic_typing=True))
         for name, (default, lo, hi, read_only, what) in NUMBERS.items():
             self.declare_parameter(name, default, number_descriptor(what, lo, hi, read_only))
+        self.declare_parameter('realtime_priority', 0, descriptor(
+            'SCHED_FIFO priority of the control thread (Linux, needs the privilege); '
+            '0 = normal scheduling', read_only=True, imin=0, imax=99))
         self.declare_parameter('busy_wait_us', 100, descriptor(
             'spin this long before each deadline instead of sleeping (jitter vs CPU)',
             imin=0, imax=1000))
@@ -169,6 +174,8 @@ class SimArmNode(Node):
         # default 5 ms switch interval would show up as 5 ms period jitter (process-wide setting)
         if sys.getswitchinterval() > SWITCH_INTERVAL:
             sys.setswitchinterval(SWITCH_INTERVAL)
+        self._events = queue.SimpleQueue()    # (kind, what, payload) from the control loop
+        self.create_timer(0.02, self._drain_events)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name='sim_arm_loop', daemon=True)
         self._thread.start()
@@ -353,10 +360,22 @@ class SimArmNode(Node):
         return response
 
     # -- control loop -----------------------------------------------------------------------
+    def _set_realtime(self):
+        prio = self._param('realtime_priority')
+        if not prio:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            self._events.put(('ok', 'loop', f'control thread at SCHED_FIFO priority {prio}'))
+        except (AttributeError, OSError) as exc:
+            self._events.put(('warn', 'loop', f'realtime_priority {prio} not applied: {exc}'))
+
     def _loop(self):
+        self._set_realtime()
         perf = time.perf_counter
         deadline = perf()
         next_stats = deadline + self.stats_period
+        next_limit_report, last_flags = deadline, b''
         k = 0
         while not self._stop.is_set():
             start = perf()
@@ -368,20 +387,24 @@ class SimArmNode(Node):
                 q, qd = self.arm.q, self.arm.qd
                 publish = k % self.publish_every == 0
             k += 1
+            # reports go through a queue to the executor thread: rclpy logging (~1 ms a call)
+            # and diagnostics publishing stay out of the control loop
+            if result.flags.any():
+                self.counts['limited_steps'] += 1
+                if result.flags.tobytes() != last_flags or start >= next_limit_report:
+                    last_flags, next_limit_report = result.flags.tobytes(), start + 0.1
+                    self._events.put(('warn', 'limits', result.flags.copy()))
+            if result.stopped:
+                self._events.put(('warn', 'joint_command', 'at rest after the command timeout, '
+                                  f'holding q={np.round(q, 6).tolist()}'))
+            if start >= next_stats:
+                next_stats = start + self.stats_period
+                self._events.put(('stats', self.stats.summary(), None))
             try:
-                if result.flags.any():
-                    self.counts['limited_steps'] += 1
-                    self.diag.warn('limits', describe_limits(result.flags, self.joint_names))
-                if result.stopped:
-                    self.diag.warn('joint_command', f'at rest after the command timeout, '
-                                   f'holding q={np.round(q, 6).tolist()}')
                 if publish:
                     self.pub.publish(joint_state_msg(self.joint_names, q, qd,
                                                      stamp=self.get_clock().now()))
                     self.counts['published'] += 1
-                if start >= next_stats:
-                    next_stats = start + self.stats_period
-                    self._report_stats()
             except Exception as exc:  # noqa: BLE001 - context shut down under the thread
                 if self._stop.is_set() or not rclpy.ok(context=self.context):
                     return
@@ -422,16 +445,31 @@ class SimArmNode(Node):
         if not np.any(sp.qd) and not np.any(sp.qdd):
             # the stream ended on a rest setpoint: keep holding it
             self.arm.mode = REST
-            self.diag.ok('joint_command', f'no command for {idle:.3f} s; holding the last '
-                         'setpoint (at rest)')
+            self._events.put(('ok', 'joint_command', f'no command for {idle:.3f} s; holding '
+                              'the last setpoint (at rest)'))
             return
         self.arm.decelerate()
-        self.diag.warn('joint_command', f'no command for {idle:.3f} s (command_timeout '
-                       f'{self.command_timeout:g} s): decelerating to rest within the '
-                       'acceleration limits')
+        self._events.put(('warn', 'joint_command', f'no command for {idle:.3f} s '
+                          f'(command_timeout {self.command_timeout:g} s): decelerating to rest '
+                          'within the acceleration limits'))
 
-    def _report_stats(self):
-        s = self.stats.summary()
+    def _drain_events(self):
+        """Executor thread: log and publish what the control loop queued."""
+        while True:
+            try:
+                kind, what, payload = self._events.get_nowait()
+            except queue.Empty:
+                return
+            if kind == 'stats':
+                self._report_stats(what)
+            elif what == 'limits':
+                self.diag.warn('limits', describe_limits(payload, self.joint_names))
+            elif kind == 'warn':
+                self.diag.warn(what, payload)
+            else:
+                self.diag.ok(what, payload)
+
+    def _report_stats(self, s):
         if not s:
             return
         self.last_summary = s
