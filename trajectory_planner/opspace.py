@@ -132,10 +132,15 @@ class OperationalSpacePD(Controller):
             return np.array(x)
         return T[:3, 3].copy()
 
-    def _jdot_qd(self, q, qd):
+    def _jdot_qd(self, q, qd, Jt=None):
+        """Jdot qd: directional derivative of the task Jacobian along qd, times qd (central
+        difference; forward difference from a given Jt = J(q), step 1e-7 rad, when supplied)."""
         nrm = float(np.abs(qd).max())
         if nrm < 1e-12:
             return np.zeros(self.m)
+        if Jt is not None:
+            h = 1e-7 / nrm
+            return (self.robot.jacobian(q + h * qd)[self.rows] - Jt) @ qd / h
         h = 1e-6 / nrm
         Jp = self.robot.jacobian(q + h * qd)[self.rows]
         Jm = self.robot.jacobian(q - h * qd)[self.rows]
@@ -150,19 +155,29 @@ class OperationalSpacePD(Controller):
         T, J = self.robot.fk_jacobian(q_d)
         Jt = J[self.rows]
         R = T[:3, :3].copy() if (not self.planar and self.m == 6) else None
-        return TaskSetpoint(self._x(T), Jt @ qd_d, Jt @ qdd_d + self._jdot_qd(q_d, qd_d), R)
+        return TaskSetpoint(self._x(T), Jt @ qd_d, Jt @ qdd_d + self._jdot_qd(q_d, qd_d, Jt), R)
 
     def dls_inverse(self, Jt):
-        """J# = J^T (J J^T + lambda^2 I)^-1 with the adaptive damping (stores last_lambda)."""
+        """J# = J^T (J J^T + lambda^2 I)^-1 with the adaptive damping (stores last_lambda).
+
+        sigma_min >= 1/|J^+|_F, so the SVD is only computed when that bound is below ``eps``.
+        """
+        m, n = Jt.shape
+        self.last_lambda = 0.0
+        if m <= n:
+            try:
+                Jinv = np.linalg.inv(Jt) if m == n else Jt.T @ np.linalg.inv(Jt @ Jt.T)
+                if 1.0 / np.sqrt((Jinv * Jinv).sum()) >= self.eps:
+                    return Jinv
+            except np.linalg.LinAlgError:
+                pass
         s = np.linalg.svd(Jt, compute_uv=False)
-        smin = float(s[-1]) if Jt.shape[0] <= Jt.shape[1] else 0.0
+        smin = float(s[-1]) if m <= n else 0.0
         lam2 = 0.0
         if smin < self.eps:
             lam2 = self.lambda_max ** 2 * (1.0 - (smin / self.eps) ** 2)
         self.last_lambda = float(np.sqrt(lam2))
-        A = Jt @ Jt.T + lam2 * np.eye(self.m)
-        return Jt.T @ np.linalg.solve(A, np.eye(self.m)) if lam2 or self.m != Jt.shape[1] \
-            else np.linalg.inv(Jt)
+        return Jt.T @ np.linalg.inv(Jt @ Jt.T + lam2 * np.eye(m))
 
     # -- Controller interface -----------------------------------------------------------------
     def command(self, state, setpoint):
@@ -180,7 +195,7 @@ class OperationalSpacePD(Controller):
         ed = np.asarray(setpoint.xd, dtype=float) - xd
         xdd_cmd = np.asarray(setpoint.xdd, dtype=float) + self.kv * ed + self.kp * e
         Jinv = self.dls_inverse(Jt)
-        qdd = Jinv @ (xdd_cmd - self._jdot_qd(q, qd))
+        qdd = Jinv @ (xdd_cmd - self._jdot_qd(q, qd, Jt))
         if self.robot.n > self.m:
             kn = float(np.mean(self.kv)) if self.kn is None else float(self.kn)
             qdd = qdd + (np.eye(self.robot.n) - Jinv @ Jt) @ (-kn * qd)
