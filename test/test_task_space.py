@@ -473,3 +473,34 @@ def test_planar_arm_refuses_a_tilted_circle(robot, p_start):
     circ = ts.CirclePath(c, n, p_start, turns=1)
     with pytest.raises(PlanningError, match='leaves the plane z = 0'):
         ts.plan_path(robot, Q_START, circ, duration=5.0)
+
+
+def test_arc_through_three_points():
+    c = np.array([0.3, -0.2, 0.5])
+    n = np.array([0.0, 0.6, 0.8])
+    e1 = np.array([1.0, 0.0, 0.0])
+    e2 = np.cross(n, e1)
+    r = 0.15
+    pts = [c + r * (np.cos(a) * e1 + np.sin(a) * e2) for a in (0.0, 1.0, 2.5)]
+    arc = ts.CirclePath.through(*pts)
+    assert np.allclose(arc.center, c, atol=1e-12) and np.allclose(arc.normal, n, atol=1e-12)
+    assert arc.length == pytest.approx(2.5, abs=1e-12)
+    assert np.allclose(arc.position(1.0)[0], pts[1], atol=1e-12)
+    assert np.allclose(arc.end, pts[2], atol=1e-12)
+    with pytest.raises(SpecError, match='collinear'):
+        ts.CirclePath.through([0, 0, 0], [1, 1, 1], [2, 2, 2])
+
+
+def test_plan_spec_arc_through_via_and_goal(p_start):
+    from trajectory_planner import spec
+    via, goal = p_start + [-0.05, 0.08, 0], p_start + [-0.15, 0.1, 0]
+    r = spec.plan_spec({'robot': 'lab_3dof', 'profile': 'circle', 'via': via.tolist(),
+                        'goal': goal.tolist(), 'time_law': 'quintic', 'duration': 3.0,
+                        'start': {'positions': Q_START.tolist()}})
+    ee = r.extra['ee_position'](np.linspace(0, 3, 3001))
+    assert np.allclose(ee[-1], goal, atol=1e-9)
+    assert np.linalg.norm(ee - via, axis=1).min() < 1e-4
+    with pytest.raises(SpecError, match='^center'):
+        spec.plan_spec({'robot': 'lab_3dof', 'profile': 'circle', 'via': via.tolist(),
+                        'goal': goal.tolist(), 'center': [0, 0, 0], 'duration': 3.0,
+                        'start': {'positions': Q_START.tolist()}})

@@ -155,6 +155,26 @@ class CirclePath(_Path):
         self.length = abs(total)
         self.turns = total / (2 * np.pi)
 
+    @classmethod
+    def through(cls, start, via, end, tol=1e-6):
+        """The arc from ``start`` through ``via`` to ``end`` (like a CIRC motion with an interim
+        point): centre = circumcentre of the three points, normal (via - start) x (end - start)
+        so that the arc runs counter-clockwise about it."""
+        a, b, c = (_vec3(v, name) for v, name in ((start, 'start'), (via, 'via'), (end, 'goal')))
+        u, v = b - a, c - a
+        n = np.cross(u, v)
+        nn = float(n @ n)
+        if nn < 1e-18 * max(1.0, float(u @ u) * float(v @ v)):
+            raise SpecError('via', 'start, via and goal are collinear: no circle through them')
+        # circumcentre: a + ((|u|^2 v - |v|^2 u) x n) / (2 |n|^2)
+        center = a + np.cross(float(u @ u) * v - float(v @ v) * u, n) / (2.0 * nn)
+        n = n / np.sqrt(nn)
+        e1 = (a - center) / np.linalg.norm(a - center)
+        e2 = np.cross(n, e1)
+        d = c - center
+        angle = float(np.remainder(np.arctan2(d @ e2, d @ e1), 2 * np.pi))
+        return cls(center, n, a, angle=angle, tol=tol)
+
     def evaluate(self, s):
         """p, dp/ds, d2p/ds2 on the circle (s = angle swept, rad)."""
         s = _s_array(s)[:, None]
@@ -1568,6 +1588,17 @@ def _spec_circle(spec, ctx):
     robot = _spec_robot(ctx, 'circle')
     q0 = _spec_start(spec, ctx, robot)
     p0 = robot.fk(q0)[:3, 3]
+    if spec.get('via') is not None or spec.get('goal') is not None:
+        for key in ('center', 'normal', 'radius', 'turns', 'angle'):
+            if spec.get(key) is not None:
+                raise SpecError(key, 'not with via/goal (the arc through start, via and goal '
+                                     'defines the circle)')
+        if spec.get('via') is None or spec.get('goal') is None:
+            raise SpecError('via' if spec.get('via') is None else 'goal',
+                            'missing: an arc through points needs both via and goal [x, y, z]')
+        path = CirclePath.through(p0, _vec3(sp.vector(spec['via'], 'via'), 'via'),
+                                  _vec3(sp.vector(spec['goal'], 'goal'), 'goal'))
+        return _spec_result(ctx, robot, q0, path, _spec_timing(spec, 'lspb'), 'via')
     if spec.get('center') is None:
         raise SpecError('center', 'missing: the circle centre [x, y, z] (m)')
     c = _vec3(sp.vector(spec['center'], 'center'), 'center')
@@ -1628,7 +1659,7 @@ def _register():
     sp.register_profile('line', _spec_line, common + ('goal',),
                         'straight EE line from FK(start) to goal')
     sp.register_profile('circle', _spec_circle, common + ('center', 'normal', 'radius', 'turns',
-                                                          'angle'),
+                                                          'angle', 'via', 'goal'),
                         'EE circle/arc through FK(start) about center')
     sp.register_profile('sinusoid_path', _spec_sinusoid, common + ('amplitude', 'half_periods'),
                         "the lecture's parametric x/y path p0 + A (1 - cos(pi k u))/2")
