@@ -27,6 +27,13 @@ sim_arm:
     kv: [40.0]                   # 1/s
     command_timeout: 0.5         # s without joint_command -> decelerate to rest
 
+kinematics:
+  ros__parameters:
+    base_frame: base_link        # frame_id of ee_pose and robot_markers
+    manipulability_threshold: 0.01   # WARN on /diagnostics below this (singularity)
+    marker_rate: 30.0            # Hz of robot_markers (Foxglove 3D panel)
+    trail_length: 500            # end-effector trail points in robot_markers
+
 recorder:
   ros__parameters:
     topics: [joint_states, joint_command, planned_trajectory, goal, waypoints, ee_pose,

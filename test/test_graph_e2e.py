@@ -310,3 +310,55 @@ def test_replayed_goal_reproduces_the_planned_trajectory(graph, tmp_path):
     np.testing.assert_allclose(qd2, qd1, atol=2e-2)
     np.testing.assert_allclose(q2[-1], goal, atol=1e-9)
     assert graph.wait_settled(goal, NAMES, t2[-1] + 5.0, tol=1e-3)
+
+
+# -- the commands: send (against this graph) and demo (a graph of its own) ---------------------
+def _cli(args, env, timeout):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, '-m', 'trajectory_planner.cli'] + args, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_send_goal_and_rejection(graph):
+    _go(graph, [0.0, 0.0, 0.0])
+    env = graph.graph.env
+    ok = _cli(['send', '--goal', '0.4,-0.2,0.3', '--timeout', '20'], env, 60)
+    assert ok.returncode == 0, ok.stderr
+    assert 'planned: ' in ok.stdout and 'settled' in ok.stdout
+    graph.spin(0.2)
+    np.testing.assert_allclose(graph.last_state()[0], [0.4, -0.2, 0.3], atol=2e-3)
+    bad = _cli(['send', '--goal', '0.4,-0.2,9.0', '--timeout', '20'], env, 60)
+    assert bad.returncode == 1
+    assert 'outside its position limits' in bad.stderr
+
+
+def _demo_env():
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(int(os.environ['ROS_DOMAIN_ID']) + 110)   # not this graph's
+    return env
+
+
+def test_demo_runs_the_lab_motions_and_writes_bag_and_plot(tmp_path):
+    res = _cli(['demo', '--runs-dir', str(tmp_path)], _demo_env(), 120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = res.stdout
+    for text in ('Task B waypoints: planned 5.000 s', 'limit-timed goal', 'tracking error',
+                 'lost: 0', 'peaks'):
+        assert text in out
+    (run_dir,) = list(tmp_path.iterdir())
+    assert (run_dir / 'plot.png').stat().st_size > 20000
+    from trajectory_planner.bag import bag_info
+    info = bag_info(str(run_dir / 'bag'))
+    counts = {t['name']: t['count'] for t in info['topics']}
+    assert info['complete'] and counts['/waypoints'] == 1 and counts['/goal'] == 1
+    assert counts['/joint_states'] > 500 and counts['/planned_trajectory'] == 2
+
+
+def test_demo_fails_with_a_message_when_a_node_dies(tmp_path):
+    params = tmp_path / 'bad.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    robot: no_such_robot\n')
+    res = _cli(['demo', '--runs-dir', str(tmp_path / 'runs'), '--params-file', str(params),
+                '--startup-timeout', '20'], _demo_env(), 60)
+    assert res.returncode == 1
+    assert 'exited with code' in res.stderr or 'not ready' in res.stderr

@@ -579,12 +579,12 @@ def _make_node_class():
         def _accept(self, traj, what, src):
             self._traj = traj
             self.plans += 1
+            self._on_command()            # the arm gets the new plan's first setpoint first
+            if self._timer is not None:
+                self._timer.reset()
             msg = convert.trajectory_to_msg(traj, rate=self._cfg['sample_rate'],
                                             stamp=self._stamp(traj.t0))
             self._pub_plan.publish(msg)
-            self._on_command()            # first setpoint of the new plan right away
-            if self._timer is not None:
-                self._timer.reset()
             vmax, amax = self.limits()
             rep = check_limits(traj, vmax, amax, tol=1e-6)
             text = (f'planned {traj.duration:.3f} s from the {src} ({len(msg.points)} points, '
