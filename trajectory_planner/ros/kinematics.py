@@ -18,6 +18,7 @@ For each ``joint_states`` message (joints in any order, names must be the robot'
   limits when ``check_limits``). The node keeps running.
 """
 
+import sys
 from collections import deque
 
 import numpy as np
@@ -26,6 +27,7 @@ from geometry_msgs.msg import Point, PoseStamped
 from rcl_interfaces.msg import (
     SetParametersResult,
 )
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -254,10 +256,14 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ValueError, ParameterException) as exc:   # bad parameters or robot at start-up
+        print(f'kinematics: error: {exc}', file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == '__main__':
