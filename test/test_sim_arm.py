@@ -189,6 +189,7 @@ def test_command_timeout_decelerates_within_limits(h):
     assert wait_for(lambda: h.statuses('joint_command', 'decelerating to rest'), 2.0)
     assert wait_for(lambda: h.statuses('joint_command', 'at rest after the command timeout'), 2.0)
     assert h.statuses('joint_command', 'decelerating')[0].level == b'\x01'
+    assert wait_for(lambda: not h.last_state()[2].any(), 1.0)    # exactly at rest
     with h.lock:
         states = list(h.states)
     t = np.array([s[0] for s in states])
@@ -199,7 +200,6 @@ def test_command_timeout_decelerates_within_limits(h):
     acc = np.diff(qd) / dt
     assert np.min(acc) >= -AMAX * (1 + 1e-9)      # braked within the acceleration limit
     assert np.min(acc) <= -AMAX * (1 - 1e-9)      # ... and at it
-    assert h.last_state()[2] == pytest.approx([0, 0, 0], abs=1e-12)
     assert h.arm.mode == 'rest'
 
 
