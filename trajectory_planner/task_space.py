@@ -1294,7 +1294,7 @@ def _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol=None, se
                             f'interpolated seed')
     Jinv = _pinv(J)
     if singular_tol is not None:
-        est = 1.0 / (np.linalg.norm(J, axis=(1, 2)) * np.linalg.norm(Jinv, axis=(1, 2)))
+        est = 1.0 / np.sqrt(np.einsum('nij,nij->n', J, J) * np.einsum('nij,nij->n', Jinv, Jinv))
         est = np.where(np.isfinite(est), est, 0.0)
         cand = np.flatnonzero(est < singular_tol)
         if cand.size:
