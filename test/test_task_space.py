@@ -248,6 +248,9 @@ def test_lab_circle_joint_mapping_on_path_and_within_limits(robot, lab_plan):
     tt = np.linspace(0.5, 19.5, 97)
     fd = (plan.trajectory.position(tt + h) - plan.trajectory.position(tt - h)) / (2 * h)
     assert np.abs(fd - plan.trajectory.velocity(tt)).max() < 1e-6
+    # and the acceleration J^-1 (xdd - Jdot qd) matches differences of the velocity
+    fa = (plan.trajectory.velocity(tt + h) - plan.trajectory.velocity(tt - h)) / (2 * h)
+    assert np.abs(fa - plan.trajectory.acceleration(tt)).max() < 1e-5
 
 
 def test_joint_limits_slow_the_law_down(robot, p_start):
@@ -464,6 +467,9 @@ def test_free_orientation_redundant_mapping(robot, p_start):
     tt = np.linspace(0.5, 5.5, 41)
     fd = (plan.trajectory.position(tt + h) - plan.trajectory.position(tt - h)) / (2 * h)
     assert np.abs(fd - plan.trajectory.velocity(tt)).max() < 1e-6
+    # and the acceleration J^-1 (xdd - Jdot qd) matches differences of the velocity
+    fa = (plan.trajectory.velocity(tt + h) - plan.trajectory.velocity(tt - h)) / (2 * h)
+    assert np.abs(fa - plan.trajectory.acceleration(tt)).max() < 1e-5
     assert check_limits(plan.trajectory, robot.limits.velocity, robot.limits.acceleration).ok
 
 
