@@ -218,3 +218,19 @@ def test_custom_controller_plugs_in():
     # q = a t^2 / 2 exactly under a zero-order hold
     assert arm.q == pytest.approx([0.5, 0.5], rel=1e-12)
     assert isinstance(JointPD().hold_setpoint(arm.state), JointSetpoint)
+
+
+def test_non_finite_controller_output_decelerates():
+    class Broken(Controller):
+        def command(self, state, setpoint):
+            return np.full_like(state.q, np.nan)
+
+        def hold_setpoint(self, state):
+            return None
+
+    arm = SimArm(1, 1e-3, acceleration_limits=2.0, qd0=[1.0])
+    arm.mode = TRACK
+    arm.set_controller(Broken(), setpoint=0.0)
+    r = arm.step()
+    assert r.fault and 'Broken returned [nan]' in r.fault and r.mode == DECELERATE
+    assert arm.qd[0] == pytest.approx(1.0 - 2.0e-3)      # braking at a_max, state finite

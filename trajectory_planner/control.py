@@ -44,9 +44,11 @@ ArmState.__doc__ = 'Arm state at time t (s): q, qd, qdd arrays of shape (n,).'
 JointSetpoint = namedtuple('JointSetpoint', 'q qd qdd')
 JointSetpoint.__doc__ = 'Desired joint position, velocity and acceleration, arrays of shape (n,).'
 
-StepResult = namedtuple('StepResult', 'flags mode stopped')
+StepResult = namedtuple('StepResult', 'flags mode stopped fault')
 StepResult.__doc__ = ('Outcome of one step: per-joint limit bits (n,) uint8, the mode after the '
-                      'step, and True on the step where a deceleration reached rest.')
+                      'step, True on the step where a deceleration reached rest, and a message '
+                      'when the controller returned a non-finite acceleration (the arm then '
+                      'decelerates to rest), else None.')
 
 TRACK, DECELERATE, REST = 'track', 'decelerate', 'rest'
 
@@ -294,13 +296,17 @@ class SimArm:
         """Advance one period ``dt``; returns a :data:`StepResult`."""
         dt = self.dt
         q, qd = self.q, self.qd
-        stopped = False
+        stopped, fault = False, None
+        if self.mode != DECELERATE:
+            qdd_cmd = np.asarray(self.controller.command(ArmState(self.t, q, qd, self.qdd),
+                                                         self.setpoint), dtype=float)
+            if qdd_cmd.shape != (self.n,) or not np.all(np.isfinite(qdd_cmd)):
+                fault = (f'{type(self.controller).__name__} returned {qdd_cmd.tolist()}: '
+                         'decelerating to rest')
+                self.mode = DECELERATE
         if self.mode == DECELERATE:
             # reach zero velocity exactly, never faster than a_max
             qdd_cmd = -np.sign(qd) * np.minimum(self.a_max, np.abs(qd) / dt)
-        else:
-            qdd_cmd = np.asarray(self.controller.command(ArmState(self.t, q, qd, self.qdd),
-                                                         self.setpoint), dtype=float)
         flags = np.zeros(self.n, dtype=np.uint8)
         # velocity bounds after the step: v_max and the braking envelope to each position limit
         v_hi = np.minimum(self.v_max, self._envelope(self.q_max - q - 0.5 * qd * dt))
@@ -333,7 +339,7 @@ class SimArm:
             self.mode = REST
             self.setpoint = self.controller.hold_setpoint(self.state)
             stopped = True
-        return StepResult(flags, self.mode, stopped)
+        return StepResult(flags, self.mode, stopped, fault)
 
     def track(self, trajectory, t_end=None):
         """Simulate following ``trajectory`` (q, qd, qdd evaluated at each step's start time).

@@ -394,6 +394,8 @@ class SimArmNode(Node):
                 if result.flags.tobytes() != last_flags or start >= next_limit_report:
                     last_flags, next_limit_report = result.flags.tobytes(), start + 0.1
                     self._events.put(('warn', 'limits', result.flags.copy()))
+            if result.fault:
+                self._events.put(('error', 'controller', result.fault))
             if result.stopped:
                 self._events.put(('warn', 'joint_command', 'at rest after the command timeout, '
                                   f'holding q={np.round(q, 6).tolist()}'))
@@ -466,6 +468,8 @@ class SimArmNode(Node):
                 self.diag.warn('limits', describe_limits(payload, self.joint_names))
             elif kind == 'warn':
                 self.diag.warn(what, payload)
+            elif kind == 'error':
+                self.diag.error(what, payload)
             else:
                 self.diag.ok(what, payload)
 
