@@ -8,7 +8,7 @@
    plan received (p50/p99). Each request starts from the arm at rest (tiny motions, so that
    the next one can follow as soon as the previous plan has ended; the planning work does not
    depend on the size of the motion); then a quarter as many that each replace a
-   running plan ("preempting": planned from the moving setpoint). Reference, same run and graph:
+   running plan ("preempting": planned from the moving setpoint, one every 0.1 s). Reference:
    publish -> the planner's rejection on ``/diagnostics`` for a goal outside the limits (DDS both
    ways plus validation, no planning), and the planning call alone in this process.
 2. sim_arm at 1 kHz: achieved loop rate and period jitter from its ``loop`` diagnostics while it
@@ -127,7 +127,7 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
                 last = plan.points[-1].time_from_start
                 client.spin(last.sec + last.nanosec * 1e-9 + 0.03)
             else:
-                client.spin(0.02)
+                client.spin(0.1)            # no backlog: one request at a time
         out[kind] = (plan_lat, cmd_lat, failures, sizes)
     return out
 

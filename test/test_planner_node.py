@@ -205,6 +205,12 @@ def test_node_parameters_are_validated(ros):
     np.testing.assert_allclose(node.limits()[0], 0.5 * np.array([2.0, 2.0, 2.0]))
     assert node.set_parameters([Parameter('velocity_scale', value=1.0)])[0].successful
     assert node.get_parameter('profile').value == 'trapezoidal'
+    # the command stream's rate can change at run time (the timer is rebuilt)
+    assert node.set_parameters([Parameter('command_rate', value=50.0)])[0].successful
+    assert node._timer.timer_period_ns == 20_000_000
+    assert not node.set_parameters([Parameter('command_rate', value=0.0)])[0].successful
+    assert node.set_parameters([Parameter('command_rate', value=200.0)])[0].successful
+    assert node._timer.timer_period_ns == 5_000_000
 
 
 def test_node_refuses_without_joint_states_then_plans_from_them(ros):

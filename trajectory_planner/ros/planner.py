@@ -225,16 +225,18 @@ def plan_goal(profile, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names), ''
 
 
-def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, stretch=1.15,
-                   tries=8, **method_kwargs):
+def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, tries=12,
+                   **method_kwargs):
     """Untimed via points Q (m, n) from the state (Q[0], v0, a0), timed from the limits.
 
     At rest (v0 = a0 = 0, no given via velocities) this is ``multipoint.plan_via`` with
-    ``times=None`` (the shortest limit-respecting times). From a moving state, the rest-to-rest
-    times are taken as a start and all of them stretched by ``stretch`` until the plan with the
-    actual v0/a0 keeps the limits (at most ``tries`` times; then plan_via's own search), which
-    is much cheaper than plan_via's search from a moving state and within a few percent of it.
-    Given via velocities (``velocities=...``) are kept; the times come from the cubic method.
+    ``times=None`` (the shortest limit-respecting times). From a moving state the rest-to-rest
+    times are the start, with the first segment at least the time-optimal trapezoid's from
+    (Q[0], v0) to Q[1] (a lower bound: the arm must first brake or turn); then the first segment
+    is stretched by 1.2 and the others by 1.05 until the plan with the actual v0/a0 keeps the
+    limits (at most ``tries`` times; then plan_via's own search). This is much cheaper than
+    plan_via's search from a moving state. Given via velocities (``velocities=...``) are kept;
+    the times then come from the cubic method.
     """
     from ..errors import LimitError
     from ..multipoint import plan_via
@@ -253,14 +255,19 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, stre
         else:
             return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
                             joint_names=joint_names)
+    h = np.diff(times)
+    h[0] = max(h[0], float(_trapezoid_min_time(Q[1] - Q[0], np.asarray(v0, dtype=float),
+                                               np.asarray(vmax, dtype=float),
+                                               np.asarray(amax, dtype=float)).max()))
     error = None
     for _ in range(tries):
         try:
-            return plan_via(Q, times + t0, method, vmax, amax, v0=v0, vf=zeros, a0=a0,
-                            joint_names=joint_names, **method_kwargs)
+            return plan_via(Q, t0 + np.concatenate([[0.0], np.cumsum(h)]), method, vmax, amax,
+                            v0=v0, vf=zeros, a0=a0, joint_names=joint_names, **method_kwargs)
         except LimitError as exc:
             error = exc
-            times = times * stretch
+            h[0] *= 1.2
+            h[1:] *= 1.05
     if method_kwargs:
         raise error
     return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
