@@ -211,7 +211,7 @@ def add_arguments(parser):
     """Declare the options of ``plot``."""
     parser.add_argument('bag', metavar='BAG', help='rosbag2 directory or .mcap file')
     parser.add_argument('-o', '--output', metavar='PNG',
-                        help='output image (default: <bag>.png next to the bag)')
+                        help='output image (default: next to the bag, <bag>.png)')
 
 
 def run(args):
@@ -221,9 +221,9 @@ def run(args):
     from ..bag import BagError
 
     out = args.output
-    if out is None:
+    if out is None:                        # next to the bag: run/bag -> run/bag.png
         p = Path(args.bag)
-        out = str(p / 'plot.png') if p.is_dir() else str(p.with_suffix('.png'))
+        out = str(p.with_name(p.name + '.png')) if p.is_dir() else str(p.with_suffix('.png'))
     try:
         data = load_run(args.bag)
         plot_run(data, out, title=str(args.bag))
