@@ -32,6 +32,7 @@ running and the running plan (or the held setpoint) continues unchanged.
 """
 
 import math
+import sys
 
 import numpy as np
 
@@ -655,12 +656,19 @@ def __getattr__(name):
 def main(args=None):
     """Run the planner node until Ctrl-C or shutdown."""
     import rclpy
+    from rclpy.exceptions import InvalidParameterValueException
     from rclpy.executors import ExternalShutdownException
+
+    from ..errors import KinematicsError
 
     rclpy.init(args=args)
     node = None
     try:
-        node = _make_node_class()()
+        try:
+            node = _make_node_class()()
+        except (InvalidParameterValueException, KinematicsError, PlanningError, OSError) as exc:
+            print(f'planner: cannot start: {exc}', file=sys.stderr, flush=True)
+            return 1
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -671,4 +679,4 @@ def main(args=None):
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
