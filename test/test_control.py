@@ -234,3 +234,16 @@ def test_non_finite_controller_output_decelerates():
     r = arm.step()
     assert r.fault and 'Broken returned [nan]' in r.fault and r.mode == DECELERATE
     assert arm.qd[0] == pytest.approx(1.0 - 2.0e-3)      # braking at a_max, state finite
+    results = [arm.step() for _ in range(600)]
+    assert sum(r.stopped for r in results) == 1 and not any(r.fault for r in results)
+    q_rest = arm.q.copy()
+    assert arm.mode == REST and arm.fault and not arm.qd.any()
+    assert arm.q == pytest.approx(q_rest)    # stays put without calling the controller
+
+    class Raising(JointPD):
+        def command(self, state, setpoint):
+            raise RuntimeError('boom')
+
+    arm.set_controller(Raising(), setpoint=([0.0], None, None))
+    assert arm.fault is None
+    assert "Raising raised RuntimeError('boom')" in arm.step().fault

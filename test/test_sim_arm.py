@@ -273,3 +273,27 @@ def test_limit_bites_are_reported(h):
     with h.lock:
         qd = np.array([s[2][0] for s in h.states])
     assert np.max(np.abs(qd)) <= 2.0 + 1e-12    # lab_3dof velocity limit
+
+
+def test_controller_exception_does_not_stop_the_loop(h):
+    from trajectory_planner.control import JointPD
+
+    class Raising(JointPD):
+        def command(self, state, setpoint):
+            raise RuntimeError('boom')
+
+    reset(h)
+    h.clear()
+    good = h.arm.arm.controller
+    with h.arm._lock:
+        h.arm.arm.controller = Raising()
+    try:
+        h.pub.publish(command_to_msg(NAMES, [0.3, 0.3, 0.3]))
+        assert wait_for(lambda: h.statuses('controller', 'boom'), 2.0)
+        assert h.statuses('controller', 'boom')[0].level == b'\x02'
+        n = len(h.states)
+        assert wait_for(lambda: len(h.states) > n + 10, 2.0)     # still integrating, publishing
+        assert h.last_state()[1] == pytest.approx(Q0, abs=1e-9)  # and holding where it was
+    finally:
+        with h.arm._lock:
+            h.arm.arm.controller = good

@@ -46,9 +46,11 @@ JointSetpoint.__doc__ = 'Desired joint position, velocity and acceleration, arra
 
 StepResult = namedtuple('StepResult', 'flags mode stopped fault')
 StepResult.__doc__ = ('Outcome of one step: per-joint limit bits (n,) uint8, the mode after the '
-                      'step, True on the step where a deceleration reached rest, and a message '
-                      'when the controller returned a non-finite acceleration (the arm then '
-                      'decelerates to rest), else None.')
+                      'step, True on the step where a deceleration reached rest, and on the step '
+                      'where the controller failed (raised or returned a non-finite '
+                      'acceleration) a message, else None. After a failure the arm brakes to '
+                      'rest and stays there without calling the controller until the next '
+                      'command(), set_controller() or reset() (SimArm.fault holds the message).')
 
 TRACK, DECELERATE, REST = 'track', 'decelerate', 'rest'
 
@@ -248,6 +250,7 @@ class SimArm:
         self.q = np.array(q, dtype=float)
         self.qd = np.array(qd, dtype=float)
         self.qdd = np.zeros(self.n)
+        self.fault = None
         self.setpoint = self.controller.hold_setpoint(self.state)
         self.mode = DECELERATE if np.any(self.qd != 0) else REST
 
@@ -263,10 +266,12 @@ class SimArm:
         """
         self.setpoint = self.controller.check_setpoint(setpoint, self.n)
         self.mode = TRACK
+        self.fault = None
 
     def set_controller(self, controller, setpoint=None):
         """Switch the control law; holds the current position unless a setpoint is given."""
         self.controller = controller
+        self.fault = None
         if setpoint is None:
             self.setpoint = controller.hold_setpoint(self.state)
             self.mode = REST if np.all(self.qd == 0) else DECELERATE
@@ -297,14 +302,19 @@ class SimArm:
         dt = self.dt
         q, qd = self.q, self.qd
         stopped, fault = False, None
-        if self.mode != DECELERATE:
-            qdd_cmd = np.asarray(self.controller.command(ArmState(self.t, q, qd, self.qdd),
-                                                         self.setpoint), dtype=float)
-            if qdd_cmd.shape != (self.n,) or not np.all(np.isfinite(qdd_cmd)):
-                fault = (f'{type(self.controller).__name__} returned {qdd_cmd.tolist()}: '
-                         'decelerating to rest')
+        if self.mode != DECELERATE and self.fault is None:
+            try:
+                qdd_cmd = np.asarray(self.controller.command(
+                    ArmState(self.t, q, qd, self.qdd), self.setpoint), dtype=float)
+                if qdd_cmd.shape != (self.n,) or not np.all(np.isfinite(qdd_cmd)):
+                    fault = f'returned {qdd_cmd.tolist()}'
+            except Exception as exc:  # noqa: BLE001 - any controller failure stops the arm safely
+                fault = f'raised {exc!r}'
+            if fault is not None:
+                fault = f'{type(self.controller).__name__} {fault}: decelerating to rest'
+                self.fault = fault
                 self.mode = DECELERATE
-        if self.mode == DECELERATE:
+        if self.mode == DECELERATE or self.fault is not None:
             # reach zero velocity exactly, never faster than a_max
             qdd_cmd = -np.sign(qd) * np.minimum(self.a_max, np.abs(qd) / dt)
         flags = np.zeros(self.n, dtype=np.uint8)
@@ -337,7 +347,8 @@ class SimArm:
         self.t += dt
         if self.mode == DECELERATE and not np.any(qd_new):
             self.mode = REST
-            self.setpoint = self.controller.hold_setpoint(self.state)
+            if self.fault is None:
+                self.setpoint = self.controller.hold_setpoint(self.state)
             stopped = True
         return StepResult(flags, self.mode, stopped, fault)
 

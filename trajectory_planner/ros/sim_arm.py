@@ -383,7 +383,7 @@ class SimArmNode(Node):
             with self._lock:
                 self._check_timeout()
                 self._extrapolate()
-                result = self.arm.step()
+                result = self.arm.step()     # a failing controller -> result.fault, brakes
                 q, qd = self.arm.q, self.arm.qd
                 publish = k % self.publish_every == 0
             k += 1
@@ -397,7 +397,8 @@ class SimArmNode(Node):
             if result.fault:
                 self._events.put(('error', 'controller', result.fault))
             if result.stopped:
-                self._events.put(('warn', 'joint_command', 'at rest after the command timeout, '
+                why = 'the controller failure' if self.arm.fault else 'the command timeout'
+                self._events.put(('warn', 'joint_command', f'at rest after {why}, '
                                   f'holding q={np.round(q, 6).tolist()}'))
             if start >= next_stats:
                 next_stats = start + self.stats_period
