@@ -20,6 +20,7 @@ the time and the position when the path leaves the workspace, passes a singulari
 position limit.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -914,10 +915,17 @@ def _newton1(task, q, p, orient, iters=12, tol=1e-12, damping=0.0):
     q = q[0].copy()
     rows = task.rows
     m, n = len(rows), robot.n
+    planar3 = task.planar and m == 3
+    if planar3:                                   # scalar task error (x, y, phi)
+        px, py, phi_d = float(p[0, 0]), float(p[0, 1]), float(np.ravel(orient)[0])
     for k in range(iters + 1):
         T, J = robot.fk_jacobian(q)
         Jt = J[rows]
-        e = task.error(T[None], p, orient)[0]
+        if planar3:
+            dphi = math.remainder(phi_d - math.atan2(T[1, 0], T[0, 0]), 2 * math.pi)
+            e = np.array([px - T[0, 3], py - T[1, 3], dphi])
+        else:
+            e = task.error(T[None], p, orient)[0]
         r = float(np.abs(e).max())
         if r <= tol or k == iters:
             break
@@ -1045,12 +1053,16 @@ def quintic_hermite(t, q, qd, qdd, joint_names=None, qdd_left=None):
     qdd_left = qdd if qdd_left is None else qdd_left
     q0, q1, v0, v1, a0, a1 = q[:-1], q[1:], qd[:-1], qd[1:], qdd[:-1], qdd_left[1:]
     dq = q1 - q0
-    c = np.empty((h.shape[0], 6, q.shape[1]))
-    c[:, 0], c[:, 1], c[:, 2] = q0, v0, 0.5 * a0
-    c[:, 3] = (20 * dq - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h ** 2) / (2 * h ** 3)
-    c[:, 4] = (-30 * dq + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h ** 2) / (2 * h ** 4)
-    c[:, 5] = (12 * dq - 6 * (v1 + v0) * h + (a1 - a0) * h ** 2) / (2 * h ** 5)
-    return Trajectory.from_power_coeffs(t, c, joint_names)
+    # PPoly layout: c[5 - k] is the coefficient of (t - t_i)^k, shape (6, segments, joints)
+    c = np.empty((6, h.shape[0], q.shape[1]))
+    c[5], c[4], c[3] = q0, v0, 0.5 * a0
+    h2 = h * h
+    h3 = h2 * h
+    c[2] = (20 * dq - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h2) / (2 * h3)
+    c[1] = (-30 * dq + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h2) / (2 * h3 * h)
+    c[0] = (12 * dq - 6 * (v1 + v0) * h + (a1 - a0) * h2) / (2 * h3 * h2)
+    from scipy.interpolate import PPoly
+    return Trajectory(PPoly(c, t), joint_names)
 
 
 @dataclass
