@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.interpolate import PPoly
 
 from trajectory_planner import profiles, timing
 from trajectory_planner.errors import LimitError, PlanningError
@@ -187,3 +188,36 @@ def test_batch_durations_equal_ruckig():
         inp.current_position, inp.target_position = list(q0[i]), list(qf[i])
         otg.calculate(inp, out)
         assert b.duration[i] == pytest.approx(out.duration, rel=1e-9)
+
+
+@pytest.mark.parametrize('degree', [2, 3, 4, 5, 6, 7])
+def test_peak_abs_matches_dense_sampling_for_random_polynomials(degree):
+    # Random segments of every degree, plus segments with double roots in the derivative
+    # (q = (tau - r)^3 style), must give the same peaks as very dense sampling.
+    rng = np.random.default_rng(degree)
+    m, n = 40, 3
+    x = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 3.0, m))]) + 7.0
+    c = rng.normal(size=(degree + 1, m, n)) * 10.0 ** rng.uniform(-3, 3, (1, m, n))
+    r = rng.uniform(0, 1, m) * np.diff(x)
+    if degree >= 3:
+        c[:, :4, 0] = 0.0
+        c[-4:, :4, 0] = np.stack([np.ones(4), -3 * r[:4], 3 * r[:4] ** 2, -r[:4] ** 3])
+    traj = Trajectory(PPoly(c, x))
+    h = np.diff(x)
+    for order in (0, 1, 2):
+        # reference: numpy's roots, one polynomial at a time, plus both ends of every segment
+        ref = np.zeros(n)
+        for s in range(m):
+            for j in range(n):
+                p = np.polyder(c[:, s, j], order) if order else c[:, s, j]
+                cand = [0.0, h[s]]
+                if p.size > 2:
+                    rts = np.roots(np.polyder(p))
+                    rts = rts[np.abs(rts.imag) < 1e-7].real
+                    cand += list(rts[(rts > 0) & (rts < h[s])])
+                ref[j] = max(ref[j], np.abs(np.polyval(p, np.array(cand))).max())
+        t = np.union1d(np.linspace(x[0], x[-1], 200001), x)
+        dense = np.abs(traj.curve(t, order)).max(axis=0)
+        exact = timing.peak_abs(traj, order)
+        assert np.all(exact >= dense * (1 - 1e-12))
+        assert np.allclose(exact, ref, rtol=1e-9)

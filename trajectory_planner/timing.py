@@ -30,12 +30,49 @@ def as_limit(value, n, name):
     return arr
 
 
-def _poly_roots_batch(c):
-    """Real roots of many polynomials at once.
+def _quadratic_roots(a, b, c):
+    """Both roots of a u^2 + b u + c (a != 0), cancellation-free; complex pairs give the vertex."""
+    disc = np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))
+    qq = -0.5 * (b + np.where(b >= 0, disc, -disc))
+    safe = np.where(qq != 0, qq, 1.0)
+    return np.stack([qq / a, np.where(qq != 0, c / safe, -b / (2.0 * a))], axis=1)
 
-    ``c`` has shape (d+1, P): descending coefficients of P polynomials. Returns (roots, owner):
-    real parts of the (near-)real roots and the index of the polynomial each belongs to.
-    Polynomials whose leading coefficients vanish are solved at their true degree.
+
+def _cubic_roots(a, b, c, d):
+    """Candidate real roots of a u^3 + b u^2 + c u + d (a != 0), polished by Newton steps.
+
+    Both the trigonometric (three real roots) and Cardano (one real root) forms are evaluated
+    with clipped arguments, so every candidate is a real number; a candidate that is not a root
+    only adds an evaluation point, which can never overstate a peak.
+    """
+    B, C, D = b / a, c / a, d / a
+    p = C - B * B / 3.0
+    q = 2.0 * B ** 3 / 27.0 - B * C / 3.0 + D
+    m = 2.0 * np.sqrt(np.maximum(-p / 3.0, 0.0))
+    with np.errstate(invalid='ignore', divide='ignore'):
+        arg = np.where(m > 0, 3.0 * q / np.where(m > 0, p * m, 1.0), 0.0)
+    phi = np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0
+    k = np.arange(3) * (2.0 * np.pi / 3.0)
+    trig = m[:, None] * np.cos(phi[:, None] - k)
+    s = np.sqrt(np.maximum(q * q / 4.0 + p ** 3 / 27.0, 0.0))
+    card = np.cbrt(-q / 2.0 + s) + np.cbrt(-q / 2.0 - s)
+    u = np.concatenate([trig, card[:, None]], axis=1) - (B / 3.0)[:, None]
+    for _ in range(2):
+        f = ((u + B[:, None]) * u + C[:, None]) * u + D[:, None]
+        df = (3.0 * u + 2.0 * B[:, None]) * u + C[:, None]
+        with np.errstate(invalid='ignore', divide='ignore'):
+            step = np.where(df != 0, f / np.where(df != 0, df, 1.0), 0.0)
+        u = u - np.where(np.abs(step) < 0.5, step, 0.0)
+    return u
+
+
+def _unit_roots_batch(c):
+    """Real roots in (0, 1) of many polynomials at once (candidates, see below).
+
+    ``c`` has shape (d+1, P): descending coefficients of P polynomials in a variable u scaled so
+    that the interval of interest is [0, 1] (this makes "negligible coefficient" meaningful).
+    Returns (u, owner). Degrees up to 3 use closed forms; higher degrees companion eigenvalues.
+    Extra candidates are harmless: callers only evaluate at them.
     """
     d = c.shape[0] - 1
     scale = np.abs(c).max(axis=0)
@@ -53,14 +90,19 @@ def _poly_roots_batch(c):
         cc = cn[:, idx][d - k:]                    # (k+1, p) with cc[0] != 0
         if k == 1:
             r = (-cc[1] / cc[0])[:, None]
+        elif k == 2:
+            r = _quadratic_roots(cc[0], cc[1], cc[2])
+        elif k == 3:
+            r = _cubic_roots(cc[0], cc[1], cc[2], cc[3])
         else:
             comp = np.zeros((idx.size, k, k))
             comp[:, 0, :] = -(cc[1:] / cc[0]).T
             comp[:, np.arange(1, k), np.arange(k - 1)] = 1.0
-            r = np.linalg.eigvals(comp)
-        real = np.abs(r.imag) <= 1e-9 * np.maximum(1.0, np.abs(r.real))
-        roots.append(r.real[real])
-        owner.append(np.broadcast_to(idx[:, None], r.shape)[real])
+            e = np.linalg.eigvals(comp)
+            r = np.where(np.abs(e.imag) <= 1e-9 * np.maximum(1.0, np.abs(e.real)), e.real, -1.0)
+        keep = (r > 0) & (r < 1)
+        roots.append(r[keep])
+        owner.append(np.broadcast_to(idx[:, None], r.shape)[keep])
     if not roots:
         return np.empty(0), np.empty(0, dtype=int)
     return np.concatenate(roots), np.concatenate(owner)
@@ -87,17 +129,17 @@ def peak_abs(traj, order, dense=20001):
     best = np.maximum(np.abs(c[-1]).max(axis=0), np.abs(right).max(axis=0))
     if k1 >= 3:
         dc = c[:-1] * np.arange(k1 - 1, 0, -1)[:, None, None]           # derivative coeffs
-        r, own = _poly_roots_batch(dc.reshape(k1 - 1, m * n))
-        seg = own // n
-        inside = (r > 0) & (r < h[seg])
-        r, own, seg = r[inside], own[inside], seg[inside]
-        if r.size:
+        # in u = tau / h: coefficient of u^j is dc_j h^j
+        dcu = dc * (h[None, :] ** np.arange(k1 - 2, -1, -1)[:, None])[:, :, None]
+        u, own = _unit_roots_batch(dcu.reshape(k1 - 1, m * n))
+        if u.size:
+            seg = own // n
+            r = u * h[seg]
             cc = c.reshape(k1, m * n)[:, own]
             val = cc[0].copy()
             for i in range(1, k1):
                 val = val * r + cc[i]
-            joint = own % n
-            np.maximum.at(best, joint, np.abs(val))
+            np.maximum.at(best, own % n, np.abs(val))
     return best
 
 
