@@ -169,3 +169,43 @@ def test_bag_joint_states_input(tmp_path):
     assert np.allclose(tt, t, atol=1e-6) and np.allclose(qq, q, atol=1e-12)
     fit = fourier.fit_fourier(tt, qq, 3)
     assert fit.period == pytest.approx(T_TRUE, rel=1e-6)
+
+
+def _puma_csv(path, order):
+    """Six-joint signal written with its columns in ``order`` (names joint1..6)."""
+    T = 2.0
+    t = np.arange(0, 3 * T, 0.01)
+    w = 2 * np.pi / T
+    base = np.array([-1.5, 1.0, -1.0, 0.2, 0.3, 0.1])      # joint1's mean is below joint2's range
+    q = base + 0.1 * np.sin(w * t)[:, None] * np.arange(1, 7) / 6 + \
+        0.05 * np.cos(2 * w * t)[:, None]
+    names = [f'joint{i}' for i in range(1, 7)]
+    lines = ['t,' + ','.join(names[i] for i in order)]
+    lines += [f'{t[k]:.4f},' + ','.join(f'{q[k, i]:.12f}' for i in order) for k in range(t.size)]
+    path.write_text('\n'.join(lines) + '\n')
+    return t, q
+
+
+def test_data_columns_are_mapped_to_the_robot_joints_by_name(tmp_path):
+    from trajectory_planner import spec
+    from trajectory_planner.kinematics import load_robot
+    path = tmp_path / 'puma.csv'
+    t, q = _puma_csv(path, [1, 0, 5, 3, 4, 2])             # joint2 first, joint6 third, ...
+    res = spec.plan_spec({'profile': 'fourier', 'robot': 'puma560', 'data': str(path),
+                          'harmonics': 3, 'period': 2.0})
+    robot = load_robot('puma560')
+    assert res.trajectory.joint_names == robot.joint_names
+    q_plan = res.trajectory.position(np.array([0.0]))[0]
+    assert np.allclose(q_plan, q[0], atol=1e-9)              # robot order, first sample
+    ee = res.extra['ee_position'](np.array([0.0]))[0]
+    assert np.allclose(ee, robot.fk(q[0])[:3, 3], atol=1e-9)
+    tt = np.linspace(0, res.trajectory.tf, 301)
+    qq = res.trajectory.position(tt)
+    assert np.all(np.abs(qq[:, 0] + 1.5) < 0.2)              # joint1 column is joint1's data
+    # an unknown and a missing name are refused, naming them
+    bad = tmp_path / 'bad.csv'
+    bad.write_text(path.read_text().replace('joint6', 'elbow', 1))
+    with pytest.raises(SpecError, match=r"^joints.*\['elbow'\] are not joints.*\['joint6'\] "
+                                        r"are missing"):
+        spec.plan_spec({'profile': 'fourier', 'robot': 'puma560', 'data': str(bad),
+                        'harmonics': 3, 'period': 2.0})

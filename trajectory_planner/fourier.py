@@ -484,6 +484,8 @@ def plan_fourier_spec(spec, ctx):
                                not all(isinstance(j, str) for j in joints)):
         raise SpecError('joints', 'expected a list of joint names')
     t, q, names = load_joint_samples(path, spec.get('topic', 'joint_states'), joints)
+    if ctx.robot is not None:
+        q, names = _map_to_robot(q, names, ctx.robot, path)
     H = spec.get('harmonics', 5)
     if isinstance(H, bool) or not isinstance(H, int) or H < 1:
         raise SpecError('harmonics', f'expected a positive integer, got {H!r}')
@@ -500,7 +502,7 @@ def plan_fourier_spec(spec, ctx):
     vmax, amax = ctx.limits(n) if (spec.get('limits') is not None or ctx.robot is not None) \
         else (None, None)
     pos = None
-    if ctx.robot is not None and ctx.robot.n == n:
+    if ctx.robot is not None:
         P = np.asarray(ctx.robot.limits.position, dtype=float)
         pos = P if np.all(np.isfinite(P)) else None
     speed = sp.number(spec.get('speed', 1.0), 'speed', positive=True)
@@ -520,12 +522,31 @@ def plan_fourier_spec(spec, ctx):
     for note in notes:
         ctx.warn(f'fourier: {note}')
     extra = {}
-    if ctx.robot is not None and ctx.robot.n == n:
+    if ctx.robot is not None:
         robot = ctx.robot
         extra['ee_position'] = lambda tt: robot.fk_batch(traj.position(tt))[:, :3, 3]
     info = {'period': fit.period, 'period_source': fit.period_source, 'harmonics': H,
             'rms_error': fit.rms_error.tolist(), 'max_error': fit.max_error.tolist()}
     return sp.PlanResult(traj, extra=extra, vmax=vmax, amax=amax, info=info)
+
+
+def _map_to_robot(q, names, robot, source):
+    """Columns of q (N, len(names)) reordered to ``robot.joint_names``; unknown or missing
+    names are refused (limits and forward kinematics go by the robot's joint order)."""
+    want = list(robot.joint_names)
+    unknown = [nm for nm in names if nm not in want]
+    missing = [nm for nm in want if nm not in names]
+    if unknown or missing:
+        parts = []
+        if unknown:
+            parts.append(f'{unknown} are not joints of robot {robot.name!r}')
+        if missing:
+            parts.append(f'{missing} are missing')
+        raise SpecError('joints', f'{source}: joint names {names} do not match the robot '
+                                  f'joints {want}: {"; ".join(parts)} (name the data columns '
+                                  f'after the robot joints, or select them with joints:)')
+    idx = [names.index(nm) for nm in want]
+    return q[:, idx], want
 
 
 def _fmt(v):
