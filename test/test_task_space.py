@@ -510,3 +510,33 @@ def test_plan_spec_arc_through_via_and_goal(p_start):
         spec.plan_spec({'robot': 'lab_3dof', 'profile': 'circle', 'via': via.tolist(),
                         'goal': goal.tolist(), 'center': [0, 0, 0], 'duration': 3.0,
                         'start': {'positions': Q_START.tolist()}})
+
+
+def test_position_limit_crossed_between_ik_samples_is_refused(robot, p_start, tmp_path):
+    """A joint peak between the 10 Hz IK samples: a limit between the sampled maximum and the
+    dense maximum must refuse the plan (exact per-segment extrema, not the samples)."""
+    import yaml
+
+    from trajectory_planner import kinematics
+    from trajectory_planner.errors import LimitError
+    circ = ts.CirclePath(CENTER, [0, 0, 1], p_start, turns=1)
+    plan = ts.plan_path(robot, Q_START, circ, time_law='quintic', duration=8.0, rate=10)
+    tr = plan.trajectory
+    q = tr.position(np.linspace(tr.t0, tr.tf, 400001))[:, 1]
+    q_samples = tr.position(tr.breakpoints)[:, 1].max()
+    assert q.max() - q_samples > 1e-5                     # the peak lies between samples
+    lim = 0.5 * (q.max() + q_samples)
+    d = yaml.safe_load(open(kinematics.__file__.replace('kinematics.py',
+                                                        'robots/lab_3dof.yaml')))
+    d['joints'][1]['limits']['position'] = [-3.0, float(lim)]
+    f = tmp_path / 'lab_tight.yaml'
+    f.write_text(yaml.safe_dump(d))
+    tight = load_robot(str(f))
+    with pytest.raises(LimitError, match=r'position limits of joint2 .* at path parameter s = '
+                                         r'.* rad, t = .* s, position \['):
+        ts.plan_path(tight, Q_START, circ, time_law='quintic', duration=8.0, rate=10)
+    # the exact extremes bracket the dense samples and are reached at the reported times
+    lo, tlo, hi, thi = ts.position_extremes(tr)
+    assert hi[:, 1].max() >= q.max() - 1e-15 and hi[:, 1].max() - q.max() < 1e-9
+    i = int(np.argmax(hi[:, 1]))
+    assert tr.position(thi[i, 1])[1] == pytest.approx(hi[i, 1], abs=1e-15)

@@ -33,7 +33,7 @@ __all__ = [
     'LinePath', 'CirclePath', 'SinusoidPath', 'CubicPath', 'SplinePath', 'cubic_path_coefficients',
     'TIME_LAWS', 'make_time_law', 'time_optimal_law', 'lspb_switch_times', 'lab_circle_law',
     'LAB_CIRCLE', 'lab_circle_plan', 'quintic_hermite',
-    'TaskPlan', 'plan_path', 'plan_ee_goal', 'plan_ee_path', 'task_rows',
+    'TaskPlan', 'plan_path', 'plan_ee_goal', 'plan_ee_path', 'task_rows', 'position_extremes',
 ]
 
 _TOL = 1e-9
@@ -1366,19 +1366,87 @@ def _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_t
                            qdd_left=base + qp * sdd_left[:, None])
 
 
+def position_extremes(traj, box=None):
+    """Exact (min, max) of every joint over every segment of a piecewise-polynomial trajectory.
+
+    Returns (qmin, tmin, qmax, tmax), each (segments, n): the extreme values and the times where
+    they are reached. A Bernstein-hull bound decides which segments need more; only those get the
+    real roots of q' (companion eigenvalues), so the cost stays near one pass over the
+    coefficients. With ``box`` (n, 2) (position limits) only segments whose hull leaves the box
+    are refined: the others report their end values, and lie inside the box anyway.
+    Non-polynomial curves are sampled densely (20001 points plus breakpoints, one "segment").
+    """
+    if not traj.is_polynomial:
+        t = np.union1d(np.linspace(traj.t0, traj.tf, 20001), traj.breakpoints)
+        q = traj.position(t)
+        i0, i1 = q.argmin(axis=0), q.argmax(axis=0)
+        n = np.arange(q.shape[1])
+        return q[i0, n][None], t[i0][None], q[i1, n][None], t[i1][None]
+    pp = traj.curve
+    c = pp.c                                          # (d+1, m, n), descending local powers
+    d = c.shape[0] - 1
+    x = pp.x
+    h = np.diff(x)
+    m, n = c.shape[1:]
+    # segment ends
+    q0 = c[-1]
+    q1 = np.einsum('kmn,km->mn', c, h[None, :] ** np.arange(d, -1, -1)[:, None])
+    lo = np.minimum(q0, q1)
+    hi = np.maximum(q0, q1)
+    tlo = np.where(q0 <= q1, x[:-1, None], x[1:, None])
+    thi = np.where(q0 >= q1, x[:-1, None], x[1:, None])
+    if d >= 2:
+        # Bernstein coefficients in u = tau / h: the hull brackets the segment's range
+        ca = c[::-1] * (h[None, :] ** np.arange(d + 1)[:, None])[:, :, None]
+        b = np.einsum('ik,kmn->imn', _bernstein_matrix(d), ca)
+        tol = 1e-13 * np.maximum(1.0, np.abs(b).max(axis=0))
+        if box is None:
+            cand = (b.min(axis=0) < lo - tol) | (b.max(axis=0) > hi + tol)
+        else:
+            box = np.asarray(box, dtype=float)
+            cand = (b.min(axis=0) < box[:, 0]) | (b.max(axis=0) > box[:, 1])
+        cand = np.argwhere(cand)
+        if cand.size:
+            seg, jnt = cand[:, 0], cand[:, 1]
+            cu = ca[:, seg, jnt]                          # ascending in u, (d+1, K)
+            du = cu[1:] * np.arange(1, d + 1)[:, None]    # q' in u, ascending (d, K)
+            from .timing import _unit_roots_batch
+            u, own = _unit_roots_batch(du[::-1])
+            if u.size:
+                val = np.zeros(u.size)
+                for row in cu[::-1]:
+                    val = val * u + row[own]
+                tt = x[seg[own]] + u * h[seg[own]]
+                for sign, arr, tarr in ((1.0, lo, tlo), (-1.0, hi, thi)):
+                    order = np.argsort(-sign * val)       # the most extreme written last
+                    i, j = seg[own][order], jnt[own][order]
+                    v, tv = val[order], tt[order]
+                    keep = sign * v < sign * arr[i, j]
+                    arr[i[keep], j[keep]] = v[keep]
+                    tarr[i[keep], j[keep]] = tv[keep]
+    return lo, tlo, hi, thi
+
+
 def _check_position_limits(task, traj, law):
+    """Refuse a joint trajectory that leaves the robot's position limits anywhere (exact
+    extrema of each polynomial segment, not only its ends)."""
     lim = getattr(task.robot, 'limits', None)
     if lim is None:
         return
     P = np.asarray(lim.position, dtype=float)
-    t = traj.breakpoints
-    q = traj.position(t)
-    bad = (q < P[:, 0] - 1e-12) | (q > P[:, 1] + 1e-12)
+    if P.shape != (traj.n_joints, 2):
+        return
+    lo, tlo, hi, thi = position_extremes(traj, P)
+    over = np.maximum(P[:, 0] - lo, hi - P[:, 1])     # (segments, n)
+    bad = over > 1e-12
     if bad.any():
-        i, j = np.argwhere(bad)[0]
-        s = float(law.position(t[i])[0])
+        t_at = np.where(P[:, 0] - lo >= hi - P[:, 1], tlo, thi)
+        i, j = min(np.argwhere(bad), key=lambda ij: t_at[ij[0], ij[1]])
+        t = float(t_at[i, j])
+        qv = float(lo[i, j] if P[j, 0] - lo[i, j] >= hi[i, j] - P[j, 1] else hi[i, j])
+        s = float(law.position(t)[0])
         raise LimitError(f'the path leaves the position limits of {task.robot.joint_names[j]} '
-                         f'({q[i, j]:.6g} outside [{P[j, 0]:.6g}, {P[j, 1]:.6g}]) at '
+                         f'({qv:.6g} outside [{P[j, 0]:.6g}, {P[j, 1]:.6g}]) at '
                          f'{_where(task.path, law, s)}')
 
 
