@@ -527,3 +527,25 @@ def test_lspb_via_through_passes_the_vias():
     np.testing.assert_allclose(planned.position(planned.waypoint_times), q, atol=1e-10)
     pv, pa = dense_peaks(planned)
     assert pv.max() <= 1.5 * (1 + 1e-9) and pa.max() <= 4.0 * (1 + 1e-9)
+
+
+@pytest.mark.parametrize('t0', [0.0, 1e6, 1e8, 1.7e9])
+@pytest.mark.parametrize('method', ['spline', 'cubic'])
+def test_plan_via_limits_hold_at_large_t0(method, t0):
+    # times omitted: the returned trajectory must pass check_limits whatever t0 (the closed-form
+    # timing must see the same rounded durations as the built trajectory); the acceleration of
+    # a cubic segment is linear, so its peak is at a segment end: |2 c2| or |2 c2 + 6 c3 h|
+    from trajectory_planner.timing import check_limits
+    rng = np.random.default_rng(3)
+    cases = [(np.array([[0, 0], [1, .5], [0, 1.]]), np.array([1.0, 1.0]), np.array([2.0, 2.0]))]
+    for _ in range(6):
+        cases.append((rng.uniform(-2, 2, (6, 3)), rng.uniform(.1, 3, 3), rng.uniform(.1, 10, 3)))
+    for q, vmax, amax in cases:
+        tr = mp.plan_via(q, None, method, vmax=vmax, amax=amax, t0=t0)
+        assert tr.t0 == t0
+        assert check_limits(tr, vmax, amax).ok
+        c, h = tr.curve.c, np.diff(tr.curve.x)[:, None]
+        acc_ends = np.maximum(np.abs(2 * c[1]), np.abs(2 * c[1] + 6 * c[0] * h)).max(axis=0)
+        assert np.all(acc_ends <= amax * (1 + 1e-9)), acc_ends / amax
+        pv, _ = dense_peaks(tr, 20_001)
+        assert np.all(pv <= vmax * (1 + 1e-9)), pv / vmax

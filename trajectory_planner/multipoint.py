@@ -594,7 +594,12 @@ def _hermite_traj(t, q, v, names, dq):
 
 
 def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
-    """(build(times) -> Trajectory, blend acceleration or None, fast ratios(h) or None)."""
+    """(build(times) -> Trajectory, blend acceleration or None, fast ratios(times) or None).
+
+    ``fast(times, vmax, amax)`` gives the per-segment limit ratios of ``build(times)`` in closed
+    form; it takes the same times (not durations) so that both see the same rounded segment
+    durations np.diff(times), which matters at large t0.
+    """
     who = 'plan_via'
     if method == 'polynomial':
         def build(t):
@@ -608,15 +613,15 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
         vel = kwargs.pop('velocities', 'heuristic')
         fast = None
         if isinstance(vel, str) and vel in ('heuristic', 'zero', 'spline', 'continuous'):
-            def fast(h, vmax, amax):
-                tk = np.concatenate([[0.0], np.cumsum(h)])
-                return _hermite_ratios(h, q, _via_velocities(vel, tk, q, v0, vf, who), vmax,
-                                       amax)
+            def fast(tk, vmax, amax):
+                return _hermite_ratios(np.diff(tk), q, _via_velocities(vel, tk, q, v0, vf, who),
+                                       vmax, amax)
         return (lambda t: piecewise_cubic(t, q, vel, v0, vf, names)), None, fast
     if method == 'spline':
         dq = np.diff(q, axis=0)
 
-        def fast(h, vmax, amax):
+        def fast(tk, vmax, amax):
+            h = np.diff(tk)
             return _hermite_ratios(h, q, _spline_velocities(h, q, v0, vf, dq), vmax, amax, dq)
 
         def build(t):
@@ -684,9 +689,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     required and the times start at ``t0``: the segment durations are found by iterated
     per-segment stretching from the exact peaks (all joints share the times, so they are
     synchronized), then scaled uniformly so the binding limit is met exactly (peak/limit = 1 for
-    the binding joint; every peak/limit <= 1 + 1e-9, verified on exact peaks before returning:
-    closed forms for 'cubic'/'spline', :func:`~trajectory_planner.timing.check_limits` for the
-    others). The stretching stops when
+    the binding joint, up to the resolution of the times at large t0; every peak/limit
+    <= 1 + 1e-9, verified with :func:`~trajectory_planner.timing.check_limits` on the returned
+    trajectory for every method, any t0). The stretching stops when
     an iteration shortens the total duration by less than ``rtol`` (relative) or after
     ``max_iter`` iterations; the result approximates a local optimum of the segment durations
     (with the default rtol=1e-3, C2 splines through 10 random points come out a median 0.14 %,
@@ -748,9 +753,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
                              f'{amax[j]:g}')
 
     def ratios(h):
-        if fast is not None:
-            return fast(h, vmax, amax)
         times_k = t0 + np.concatenate([[0.0], np.cumsum(h)])
+        if fast is not None:
+            return fast(times_k, vmax, amax)
         return _ratios(build(times_k), times_k, vmax, amax_loop)
 
     for _ in range(max_iter):
@@ -780,10 +785,33 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     traj, rep = _final_scale(build, best_h, t0, vmax, amax, covariant, fast)
     if method == 'polynomial':
         polynomial(traj.waypoint_times, qq, v0, vf, a0, af, joint_names)     # warns if needed
-    # cubic methods: _final_scale accepted only R <= 1 from their exact closed-form peaks
-    if rep is not None and not rep.ok:
+    if rep is None:
+        # cubic methods were scaled on their closed-form peaks: verify the trajectory itself
+        traj, rep = _verify_scaled(build, traj, t0, vmax, amax)
+    if not rep.ok:
         raise InfeasibleError(f'{who}: could not meet the limits: {rep.worst}')
     return traj
+
+
+def _verify_scaled(build, traj, t0, vmax, amax):
+    """check_limits on ``traj``; if rounding put a peak over (ratio R > 1 + 1e-9), stretch the
+    segment durations by R**(1/order) plus a margin that grows (ulp(t0) errors in the times
+    at large t0) until it passes. Returns (trajectory, report)."""
+    rep = check_limits(traj, vmax, amax)
+    margin = 1e-12
+    for _ in range(8):
+        if rep.ok:
+            break
+        s = 1.0
+        if vmax is not None:
+            s = max(s, float(np.max(rep.peak_velocity / vmax)))
+        if amax is not None:
+            s = max(s, float(np.sqrt(np.max(rep.peak_acceleration / amax))))
+        h = np.diff(traj.waypoint_times) * s * (1.0 + margin)
+        traj = build(t0 + np.concatenate([[0.0], np.cumsum(h)]))
+        rep = check_limits(traj, vmax, amax)
+        margin *= 10.0
+    return traj, rep
 
 
 def _initial_durations(q, vmax, amax):
@@ -826,7 +854,7 @@ def _final_scale(build, h, t0, vmax, amax, covariant, fast=None):
 
     def evaluate(s):
         if fast is not None:
-            return fast(h * s, vmax, amax).max()
+            return fast(times(s), vmax, amax).max()
         try:
             tr = build(times(s))
         except InfeasibleError:
