@@ -292,22 +292,27 @@ def test_replayed_goal_reproduces_the_planned_trajectory(graph, tmp_path):
     _go(graph, start)
     n_plan = len(graph.msgs['planned_trajectory'])
     rep = Graph(['replay'], env=graph.graph.env, log_dir=tmp_path / 'replay_logs',
-                params={'replay': {'bag': bag, 'topics': ['/goal'],
+                # the delay lets discovery finish: a subscriber count of 1 may still be the
+                # stopped recorder's endpoint, not yet the planner's
+                params={'replay': {'bag': bag, 'topics': ['/goal'], 'delay': 1.5,
                                    'wait_for_subscribers': 1, 'wait_timeout': 10.0}})
     try:
         rep.start()
         assert graph.wait(lambda: len(graph.msgs['planned_trajectory']) > n_plan, 25.0), \
-            rep.log_tail('replay')
+            (rep.log_tail('replay'), [st.message for _, st in graph.statuses(0, 'goal')][-3:],
+             graph.graph.log_tail('planner', 5))
     finally:
         rep.stop(timeout=5.0)
     second = graph.msgs['planned_trajectory'][n_plan]
     t1, q1, qd1, qdd1 = _arrays(first)
     t2, q2, qd2, qdd2 = _arrays(second)
-    assert t1.shape == t2.shape
-    np.testing.assert_allclose(t2, t1, atol=1e-6)
-    # same goal from the same rest state (measured: equal to the tracking residual)
-    np.testing.assert_allclose(q2, q1, atol=2e-3)
-    np.testing.assert_allclose(qd2, qd1, atol=2e-2)
+    # same goal from the same rest state (measured: equal up to the tracking residual, so the
+    # duration may differ by a hair and with it the number of 100 Hz samples by one)
+    assert t2[-1] == pytest.approx(t1[-1], abs=2e-3)
+    k = min(t1.size, t2.size) - 1
+    np.testing.assert_allclose(t2[:k], t1[:k], atol=1e-6)
+    np.testing.assert_allclose(q2[:k], q1[:k], atol=2e-3)
+    np.testing.assert_allclose(qd2[:k], qd1[:k], atol=2e-2)
     np.testing.assert_allclose(q2[-1], goal, atol=1e-9)
     assert graph.wait_settled(goal, NAMES, t2[-1] + 5.0, tol=1e-3)
 
