@@ -540,3 +540,28 @@ def test_position_limit_crossed_between_ik_samples_is_refused(robot, p_start, tm
     assert hi[:, 1].max() >= q.max() - 1e-15 and hi[:, 1].max() - q.max() < 1e-9
     i = int(np.argmax(hi[:, 1]))
     assert tr.position(thi[i, 1])[1] == pytest.approx(hi[i, 1], abs=1e-15)
+
+
+def test_time_optimal_on_the_sinusoid_path_plans_within_the_cartesian_limits():
+    """p'(0) = p'(1) = 0 on sinusoid_path: the end effector is at rest at the ends whatever
+    sd is; the time-optimal law must plan (no injected duration) and keep the limits."""
+    from trajectory_planner import spec
+    vc, ac = 0.2, 0.5
+    res = spec.plan_spec({'robot': 'lab_3dof', 'profile': 'sinusoid_path',
+                          'start': {'positions': Q_START.tolist()},
+                          'amplitude': [-0.1, 0.15, 0], 'time_law': 'time_optimal',
+                          'cartesian_velocity': vc, 'cartesian_acceleration': ac,
+                          'ik_rate': 200})
+    tr = res.trajectory
+    assert tr.duration != pytest.approx(1.0, abs=1e-3)
+    t = np.linspace(tr.t0, tr.tf, 100001)
+    dt = t[1] - t[0]
+    ee = res.extra['ee_position'](t)
+    v = np.linalg.norm(np.diff(ee, axis=0), axis=1) / dt
+    a = np.linalg.norm(np.diff(ee, 2, axis=0), axis=1) / dt ** 2
+    assert v.max() <= vc * (1 + 1e-5) and a.max() <= ac * (1 + 1e-3)
+    assert v.max() >= 0.999 * vc and a.max() >= 0.98 * ac        # limits actually used
+    # the lower bound L / vc (arc length of the half cosine: |A| (2/pi) ... = |A| exactly)
+    L = np.hypot(0.1, 0.15)
+    assert L / vc < tr.duration < 1.5 * (L / vc + vc / ac)
+    assert np.allclose(tr.velocity(np.array([tr.t0, tr.tf])), 0, atol=1e-12)

@@ -563,13 +563,20 @@ def _max_velocity_curve(xcap, lin, norms):
     return lo
 
 
-def _topp(s, xcap, lin, norms):
-    """Time-optimal x = sd^2 on the grid s (rest to rest) by forward/backward integration."""
+def _topp(s, xcap, lin, norms, free_ends=(False, False)):
+    """Time-optimal x = sd^2 on the grid s (rest to rest) by forward/backward integration.
+
+    ``free_ends``: at an end where the path is stationary (dp/ds = 0 and q' = 0: the end
+    effector and the joints are at rest whatever sd is) x starts/ends on the maximum velocity
+    curve instead of 0 (e.g. sinusoid_path: there sd is only bounded by |p''| sd^2 <= a_max).
+    """
     G = s.size
     ds = np.diff(s)
     mvc = _max_velocity_curve(xcap, lin, norms)
     x = mvc.copy()
-    x[0] = x[-1] = 0.0
+    x0_end = float(mvc[0]) if free_ends[0] else 0.0
+    x[0] = x0_end
+    x[-1] = float(mvc[-1]) if free_ends[1] else 0.0
 
     # per grid point, plain floats: the passes are sequential, numpy per point is overhead
     rows = [[] for _ in range(G)]
@@ -584,36 +591,54 @@ def _topp(s, xcap, lin, norms):
         for k in range(G):
             rows[k].append((1, aa[k], ab[k], bb[k], float(c)))
     inf = float('inf')
-    sqrt = np.sqrt
+    sqrt = math.sqrt
 
-    def bounds(k, xk):
-        lo, hi = -inf, inf
+    def bounds(k, x0, g=0.0):
+        """[lo, hi] of u = sdd over an interval whose end k has x_k = x0 + g u (g = 0: x_k = x0
+        fixed; g = +-2 ds: the other end's x is x0, the interval's x is linear in s).
+        An empty norm constraint contributes its least-violating u (lo = hi) and clears ok."""
+        lo, hi, ok = -inf, inf, True
         for r in rows[k]:
             if r[0] == 0:
                 _, ai, bi, ci = r
-                if abs(ai) > 1e-12:
-                    l1, h1 = (-ci - bi * xk) / ai, (ci - bi * xk) / ai
-                    if ai < 0:
+                a_ = ai + g * bi                   # |a_ u + bi x0| <= ci
+                if abs(a_) > 1e-12:
+                    l1, h1 = (-ci - bi * x0) / a_, (ci - bi * x0) / a_
+                    if a_ < 0:
                         l1, h1 = h1, l1
                     lo, hi = max(lo, l1), min(hi, h1)
             else:
                 _, aa_, ab_, bb_, ci = r
-                if aa_ > 1e-24:
-                    abx = ab_ * xk
-                    disc = abx * abx - aa_ * (bb_ * xk * xk - ci * ci)
-                    sq = float(sqrt(disc)) if disc > 0 else 0.0
-                    lo, hi = max(lo, (-abx - sq) / aa_), min(hi, (-abx + sq) / aa_)
-        return lo, hi
+                aa2 = aa_ + g * (2.0 * ab_ + g * bb_)  # ||(a + g b) u + b x0|| <= c
+                if aa2 > 1e-24 * max(aa_, bb_, 1e-300):
+                    abx = (ab_ + g * bb_) * x0
+                    disc = abx * abx - aa2 * (bb_ * x0 * x0 - ci * ci)
+                    ok = ok and disc >= 0
+                    sq = sqrt(disc) if disc > 0 else 0.0
+                    lo, hi = max(lo, (-abx - sq) / aa2), min(hi, (-abx + sq) / aa2)
+        return lo, hi, ok
 
+    # The acceleration u is constant on each grid interval (x = sd^2 linear in s) and must be
+    # admissible at both of its ends: with x_{k+1} = x_k + 2 ds u that is a bound on u at k
+    # (x_k known) and at k+1 (x_{k+1} depending on u). Both sides matter where one end is
+    # degenerate (p'(s) = 0 at the ends of sinusoid_path: any u is admissible there).
     # backward: the largest x from which the arm can still brake to rest at the end
+    # (where no u is admissible at k for the given x_{k+1}, or every admissible u accelerates,
+    # the interval is left to the forward pass)
     for k in range(G - 2, -1, -1):
-        lo, _ = bounds(k + 1, x[k + 1])
-        x[k] = min(x[k], max(x[k + 1] - 2.0 * ds[k] * lo, 0.0))
-    x[0] = 0.0
+        g = 2.0 * ds[k]
+        lo1 = bounds(k + 1, x[k + 1])[0]
+        lo0, _, ok0 = bounds(k, x[k + 1], -g)
+        lo = max(lo0, lo1) if ok0 else lo1
+        if lo < 0:                  # a braking bound (lo > 0: no braking, forward pass's case)
+            x[k] = min(x[k], x[k + 1] - g * lo)
+    x[0] = x0_end
     # forward: accelerate as hard as allowed, never above the backward curve
     for k in range(G - 1):
-        _, hi = bounds(k, x[k])
-        x[k + 1] = min(x[k + 1], max(x[k] + 2.0 * ds[k] * hi, 0.0))
+        g = 2.0 * ds[k]
+        hi0 = bounds(k, x[k])[1]
+        hi1 = bounds(k + 1, x[k], g)[1]
+        x[k + 1] = min(x[k + 1], max(x[k] + g * min(hi0, hi1), 0.0))
     if not np.all(x[1:-1] > 0):
         k = int(np.argmax(~(x[1:-1] > 0))) + 1
         raise InfeasibleError(f'time_optimal: the path cannot be traversed at s = {s[k]:.6g} '
@@ -640,8 +665,12 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
     ``cartesian_acceleration`` (m/s^2), plus optional ``joint_constraints`` = (s_grid, q' (G, n),
     q'' (G, n), vmax (n,), amax (n,)) for joint velocity/acceleration limits along the path.
     Solved on a grid of ``grid`` intervals by forward/backward integration of sd^2 (the
-    phase-plane method); the result is piecewise quadratic in time and, after a final uniform
-    slow-down that absorbs the discretization, respects every limit at the grid points.
+    phase-plane method, the constant sdd of each interval admissible at both of its ends); the
+    result is piecewise quadratic in time and, after a final uniform slow-down that absorbs the
+    discretization, respects the Cartesian limits at the grid points and at 3 points inside
+    every interval (the joint limits at the grid points). At an end where the path is
+    stationary (p'(s) = 0, e.g. sinusoid_path) the EE is at rest for any sd, so sd starts (ends)
+    at the largest value the acceleration limit allows there instead of 0.
     """
     vc = _positive(cartesian_velocity, 'cartesian_velocity')
     ac = _positive(cartesian_acceleration, 'cartesian_acceleration')
@@ -668,7 +697,15 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
                          np.inf)
         xcap = np.minimum(xcap, r.min(axis=1))
         lin.append((q1, q2, np.asarray(amax, dtype=float)))
-    x = _topp(s, xcap, lin, norms)
+    # stationary ends: the EE (and the joints) are at rest there for any sd
+    still = sp2[[0, -1]] <= 1e-20 * max(1.0, float(sp2.max()))
+    if joint_constraints is not None:
+        still &= np.abs(q1[[0, -1]]).max(axis=1) <= 1e-10 * max(1.0, float(np.abs(q1).max()))
+    x = _topp(s, xcap, lin, norms, tuple(bool(v) for v in still))
+    if not np.all(np.isfinite(x)):
+        raise InfeasibleError('time_optimal: unbounded path speed at a stationary end of the '
+                              'path (no acceleration limit bounds it); give '
+                              'cartesian_acceleration')
     law = _law_from_grid(s, x)
     # verify at the grid points (both one-sided accelerations) and absorb the discretization
     u = np.diff(x) / (2.0 * np.diff(s))
@@ -682,6 +719,18 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
             ratio = max(ratio, np.sqrt(qa.max()))
     if vc is not None:
         ratio = max(ratio, float(np.max(np.sqrt(sp2 * x)) / vc))
+    if vc is not None or ac is not None:
+        # and inside the intervals (x linear in s there, u constant): 3 points each
+        w = np.array([0.25, 0.5, 0.75])
+        sm = (s[:-1, None] + np.diff(s)[:, None] * w).ravel()
+        xm = (x[:-1, None] + np.diff(x)[:, None] * w).ravel()
+        _, dpm, ddpm = path.evaluate(sm)
+        if vc is not None:
+            ratio = max(ratio, float(np.sqrt(np.max(np.einsum('gi,gi->g', dpm, dpm) * xm))) / vc)
+        if ac is not None:
+            um = np.repeat(u, w.size)
+            acc = np.linalg.norm(ddpm * xm[:, None] + dpm * um[:, None], axis=1)
+            ratio = max(ratio, float(np.sqrt(acc.max() / ac)))
     if ratio > 1.0:
         law = law.scaled(ratio * (1 + 1e-12))
     return law
@@ -1585,7 +1634,7 @@ def _spec_timing(spec, default_law='quintic', default_duration=None):
                       ('cartesian_acceleration', 'cartesian_acceleration')):
         if spec.get(key) is not None:
             kw[name] = sp.number(spec[key], key, positive=True)
-    if default_duration is not None and all(kw.get(k) is None for k in
+    if default_duration is not None and law != 'time_optimal' and all(kw.get(k) is None for k in
                                             ('duration', 'path_velocity', 'path_acceleration')):
         kw['duration'] = default_duration
     if law != 'time_optimal' and all(kw.get(k) is None for k in
