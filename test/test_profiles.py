@@ -429,3 +429,26 @@ def test_trapezoid_at_large_t0_stays_within_limits():
     assert np.all(np.abs(traj.acceleration(t)) <= amax * (1 + 1e-9))
     base = profiles.trapezoidal([1.0, 0.0, 0.0], [-1.0, 1.0, 0.0], vmax, amax)
     assert traj.duration == pytest.approx(base.duration, rel=1e-12)
+
+
+@pytest.mark.parametrize('fn', ['cubic', 'quintic', 'sinusoidal', 'trapezoidal', 'guarded'])
+def test_tiny_limits_refused_not_overflowing(fn):
+    # vmax = 1e-300 would need a duration of ~1e300 s: a LimitError, not an OverflowError or
+    # coefficients that underflow to a motionless "plan"
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        with pytest.raises(LimitError, match='too small for this move'):
+            if fn in ('trapezoidal', 'guarded'):
+                getattr(profiles, fn)([0.0], [1.0], 1e-300, 1.0)
+            else:
+                getattr(profiles, fn)([0.0], [1.0], vmax=1e-300, amax=1.0)
+
+
+@pytest.mark.parametrize('fn, deg', [('cubic', 3), ('quintic', 5), ('sinusoidal', 2)])
+def test_unrepresentable_given_duration_refused(fn, deg):
+    # tf - t0 = 1e200 s: 1/T**deg underflows; refused with a PlanningError naming tf - t0
+    with pytest.raises(PlanningError, match='tf - t0'):
+        getattr(profiles, fn)([0.0], [1.0], 0.0, 1e200)
+    with pytest.raises(PlanningError, match='tf - t0'):
+        profiles.trapezoidal([0.0], [1.0], 1.0, 1.0, tf=1e200)

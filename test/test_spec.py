@@ -713,3 +713,13 @@ def test_lspb_cruise_example_blend_times():
     np.testing.assert_allclose(tr.acceleration(0.3), [0.75 * 1.5, -0.3 * 1.5], rtol=1e-12)
     np.testing.assert_allclose(tr.velocity(1.0), [0.75, -0.3], rtol=1e-12)
     np.testing.assert_allclose(tr.acceleration(1.0), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize('profile', ['cubic', 'quintic', 'sinusoidal', 'lspb', 'trapezoidal',
+                                     'spline', 'polynomial'])
+def test_tiny_limits_one_line_error(capsys, tmp_path, profile):
+    data = {'profile': profile, 'limits': {'velocity': 1e-300, 'acceleration': 1},
+            'waypoints': [{'positions': [0]}, {'positions': [1]}]}
+    rc, out, err = run(capsys, tmp_path, data)
+    assert rc == 2 and out == '' and err.count('\n') == 1, err
+    assert 'error: limits:' in err and 'too small for this move' in err

@@ -31,7 +31,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly, make_inter
 from scipy.linalg.lapack import dgtsv
 
 from .errors import InfeasibleError, LimitError, PlanningError
-from .timing import as_limit, check_limits
+from .timing import as_limit, check_duration, check_limits
 from .trajectory import Trajectory
 
 #: Condition number (2-norm, of the row/column-equilibrated system in normalized time) above
@@ -736,9 +736,11 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     covariant = (method != 'lspb' and not (v0.any() or vf.any())
                  and not (uses_acc and (a0.any() or af.any()))
                  and not any(f is not None and not isinstance(f, str) for f in fixed))
-    h = _initial_durations(qq, vmax, amax)
-    if method == 'lspb':
-        h = _initial_lspb(qq, vmax, blend_acc)
+    with np.errstate(over='ignore'):
+        h = _initial_durations(qq, vmax, amax)
+        if method == 'lspb':
+            h = _initial_lspb(qq, vmax, blend_acc)
+    check_duration(h.sum(), who)
     h_floor = 1e-6 * h.sum()
     best_h, best_total = None, np.inf
 

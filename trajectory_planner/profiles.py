@@ -55,12 +55,17 @@ def _time(value, name):
     return value
 
 
-def _duration(t0, tf, what):
+def _duration(t0, tf, what, degree=2):
     t0 = _time(t0, 't0')
     tf = _time(tf, 'tf')
     if not tf > t0:
         raise PlanningError(f'{what}: tf ({tf:g}) must be greater than t0 ({t0:g})')
-    return t0, tf, tf - t0
+    T = tf - t0
+    # the coefficients carry 1/T**degree: refuse durations for which that over- or underflows
+    if not (np.isfinite(T) and abs(degree * np.log10(T)) < 300):
+        raise PlanningError(f'{what}: tf - t0 = {T:.3g} s is too long (or too short) to represent '
+                            f'the polynomial coefficients')
+    return t0, tf, T
 
 
 def _limits(vmax, amax, n, required=False, what=''):
@@ -83,7 +88,8 @@ def _verify(traj, vmax, amax, what, hint=''):
 
 
 def _rest_to_rest_tf(q0, qf, t0, vmax, amax, profile):
-    T = float(np.max(timing.min_times_rest_to_rest(q0, qf, vmax, amax, profile)))
+    T = timing.check_duration(timing.min_times_rest_to_rest(q0, qf, vmax, amax, profile),
+                              profile)
     if T == 0.0:
         raise PlanningError(f'{profile}: q0 equals qf; give tf for a motion that stays put')
     return t0 + T
@@ -124,7 +130,7 @@ def cubic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, vmax=None, amax=None, joint_n
         tf = _rest_to_rest_tf(q0, qf, t0, vmax, amax, 'cubic')
     elif tf is None:
         tf = t0 + 1.0
-    t0, tf, T = _duration(t0, tf, 'cubic')
+    t0, tf, T = _duration(t0, tf, 'cubic', 3)
     dq = qf - q0
     a2 = (3.0 * dq - (2.0 * v0 + vf) * T) / T ** 2
     a3 = (-2.0 * dq + (v0 + vf) * T) / T ** 3
@@ -159,7 +165,7 @@ def quintic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, a0=0.0, af=0.0, vmax=None, 
         tf = _rest_to_rest_tf(q0, qf, t0, vmax, amax, 'quintic')
     elif tf is None:
         tf = t0 + 1.0
-    t0, tf, T = _duration(t0, tf, 'quintic')
+    t0, tf, T = _duration(t0, tf, 'quintic', 5)
     h = qf - q0
     c3 = (20 * h - (8 * vf + 12 * v0) * T - (3 * a0 - af) * T ** 2) / (2 * T ** 3)
     c4 = (-30 * h + (14 * vf + 16 * v0) * T + (3 * a0 - 2 * af) * T ** 2) / (2 * T ** 4)
@@ -248,7 +254,7 @@ def trapezoidal(q0, qf, vmax, amax, t0=0.0, tf=None, joint_names=None):
     vmax, amax = _limits(vmax, amax, n, True, 'trapezoidal')
     t0 = _time(t0, 't0')
     d = np.abs(qf - q0)
-    Tmin = float(np.max(timing._trap_times(d, vmax, amax)))
+    Tmin = timing.check_duration(timing._trap_times(d, vmax, amax), 'trapezoidal')
     if tf is None:
         if Tmin == 0.0:
             raise PlanningError('trapezoidal: q0 equals qf; give tf for a motion that stays put')

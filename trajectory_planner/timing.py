@@ -170,6 +170,22 @@ def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):
 
 # -- minimum times ----------------------------------------------------------------------------
 
+#: Longest duration (s, about 32 years) that limit-driven timing may choose. A longer one means
+#: the limits are far too small for the move (e.g. velocity 1e-300): the planners refuse it with
+#: a :class:`LimitError` instead of building coefficients that overflow or underflow.
+MAX_DURATION = 1e9
+
+
+def check_duration(T, what):
+    """Refuse a limit-driven duration ``T`` (s) that is not finite or exceeds MAX_DURATION."""
+    T = float(np.max(T, initial=0.0))
+    if not (np.isfinite(T) and T <= MAX_DURATION):
+        raise LimitError(f'{what}: the limits are too small for this move: the shortest duration '
+                         f'they allow is {T:.3g} s, longer than any plan may last '
+                         f'(MAX_DURATION = {MAX_DURATION:.0e} s)')
+    return T
+
+
 # Rest-to-rest shapes q = q0 + dq s(tau), tau = (t - t0)/T: peak |qd| = CV |dq| / T and
 # peak |qdd| = CA |dq| / T**2. Cubic s = 3tau^2 - 2tau^3: s' peaks at tau = 1/2 (1.5), s'' at the
 # ends (6). Quintic s = 10tau^3 - 15tau^4 + 6tau^5: s'(1/2) = 15/8, s'' peaks at
@@ -208,7 +224,8 @@ def min_times_rest_to_rest(q0, qf, vmax, amax, profile='cubic'):
     vmax = as_limit(vmax, d.size, 'vmax')
     amax = as_limit(amax, d.size, 'amax')
     cv, ca = REST_TO_REST_PEAKS[profile]
-    return np.maximum(cv * d / vmax, np.sqrt(ca * d / amax))
+    with np.errstate(over='ignore'):
+        return np.maximum(cv * d / vmax, np.sqrt(ca * d / amax))
 
 
 def min_time_cubic(q0, qf, vmax, amax):
@@ -233,8 +250,8 @@ def trapezoid_min_times(q0, qf, vmax, amax):
 
 
 def _trap_times(d, vmax, amax):
-    reach = d * amax >= vmax * vmax
-    with np.errstate(invalid='ignore', divide='ignore'):
+    with np.errstate(invalid='ignore', divide='ignore', over='ignore'):
+        reach = d * amax >= vmax * vmax
         return np.where(reach, d / vmax + vmax / amax, 2.0 * np.sqrt(d / amax))
 
 
