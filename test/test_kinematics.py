@@ -719,3 +719,33 @@ def test_random_dh_chains_match_plain_product(links, conv, seed):
         np.testing.assert_allclose(r.fk(q), T, atol=1e-12)
         np.testing.assert_allclose(r.jacobian(q), numeric_jacobian(r, q), atol=1e-7)
     np.testing.assert_allclose(r.fk_batch(Q)[1], r.fk(Q[1]), atol=1e-13)
+
+
+def test_dh_prismatic_d_offset_is_honoured():
+    # d_offset on a prismatic joint: d = q + d_offset, theta fixed (independent product)
+    joints = [{'type': 'prismatic', 'alpha': PI / 3, 'a': 0.2, 'd_offset': 0.25, 'theta': 0.4},
+              {'alpha': 0.0, 'a': 0.3, 'd': 0.1, 'theta_offset': -0.2}]
+    for conv in ('modified', 'standard'):
+        r = Robot.from_dh(joints, convention=conv)
+        for q in np.random.default_rng(8).uniform(-1, 1, (5, 2)):
+            if conv == 'modified':
+                T = (_rx(PI / 3) @ _tr(0.2, 0, 0) @ _rz(0.4) @ _tr(0, 0, q[0] + 0.25)
+                     @ _rx(0.0) @ _tr(0.3, 0, 0) @ _rz(q[1] - 0.2) @ _tr(0, 0, 0.1))
+            else:
+                T = (_rz(0.4) @ _tr(0, 0, q[0] + 0.25) @ _tr(0.2, 0, 0) @ _rx(PI / 3)
+                     @ _rz(q[1] - 0.2) @ _tr(0, 0, 0.1) @ _tr(0.3, 0, 0))
+            np.testing.assert_allclose(r.fk(q), T, atol=1e-12)
+
+
+@pytest.mark.parametrize('joint, field', [
+    ({'alpha': 0, 'a': 0.1, 'd': 0, 'theta': 0.3}, 'theta'),
+    ({'alpha': 0, 'a': 0.1, 'd': 0, 'd_offset': 0.3}, 'd_offset'),
+    ({'type': 'continuous', 'alpha': 0, 'a': 0.1, 'd': 0, 'theta': 0.3}, 'theta'),
+    ({'type': 'prismatic', 'alpha': 0, 'a': 0.1, 'd': 0, 'theta_offset': 0.3}, 'theta_offset'),
+    ({'type': 'prismatic', 'alpha': 0, 'a': 0.1, 'd': 0, 'd_offset': 0.3}, 'd_offset'),
+    ({'alpha': 0, 'a': 0.1, 'd': 0, 'colour': 'red'}, 'colour'),
+])
+def test_dh_fields_that_do_not_apply_are_refused_with_their_path(joint, field):
+    joints = [{'alpha': 0.0, 'a': 0.5, 'd': 0.0}, joint]
+    with pytest.raises(KinematicsError, match=rf'^arm\.joints\[1\]\.{field}: '):
+        Robot.from_dh(joints, name='arm')

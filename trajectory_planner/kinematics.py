@@ -867,15 +867,31 @@ def _limits(d, where, jtype):
     return out
 
 
-_DH_KEYS = {'name', 'type', 'alpha', 'a', 'd', 'theta', 'theta_offset', 'd_offset', 'limits'}
+_DH_COMMON_KEYS = {'name', 'type', 'alpha', 'a', 'limits'}
+#: DH fields accepted per joint type. Revolute (and continuous): theta = q + theta_offset, d fixed.
+#: Prismatic: d = q + d_offset (``d`` is accepted as the same offset, not both), theta fixed.
+_DH_KEYS = {
+    'revolute': _DH_COMMON_KEYS | {'d', 'theta_offset'},
+    'continuous': _DH_COMMON_KEYS | {'d', 'theta_offset'},
+    'prismatic': _DH_COMMON_KEYS | {'d', 'd_offset', 'theta'},
+}
+_DH_WRONG_KEY = {
+    'theta': "a revolute joint's theta is its variable q; give a constant offset as theta_offset",
+    'd_offset': "a revolute joint's d is fixed: give it as d",
+    'theta_offset': "a prismatic joint's theta is fixed: give it as theta",
+}
 
 
 def robot_from_dict(data, where='robot', base_dir=None):
     """Robot from a parsed robot file (DESIGN.md format), DH table or URDF reference.
 
-    DH joints: ``{name, type: revolute|prismatic (default revolute), alpha, a, d,
-    theta_offset (revolute, default 0), theta (prismatic, fixed), limits}``; for a prismatic
-    joint ``d`` is the offset added to q. ``tool: {alpha, a, d, theta}`` is the fixed frame
+    DH joints: ``{name, type: revolute|continuous|prismatic (default revolute), alpha, a,
+    limits}`` plus, for revolute joints, ``d`` (fixed) and ``theta_offset`` (theta = q +
+    theta_offset, default 0), for prismatic joints ``theta`` (fixed, default 0) and ``d_offset``
+    (d = q + d_offset; ``d`` is accepted with the same meaning, not both). A field that does not
+    apply to the joint's type (``theta`` on a revolute joint, ``theta_offset`` on a prismatic
+    one, ...) is refused with its path ``joints[i].field``. ``tool: {alpha, a, d, theta}`` is the
+    fixed frame
     after the last joint (same convention), ``base: {xyz, rpy}`` an optional base transform.
     URDF-backed files: ``{name, urdf: path, base_link, tip_link, limits: {acceleration: [..],
     velocity: [..]}}`` (lists override the URDF's values per joint).
@@ -913,13 +929,21 @@ def robot_from_dict(data, where='robot', base_dir=None):
         w = f'{where}.joints[{i}]'
         if not isinstance(j, dict):
             raise KinematicsError(f'{w}: expected a mapping with alpha, a, d')
-        unknown = set(j) - _DH_KEYS
-        if unknown:
-            raise KinematicsError(f'{w}: unknown field(s) {sorted(unknown)}')
         jtype = j.get('type', 'revolute')
-        if jtype not in ('revolute', 'prismatic', 'continuous'):
-            raise KinematicsError(f'{w}.type: expected revolute or prismatic, got {jtype!r}')
-        alpha, a, d = _num(j, 'alpha', w), _num(j, 'a', w), _num(j, 'd', w)
+        if jtype not in _DH_KEYS:
+            raise KinematicsError(f'{w}.type: expected revolute, continuous or prismatic, got '
+                                  f'{jtype!r}')
+        for key in j:
+            if key in _DH_KEYS[jtype]:
+                continue
+            why = _DH_WRONG_KEY.get(key) if key in set().union(*_DH_KEYS.values()) else None
+            raise KinematicsError(f'{w}.{key}: ' + (why or f'unknown field (a {jtype} joint has '
+                                                          f'{", ".join(sorted(_DH_KEYS[jtype]))})'))
+        if jtype == 'prismatic' and 'd' in j and 'd_offset' in j:
+            raise KinematicsError(f'{w}.d_offset: give the prismatic offset (d = q + offset) as d '
+                                  f'or as d_offset, not both')
+        dkey = 'd_offset' if jtype == 'prismatic' and 'd_offset' in j else 'd'
+        alpha, a, d = _num(j, 'alpha', w), _num(j, 'a', w), _num(j, dkey, w)
         jname = str(j.get('name', f'joint{i + 1}'))
         lims = _limits(j, w, jtype)
         if jtype == 'prismatic':
