@@ -209,3 +209,15 @@ def test_data_columns_are_mapped_to_the_robot_joints_by_name(tmp_path):
                                         r"are missing"):
         spec.plan_spec({'profile': 'fourier', 'robot': 'puma560', 'data': str(bad),
                         'harmonics': 3, 'period': 2.0})
+
+
+def test_duration_and_cycles_together_are_refused(tmp_path):
+    from trajectory_planner import spec
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    q = _signal(t)
+    path = tmp_path / 'motion.csv'
+    path.write_text('t,joint1,joint2\n' + ''.join(f'{a:.6f},{b:.12f},{c:.12f}\n' for a, b, c
+                                                   in zip(t, q[:, 0], q[:, 1])))
+    with pytest.raises(SpecError, match='^duration: give cycles or duration, not both'):
+        spec.plan_spec({'profile': 'fourier', 'data': str(path), 'harmonics': 3,
+                        'cycles': 2, 'duration': 10})

@@ -565,3 +565,36 @@ def test_time_optimal_on_the_sinusoid_path_plans_within_the_cartesian_limits():
     L = np.hypot(0.1, 0.15)
     assert L / vc < tr.duration < 1.5 * (L / vc + vc / ac)
     assert np.allclose(tr.velocity(np.array([tr.t0, tr.tf])), 0, atol=1e-12)
+
+
+_LINE_SPEC = {'robot': 'lab_3dof', 'profile': 'line', 'start': {'positions': Q_START.tolist()},
+              'goal': [0.5, -0.3, 0]}
+
+
+@pytest.mark.parametrize('extra, field', [
+    ({'time_law': 'linear', 'duration': 2, 'path_acceleration': 0.001}, 'path_acceleration'),
+    ({'time_law': 'quintic', 'duration': 2, 'cartesian_acceleration': 0.001},
+     'cartesian_acceleration'),
+    ({'time_law': 'lspb', 'path_velocity': 0.1, 'path_acceleration': 0.1,
+      'cartesian_velocity': 0.05}, 'cartesian_velocity'),
+])
+def test_timing_fields_the_law_does_not_use_are_refused(extra, field):
+    from trajectory_planner import spec
+    with pytest.raises(SpecError, match=f'^{field}: only used by|^{field}: not used by'):
+        spec.plan_spec(dict(_LINE_SPEC, **extra))
+
+
+@pytest.mark.parametrize('extra', [{'path_velocity': 0.01, 'path_acceleration': 0.05},
+                                   {'path_velocity': 0.01, 'cartesian_velocity': 0.5,
+                                    'cartesian_acceleration': 1.0}])
+def test_time_optimal_honours_path_velocity(extra):
+    """s is the arc length on a line: path_velocity 0.01 caps the EE speed at 0.01 m/s."""
+    from trajectory_planner import spec
+    res = spec.plan_spec(dict(_LINE_SPEC, time_law='time_optimal', **extra))
+    tr = res.trajectory
+    t = np.linspace(tr.t0, tr.tf, 20001)
+    ee = res.extra['ee_position'](t)
+    v = np.linalg.norm(np.diff(ee, axis=0), axis=1) / np.diff(t)
+    assert v.max() <= 0.01 * (1 + 1e-4) and v.max() > 0.0099
+    L = np.linalg.norm(np.array([0.5, -0.3]) - ee[0, :2])
+    assert tr.duration >= L / 0.01

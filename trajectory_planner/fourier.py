@@ -507,6 +507,9 @@ def plan_fourier_spec(spec, ctx):
         pos = P if np.all(np.isfinite(P)) else None
     speed = sp.number(spec.get('speed', 1.0), 'speed', positive=True)
     amp = sp.number(spec.get('amplitude', 1.0), 'amplitude', nonnegative=True)
+    if spec.get('cycles') is not None and spec.get('duration') is not None:
+        raise SpecError('duration', 'give cycles or duration, not both (duration would '
+                                    'override cycles)')
     cycles = sp.number(spec.get('cycles', 1.0), 'cycles', positive=True)
     duration = None if spec.get('duration') is None else sp.number(spec['duration'], 'duration',
                                                                    positive=True)

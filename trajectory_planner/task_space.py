@@ -436,12 +436,14 @@ def make_time_law(kind, S, duration=None, velocity=None, acceleration=None, t0=0
     T = _positive(duration, 'duration')
     V = _positive(velocity, 'path_velocity')
     A = _positive(acceleration, 'path_acceleration')
+    _check_law_fields(kind, V, A, cartesian_velocity, cartesian_acceleration)
     t0 = float(t0)
     names = ['s']
     if kind == 'time_optimal':
         if path is None:
             raise PlanningError('time_optimal: needs the path')
-        law = time_optimal_law(path, cartesian_velocity, cartesian_acceleration, grid=grid)
+        law = time_optimal_law(path, cartesian_velocity, cartesian_acceleration, grid=grid,
+                               path_velocity=V, path_acceleration=A)
         if T is not None and T < law.duration * (1 - 1e-9):
             raise InfeasibleError(f'time_optimal: duration {T:g} s is shorter than the minimum '
                                   f'{law.duration:.6g} s under the Cartesian limits')
@@ -488,6 +490,22 @@ def make_time_law(kind, S, duration=None, velocity=None, acceleration=None, t0=0
                                          'path_acceleration')
     return profiles.trapezoidal([0.0], [S], V, A, t0=t0,
                                 tf=None if T is None else t0 + T, joint_names=names)
+
+
+def _check_law_fields(kind, velocity=None, acceleration=None, cartesian_velocity=None,
+                      cartesian_acceleration=None):
+    """Refuse timing fields the chosen law would not use (nothing is silently ignored)."""
+    if kind != 'time_optimal':
+        for name, v in (('cartesian_velocity', cartesian_velocity),
+                        ('cartesian_acceleration', cartesian_acceleration)):
+            if v is not None:
+                raise SpecError(name, f'only used by time_law time_optimal, not {kind}: use '
+                                      f'time_optimal, or bound the path parameter with '
+                                      f'path_velocity/path_acceleration (m/s, m/s^2 along '
+                                      f'lines and cubic paths, where s is the arc length)')
+    if kind == 'linear' and acceleration is not None:
+        raise SpecError('path_acceleration', 'not used by time_law linear (constant path '
+                                             'speed); give duration or path_velocity')
 
 
 def _check_peak(kind, S, T, V, A):
@@ -658,12 +676,14 @@ def _law_from_grid(s, x, t0=0.0):
 
 
 def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None, grid=2000,
-                     joint_constraints=None):
+                     joint_constraints=None, path_velocity=None, path_acceleration=None):
     """Shortest rest-to-rest law s(t) along ``path`` under Cartesian limits.
 
     |p'(s) sd| <= ``cartesian_velocity`` (m/s) and ||p''(s) sd^2 + p'(s) sdd|| <=
     ``cartesian_acceleration`` (m/s^2), plus optional ``joint_constraints`` = (s_grid, q' (G, n),
-    q'' (G, n), vmax (n,), amax (n,)) for joint velocity/acceleration limits along the path.
+    q'' (G, n), vmax (n,), amax (n,)) for joint velocity/acceleration limits along the path,
+    and optional bounds |sd| <= ``path_velocity``, |sdd| <= ``path_acceleration`` on the path
+    parameter itself.
     Solved on a grid of ``grid`` intervals by forward/backward integration of sd^2 (the
     phase-plane method, the constant sdd of each interval admissible at both of its ends); the
     result is piecewise quadratic in time and, after a final uniform slow-down that absorbs the
@@ -674,9 +694,12 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
     """
     vc = _positive(cartesian_velocity, 'cartesian_velocity')
     ac = _positive(cartesian_acceleration, 'cartesian_acceleration')
-    if joint_constraints is None and (vc is None or ac is None):
+    Vs = _positive(path_velocity, 'path_velocity')
+    As = _positive(path_acceleration, 'path_acceleration')
+    if joint_constraints is None and (vc is None and Vs is None or ac is None and As is None):
         raise SpecError('cartesian_velocity', 'time_optimal: give cartesian_velocity and '
-                                              'cartesian_acceleration')
+                                              'cartesian_acceleration (or path_velocity and '
+                                              'path_acceleration)')
     if joint_constraints is not None:
         s = np.asarray(joint_constraints[0], dtype=float)
     else:
@@ -697,6 +720,10 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
                          np.inf)
         xcap = np.minimum(xcap, r.min(axis=1))
         lin.append((q1, q2, np.asarray(amax, dtype=float)))
+    if Vs is not None:
+        xcap = np.minimum(xcap, Vs * Vs)
+    if As is not None:
+        lin.append((np.ones((s.size, 1)), np.zeros((s.size, 1)), np.array([As])))
     # stationary ends: the EE (and the joints) are at rest there for any sd
     still = sp2[[0, -1]] <= 1e-20 * max(1.0, float(sp2.max()))
     if joint_constraints is not None:
@@ -719,6 +746,10 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
             ratio = max(ratio, np.sqrt(qa.max()))
     if vc is not None:
         ratio = max(ratio, float(np.max(np.sqrt(sp2 * x)) / vc))
+    if As is not None:
+        ratio = max(ratio, float(np.sqrt(np.abs(u).max() / As)))
+    if Vs is not None:
+        ratio = max(ratio, float(np.sqrt(x.max())) / Vs)
     if vc is not None or ac is not None:
         # and inside the intervals (x linear in s there, u constant): 3 points each
         w = np.array([0.25, 0.5, 0.75])
@@ -1213,10 +1244,14 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     task = _Task(robot, path, q_start, orientation, goal_orientation)
     vlim, alim = _limit_arrays(robot, vmax, amax)
     info = {'time_law': time_law, 'orientation': task.orientation}
+    if time_law in TIME_LAWS:
+        _check_law_fields(time_law, path_velocity, path_acceleration, cartesian_velocity,
+                          cartesian_acceleration)
     # 1. time law on the path parameter (Cartesian limits only, so far)
     law = None
     if time_law != 'time_optimal' or cartesian_velocity is not None \
-            or cartesian_acceleration is not None:
+            or cartesian_acceleration is not None or path_velocity is not None \
+            or path_acceleration is not None:
         law = make_time_law(time_law, path.length, duration=duration, velocity=path_velocity,
                             acceleration=path_acceleration, t0=t0, path=path,
                             cartesian_velocity=cartesian_velocity,
@@ -1229,7 +1264,9 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
         g = np.linspace(0.0, path.length, max(400, 4 * ks.size))
         qg, qpg, qppg = _dense_ik(task, ks, kq, kqp, g, ik_tol, jump_tol, law)
         law = time_optimal_law(path, cartesian_velocity, cartesian_acceleration,
-                               joint_constraints=(g, qpg, qppg, vlim, alim))
+                               joint_constraints=(g, qpg, qppg, vlim, alim),
+                               path_velocity=path_velocity,
+                               path_acceleration=path_acceleration)
         if t0:
             law = law.shifted(t0)
         if duration is not None:
