@@ -598,3 +598,20 @@ def test_time_optimal_honours_path_velocity(extra):
     assert v.max() <= 0.01 * (1 + 1e-4) and v.max() > 0.0099
     L = np.linalg.norm(np.array([0.5, -0.3]) - ee[0, :2])
     assert tr.duration >= L / 0.01
+
+
+def test_linear_law_only_on_paths_at_rest_at_both_ends(robot, p_start):
+    """sinusoid_path's default law is linear: with 1 half period p'(0) = p'(1) = 0 (rest),
+    with 1.5 the path ends at full speed (sin(1.5 pi) != 0): refused, and so is a line."""
+    from trajectory_planner import spec
+    base = {'robot': 'lab_3dof', 'profile': 'sinusoid_path',
+            'start': {'positions': Q_START.tolist()}, 'amplitude': [-0.05, 0.075, 0]}
+    res = spec.plan_spec(dict(base, duration=4.0))
+    v = res.trajectory.velocity(np.array([res.trajectory.t0, res.trajectory.tf]))
+    assert np.allclose(v, 0, atol=1e-12)
+    with pytest.raises(SpecError, match=r'^time_law: linear: the path is not at rest at its end'):
+        spec.plan_spec(dict(base, duration=4.0, half_periods=1.5))
+    with pytest.raises(SpecError, match=r'^time_law: linear: the path is not at rest at its '
+                                        r'start'):
+        ts.plan_path(robot, Q_START, ts.LinePath(p_start, p_start + [0.05, 0, 0]),
+                     time_law='linear', duration=2.0)

@@ -1247,6 +1247,8 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     if time_law in TIME_LAWS:
         _check_law_fields(time_law, path_velocity, path_acceleration, cartesian_velocity,
                           cartesian_acceleration)
+    if time_law == 'linear':
+        _check_linear_at_rest(task)
     # 1. time law on the path parameter (Cartesian limits only, so far)
     law = None
     if time_law != 'time_optimal' or cartesian_velocity is not None \
@@ -1311,6 +1313,24 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
                 raise LimitError(f'joint limits broken after the time scaling: {report.worst}')
     info['duration'] = law.duration
     return TaskPlan(traj, law, path, robot, task, slowdown, report, info, warnings)
+
+
+def _check_linear_at_rest(task):
+    """The linear law starts and ends at full path speed: refuse it unless the task is at rest
+    at both ends anyway (dx/ds = 0 there, e.g. sinusoid_path with whole half periods), since a
+    robot cannot jump in velocity."""
+    S = task.path.length
+    _, x1, _ = task.targets(np.array([0.0, S]))
+    scale = max(1.0, float(np.abs(task.targets(np.linspace(0.0, S, 33))[1]).max()))
+    for i, (where, s) in enumerate((('start', 0.0), ('end', S))):
+        slope = float(np.linalg.norm(x1[i]))
+        if slope > 1e-9 * scale:
+            raise SpecError('time_law', f'linear: the path is not at rest at its {where} '
+                                        f'(|dx/ds| = {slope:.6g} at s = {s:.6g} '
+                                        f'{task.path.unit}), so a constant path speed would '
+                                        f'make the end effector jump in velocity there; use a '
+                                        f'rest-to-rest law (quintic, cubic, sinusoidal, lspb, '
+                                        f'trapezoidal or time_optimal)')
 
 
 def _bernstein_matrix(d):
