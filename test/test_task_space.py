@@ -615,3 +615,22 @@ def test_linear_law_only_on_paths_at_rest_at_both_ends(robot, p_start):
                                         r'start'):
         ts.plan_path(robot, Q_START, ts.LinePath(p_start, p_start + [0.05, 0, 0]),
                      time_law='linear', duration=2.0)
+
+
+def test_circle_with_only_turns_is_fitted_to_the_joint_limits(robot):
+    """No timing field: an LSPB (blends of a third) scaled until the first joint limit."""
+    from trajectory_planner import spec
+    res = spec.plan_spec({'robot': 'lab_3dof', 'profile': 'circle', 'center': CENTER,
+                          'turns': 2, 'start': {'positions': Q_START.tolist()}})
+    tr = res.trajectory
+    t = np.linspace(tr.t0, tr.tf, 200001)
+    qd, qdd = tr.velocity(t), tr.acceleration(t)
+    lim = robot.limits
+    ratio = max((np.abs(qd).max(axis=0) / lim.velocity).max(),
+                (np.abs(qdd).max(axis=0) / lim.acceleration).max())
+    assert ratio == pytest.approx(1.0, abs=2e-3)               # one joint at its limit
+    ee = res.extra['ee_position'](t)
+    ang = np.unwrap(np.arctan2(ee[:, 1] - CENTER[1], ee[:, 0] - CENTER[0]))
+    assert ang[-1] - ang[0] == pytest.approx(4 * np.pi, abs=1e-8)
+    sw = res.info['switch_times']
+    assert np.allclose(np.diff(sw), tr.duration / 3, rtol=1e-9)   # blend, cruise, blend

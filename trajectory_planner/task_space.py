@@ -421,10 +421,12 @@ def make_time_law(kind, S, duration=None, velocity=None, acceleration=None, t0=0
     duration that keeps |sd| <= ``velocity`` and |sdd| <= ``acceleration`` is used (units of s per
     second: rad/s for circles, m/s for lines). ``lspb`` cruises at ``velocity`` and blends at
     ``acceleration`` (both given, tf = S/V + V/a), or cruises at ``velocity`` with a given
-    ``duration`` (the lecture's LSPB). ``trapezoidal`` is the time-optimal trapezoid under the
-    two limits (a triangle when the cruise is not reached). ``linear`` is sd = S/T constant
-    (T = duration or S/velocity; not rest-to-rest). ``time_optimal`` needs ``path`` and the
-    Cartesian limits (m/s, m/s^2) and calls :func:`time_optimal_law`.
+    ``duration`` (the lecture's LSPB); with only a ``duration`` (also for ``trapezoidal``) the
+    blends take a third of it each (cruise 1.5 S/T). ``trapezoidal`` is the time-optimal
+    trapezoid under the two limits (a triangle when the cruise is not reached). ``linear`` is
+    sd = S/T constant (T = duration or S/velocity; not rest-to-rest: refused by
+    :func:`plan_path` unless the path is at rest at both ends). ``time_optimal`` needs
+    ``path`` and the Cartesian limits (m/s, m/s^2) and calls :func:`time_optimal_law`.
     """
     from . import profiles
     if kind not in TIME_LAWS:
@@ -470,9 +472,14 @@ def make_time_law(kind, S, duration=None, velocity=None, acceleration=None, t0=0
             _check_peak(kind, S, T, V, A)
         fn = getattr(profiles, kind)
         return fn([0.0], [S], t0=t0, tf=t0 + T, joint_names=names)
+    if kind in ('lspb', 'trapezoidal') and V is None and A is None and T is not None:
+        # only a duration: the usual LSPB with blends of a third of it (cruise 1.5 S/T)
+        return profiles.lspb([0.0], [S], t0=t0, tf=t0 + T, V=1.5 * S / T, joint_names=names)
     if kind == 'lspb':
         if V is None:
-            raise SpecError('path_velocity', 'lspb: the cruise velocity is required')
+            raise SpecError('path_velocity', 'lspb: the cruise velocity is required (with '
+                                             'path_acceleration or duration), or give only '
+                                             'a duration (blends of a third of it)')
         if A is not None:
             tb, _, tf = lspb_switch_times(S, V, A)
             if T is not None and abs(T - tf) > 1e-9 * max(1.0, tf):
@@ -1279,8 +1286,6 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     elif law is None:
         raise SpecError('cartesian_velocity', 'time_optimal: give cartesian_velocity/'
                                               'cartesian_acceleration or joint limits')
-    info['switch_times'] = [float(x) for x in law.breakpoints] if law.breakpoints.size <= 8 \
-        else [law.t0, law.tf]
     # 3. dense IK at the sample times and the joint trajectory
     traj = _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_tol)
     _check_position_limits(task, traj, law)
@@ -1312,6 +1317,8 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
             if not report.ok:
                 raise LimitError(f'joint limits broken after the time scaling: {report.worst}')
     info['duration'] = law.duration
+    info['switch_times'] = [float(x) for x in law.breakpoints] if law.breakpoints.size <= 8 \
+        else [law.t0, law.tf]
     return TaskPlan(traj, law, path, robot, task, slowdown, report, info, warnings)
 
 
