@@ -315,9 +315,20 @@ def test_plan_via_given_times_checked_never_clamped():
 
 
 def test_plan_via_no_motion_and_errors():
-    tr = mp.plan_via(np.ones((3, 2)), vmax=1.0, amax=1.0)
+    # untimed repeated waypoints are refused, naming the repeat, for every method and however
+    # many points repeat (2 or 3 identical, or one repeat among moving points)
+    q_rep = np.array([[0.0, 0.0], [1.0, 0.5], [1.0, 0.5], [2.0, 0.0]])
+    for method in mp.METHODS:
+        for q, k in ((np.ones((2, 2)), 1), (np.ones((3, 2)), 1), (q_rep, 2)):
+            with pytest.raises(PlanningError, match=rf'waypoint {k} repeats waypoint {k - 1}'):
+                mp.plan_via(q, method=method, vmax=1.0, amax=1.0)
+    # with times the repeat is a dwell: the arm stays at the point
+    tr = mp.plan_via(q_rep, [0, 1, 2, 3], method='cubic')
+    np.testing.assert_allclose(tr.position(np.linspace(1, 2, 5)), [[1.0, 0.5]] * 5)
+    # a moving start may return to its point: the first segment is then a motion
+    tr = mp.plan_via(np.array([[0.0], [0.0], [1.0]]), method='spline', vmax=1.0, amax=1.0,
+                     v0=0.5)
     assert tr.duration > 0
-    np.testing.assert_allclose(tr.position(np.linspace(tr.t0, tr.tf, 11)), 1.0)
     with pytest.raises(LimitError, match='vmax'):
         mp.plan_via(TASK_B_Q)
     with pytest.raises(PlanningError, match='unknown method'):
@@ -430,6 +441,7 @@ def test_prop_plan_via_respects_limits(wp, method, vmax, amax):
     _, q = wp
     if np.ptp(q, axis=0).max() < 1e-3:
         q = q + np.arange(q.shape[0])[:, None]
+    q[1:, 0] += np.where(np.all(q[1:] == q[:-1], axis=1), 0.5, 0.0)   # no repeated waypoint
     tr = mp.plan_via(q, method=method, vmax=vmax, amax=amax)
     pv, pa = dense_peaks(tr, 100_001)
     assert pv.max() <= vmax * (1 + 1e-9)
@@ -549,3 +561,10 @@ def test_plan_via_limits_hold_at_large_t0(method, t0):
         assert np.all(acc_ends <= amax * (1 + 1e-9)), acc_ends / amax
         pv, _ = dense_peaks(tr, 20_001)
         assert np.all(pv <= vmax * (1 + 1e-9)), pv / vmax
+
+
+def test_plan_via_polynomial_repeated_waypoint_named_not_ill_conditioned():
+    q = np.array([[0.0], [1.0], [1.0], [0.0]])
+    with pytest.raises(PlanningError, match='waypoint 2 repeats waypoint 1') as exc:
+        mp.plan_via(q, method='polynomial', vmax=1.0, amax=1.0)
+    assert 'ill-conditioned' not in str(exc.value)

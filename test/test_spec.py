@@ -723,3 +723,16 @@ def test_tiny_limits_one_line_error(capsys, tmp_path, profile):
     rc, out, err = run(capsys, tmp_path, data)
     assert rc == 2 and out == '' and err.count('\n') == 1, err
     assert 'error: limits:' in err and 'too small for this move' in err
+
+
+@pytest.mark.parametrize('positions, k', [([[0], [0]], 1), ([[0], [0], [0]], 1),
+                                          ([[0], [1], [1], [2]], 2)])
+def test_untimed_repeated_waypoint_refused_with_its_field(capsys, tmp_path, positions, k):
+    for profile in ('cubic', 'spline', 'polynomial', 'quintic', 'lspb'):
+        if profile not in ('cubic', 'quintic', 'lspb') and len(positions) == 2:
+            continue
+        data = {'profile': profile, 'limits': {'velocity': 1, 'acceleration': 1},
+                'waypoints': [{'positions': p} for p in positions]}
+        rc, out, err = run(capsys, tmp_path, data)
+        assert rc == 2 and err.count('\n') == 1, err
+        assert f'error: waypoints[{k}].positions: equal to waypoints[{k - 1}].positions' in err

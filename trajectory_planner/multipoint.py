@@ -686,7 +686,8 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
     is clamped). With ``times=None``, ``vmax`` (units/s) and/or ``amax`` (units/s^2) per joint are
-    required and the times start at ``t0``: the segment durations are found by iterated
+    required, no waypoint may repeat its predecessor (see :func:`repeated_waypoint`), and the
+    times start at ``t0``: the segment durations are found by iterated
     per-segment stretching from the exact peaks (all joints share the times, so they are
     synchronized), then scaled uniformly so the binding limit is met exactly (peak/limit = 1 for
     the binding joint, up to the resolution of the times at large t0; every peak/limit
@@ -721,6 +722,11 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         raise LimitError(f'{who}: times omitted: give vmax and/or amax to choose them')
     if not np.isfinite(t0):
         raise PlanningError(f'{who}: t0 is not finite: {t0}')
+    k = repeated_waypoint(qq, v0, vf)
+    if k is not None:
+        raise PlanningError(f'{who}: waypoint {k} repeats waypoint {k - 1} (q[{k}] == q[{k - 1}]): '
+                            f'with times omitted a segment with no motion has no duration for '
+                            f'the limits to set; give the times (a dwell) or remove the repeat')
     # end conditions must themselves be within the limits
     uses_acc = method in ('polynomial', 'quintic')
     ends = [('v0', v0, vmax), ('vf', vf, vmax)]
@@ -814,6 +820,26 @@ def _verify_scaled(build, traj, t0, vmax, amax):
         rep = check_limits(traj, vmax, amax)
         margin *= 10.0
     return traj, rep
+
+
+def repeated_waypoint(q, v0=0.0, vf=0.0):
+    """Index k of the first waypoint equal to its predecessor (all joints), or None.
+
+    The rule for untimed via points (:func:`plan_via` with ``times=None``): a segment between two
+    identical waypoints has no motion and hence no duration the limits could choose, so it is
+    refused -- whether it is the only segment, one of several, or all of them. The first (last)
+    segment is exempt when v0 (vf) is not zero: the arm then has to come back to the point,
+    which is a motion.
+    """
+    q = np.asarray(q, dtype=float)
+    if q.ndim == 1:
+        q = q[:, None]
+    same = np.all(q[1:] == q[:-1], axis=1)
+    if same.size and np.any(v0):
+        same[0] = False
+    if same.size and np.any(vf):
+        same[-1] = False
+    return int(np.argmax(same)) + 1 if same.any() else None
 
 
 def _initial_durations(q, vmax, amax):

@@ -737,10 +737,13 @@ def parse_joint_request(spec, ctx):
                             f'{names[j]}')
     if wp.times is None:
         _need_limits(vmax, amax, 'limit-driven timing (waypoint times omitted)')
-        if wp.m == 2 and np.array_equal(wp.q[0], wp.q[1]) and not (v0.any() or vf.any()):
-            raise SpecError('waypoints[1].positions', 'equal to waypoints[0].positions: with '
-                                                      'times omitted there is no motion to time; '
-                                                      'give times')
+        from .multipoint import repeated_waypoint
+        k = None if guarded is not None else repeated_waypoint(wp.q, v0, vf)
+        if k is not None:
+            raise SpecError(f'waypoints[{k}].positions',
+                            f'equal to waypoints[{k - 1}].positions: with times omitted a '
+                            f'segment with no motion has no duration for the limits to set; '
+                            f'give times (a dwell) or remove the repeated waypoint')
     if profile == 'trapezoidal' and wp.m == 2:
         _need_limits(vmax, amax, 'the trapezoidal profile')
     if method == 'lspb' and wp.m > 2:
