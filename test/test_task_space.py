@@ -634,3 +634,18 @@ def test_circle_with_only_turns_is_fitted_to_the_joint_limits(robot):
     assert ang[-1] - ang[0] == pytest.approx(4 * np.pi, abs=1e-8)
     sw = res.info['switch_times']
     assert np.allclose(np.diff(sw), tr.duration / 3, rtol=1e-9)   # blend, cruise, blend
+
+
+def test_time_optimal_failure_says_path_parameter_time_and_position(robot, p_start):
+    """Under joint limits only, the time-optimal law needs the whole path: the error still
+    gives the time, that of the time-optimal law reaching the last reachable point."""
+    line = ts.LinePath(p_start, p_start + np.array([0.6, 0.0, 0.0]))
+    with pytest.raises(PlanningError) as err:
+        ts.plan_path(robot, Q_START, line, time_law='time_optimal')
+    msg = str(err.value)
+    assert 'leaves the workspace' in msg and 'position [' in msg
+    s_rep = float(msg.split('s = ')[1].split()[0])
+    t_rep = float(msg.split('t = ')[1].split()[0])
+    # the EE cannot be faster than the joint speeds allow: |xd| <= sum_j |J_j| vmax_j
+    # <= (0.5 + 0.4 + 0.2 + 0.4 + 0.2 + 0.2) * 2 m/s along the path, so t >= s / 3.8
+    assert s_rep / 3.8 < t_rep < 20.0

@@ -1076,55 +1076,61 @@ def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None,
     qp = _solve(Jt, x1)
     S_, Q_, QP_ = [0.0], [q[0]], [qp[0]]
     det_sign = np.sign(np.linalg.det(Jt[0])) if Jt.shape[1] == Jt.shape[2] else 0.0
-    while s < S * (1 - 1e-14):
-        h = min(h, S - s)
-        s1 = np.array([s + h])
-        p, x1, _ = task.targets(s1)
-        o = task.orientation_target(s1)
-        pred = q + qp * h
-        q1, r1, Jt = _newton1(task, pred, p, o)
-        corr = float(np.abs(q1 - pred).max())
-        step = float(np.abs(q1 - q).max())
-        ok = r1 <= ik_tol and step <= jump_tol and corr <= max(0.5 * step, 1e-6)
-        if ok:
-            J0 = Jt[0]
-            m_, n_ = J0.shape
-            if m_ <= n_:
-                Jinv = np.linalg.inv(J0) if m_ == n_ else J0.T @ np.linalg.inv(J0 @ J0.T)
-                # cheap lower bound of sigma_min/sigma_max: 1/(|J|_F |J^+|_F); SVD only below
-                est = 1.0 / (np.sqrt((J0 * J0).sum()) * np.sqrt((Jinv * Jinv).sum()))
-                ratio = _sigma_ratio(Jt)[0] if est < singular_tol else est
-                qp1 = (Jinv @ x1[0])[None]
-            else:
-                ratio = _sigma_ratio(Jt)[0]
-                qp1 = np.linalg.lstsq(J0, x1[0], rcond=None)[0][None]
-            if ratio < singular_tol:
-                _raise_singular(task, law, s1[0], q1, ratio, singular_tol, ik_tol)
-            if det_sign:
-                sg = np.sign(np.linalg.det(J0))
-                if sg != det_sign:
-                    raise PlanningError(f'the path crosses a singularity between s = {s:.6g} '
-                                        f'and {_where(path, law, s1[0])}: det J changes sign')
-        if not ok:
-            if h > h_min:
-                h *= 0.5
-                continue
-            # classify: unreachable (residual stays) or branch jump / singularity
-            qd, rd = _newton(task, pred, s1, p, o, iters=200, damping=1e-3)
-            Jd = robot.jacobian_batch(qd)[:, task.rows]
-            if rd[0] > ik_tol:
-                raise PlanningError(f'the path leaves the workspace at '
-                                    f'{_where(path, law, s1[0], p[0])}: no joint configuration '
-                                    f'reaches it (best IK residual {rd[0]:.3g} m/rad, '
-                                    f'sigma_min/sigma_max {_sigma_ratio(Jd)[0]:.3g} there)')
-            raise PlanningError(f'IK would jump between branches at '
-                                f'{_where(path, law, s1[0], p[0])}: the solution seeded by the '
-                                f'previous one moves {corr:.3g} rad off the predicted one')
-        s, q, qp = float(s1[0]), q1, qp1
-        S_.append(s)
-        Q_.append(q[0])
-        QP_.append(qp[0])
-        h = min(h * 1.5, S / 16)
+    s1 = np.array([0.0])
+    try:
+        while s < S * (1 - 1e-14):
+            h = min(h, S - s)
+            s1 = np.array([s + h])
+            p, x1, _ = task.targets(s1)
+            o = task.orientation_target(s1)
+            pred = q + qp * h
+            q1, r1, Jt = _newton1(task, pred, p, o)
+            corr = float(np.abs(q1 - pred).max())
+            step = float(np.abs(q1 - q).max())
+            ok = r1 <= ik_tol and step <= jump_tol and corr <= max(0.5 * step, 1e-6)
+            if ok:
+                J0 = Jt[0]
+                m_, n_ = J0.shape
+                if m_ <= n_:
+                    Jinv = np.linalg.inv(J0) if m_ == n_ else J0.T @ np.linalg.inv(J0 @ J0.T)
+                    # cheap lower bound of sigma_min/sigma_max: 1/(|J|_F |J^+|_F); SVD only below
+                    est = 1.0 / (np.sqrt((J0 * J0).sum()) * np.sqrt((Jinv * Jinv).sum()))
+                    ratio = _sigma_ratio(Jt)[0] if est < singular_tol else est
+                    qp1 = (Jinv @ x1[0])[None]
+                else:
+                    ratio = _sigma_ratio(Jt)[0]
+                    qp1 = np.linalg.lstsq(J0, x1[0], rcond=None)[0][None]
+                if ratio < singular_tol:
+                    _raise_singular(task, law, s1[0], q1, ratio, singular_tol, ik_tol)
+                if det_sign:
+                    sg = np.sign(np.linalg.det(J0))
+                    if sg != det_sign:
+                        raise PlanningError(f'the path crosses a singularity between s = {s:.6g} '
+                                            f'and {_where(path, law, s1[0])}: det J changes sign')
+            if not ok:
+                if h > h_min:
+                    h *= 0.5
+                    continue
+                # classify: unreachable (residual stays) or branch jump / singularity
+                qd, rd = _newton(task, pred, s1, p, o, iters=200, damping=1e-3)
+                Jd = robot.jacobian_batch(qd)[:, task.rows]
+                if rd[0] > ik_tol:
+                    raise PlanningError(f'the path leaves the workspace at '
+                                        f'{_where(path, law, s1[0], p[0])}: no joint configuration '
+                                        f'reaches it (best IK residual {rd[0]:.3g} m/rad, '
+                                        f'sigma_min/sigma_max {_sigma_ratio(Jd)[0]:.3g} there)')
+                raise PlanningError(f'IK would jump between branches at '
+                                    f'{_where(path, law, s1[0], p[0])}: the solution seeded by the '
+                                    f'previous one moves {corr:.3g} rad off the predicted one')
+            s, q, qp = float(s1[0]), q1, qp1
+            S_.append(s)
+            Q_.append(q[0])
+            QP_.append(qp[0])
+            h = min(h * 1.5, S / 16)
+    except PlanningError as exc:
+        exc.path_s = float(s1[0])               # where it failed, and the knots before it
+        exc.partial = (np.array(S_), np.array(Q_), np.array(QP_))
+        raise
     return np.array(S_), np.array(Q_), np.array(QP_)
 
 
@@ -1266,7 +1272,20 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
                             cartesian_velocity=cartesian_velocity,
                             cartesian_acceleration=cartesian_acceleration)
     # 2. IK continuation along the geometry (seeded by the previous solution)
-    ks, kq, kqp = _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol)
+    try:
+        ks, kq, kqp = _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol)
+    except PlanningError as exc:
+        if law is None and getattr(exc, 'path_s', None) is not None:
+            # time_optimal under joint limits: the law needs the whole path; locate the failure
+            # in time on the time-optimal law of the part before it
+            t = _time_to_failure(task, exc, path_velocity, path_acceleration,
+                                 cartesian_velocity, cartesian_acceleration, vlim, alim,
+                                 ik_tol, jump_tol)
+            if t is not None:
+                key = f'path parameter s = {exc.path_s:.6g} {path.unit}'
+                msg = str(exc).replace(key, f'{key}, t = {t:.6g} s', 1)
+                raise type(exc)(msg) from None
+        raise
     info['ik_knots'] = int(ks.size)
     if time_law == 'time_optimal' and vlim is not None and alim is not None:
         # joint limits enter the phase-plane problem: q'(s) and q''(s) at a fine grid
@@ -1320,6 +1339,34 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     info['switch_times'] = [float(x) for x in law.breakpoints] if law.breakpoints.size <= 8 \
         else [law.t0, law.tf]
     return TaskPlan(traj, law, path, robot, task, slowdown, report, info, warnings)
+
+
+class _Prefix(_Path):
+    """The part s in [0, length] of a path."""
+
+    def __init__(self, path, length):
+        self.base, self.length, self.unit = path, float(length), path.unit
+
+    def evaluate(self, s):
+        """The base path's p, dp/ds, d2p/ds2."""
+        return self.base.evaluate(np.clip(_s_array(s), 0.0, self.length))
+
+
+def _time_to_failure(task, exc, V, A, vc, ac, vlim, alim, ik_tol, jump_tol):
+    """Time at which the time-optimal law of the path before a failed continuation reaches
+    its last good knot (None when that cannot be computed)."""
+    ks, kq, kqp = exc.partial
+    if ks.size < 2 or ks[-1] <= 0:
+        return 0.0
+    try:
+        g = np.linspace(0.0, ks[-1], 401)
+        _, qpg, qppg = _dense_ik(task, ks, kq, kqp, g, ik_tol, jump_tol, None)
+        law = time_optimal_law(_Prefix(task.path, ks[-1]), vc, ac,
+                               joint_constraints=(g, qpg, qppg, vlim, alim),
+                               path_velocity=V, path_acceleration=A)
+    except (PlanningError, FloatingPointError):
+        return None
+    return float(law.tf)
 
 
 def _check_linear_at_rest(task):
