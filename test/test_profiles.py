@@ -452,3 +452,19 @@ def test_unrepresentable_given_duration_refused(fn, deg):
         getattr(profiles, fn)([0.0], [1.0], 0.0, 1e200)
     with pytest.raises(PlanningError, match='tf - t0'):
         profiles.trapezoidal([0.0], [1.0], 1.0, 1.0, tf=1e200)
+
+
+@pytest.mark.parametrize('fn, cv, ca', [('cubic', 1.5, 6.0),
+                                        ('quintic', 15 / 8, 10 / math.sqrt(3)),
+                                        ('sinusoidal', math.pi / 2, math.pi ** 2 / 2)])
+def test_one_limit_times_the_move_from_that_limit(fn, cv, ca):
+    # tf omitted, only vmax (or only amax): T from that limit alone, never an invented 1 s
+    q0, qf = np.array([0.0, 1.0]), np.array([2.0, 0.5])
+    d = np.abs(qf - q0)
+    vmax, amax = np.array([0.5, 0.2]), np.array([0.3, 2.0])
+    tr = getattr(profiles, fn)(q0, qf, t0=1.0, vmax=vmax)
+    np.testing.assert_allclose(tr.duration, np.max(cv * d / vmax), rtol=1e-12)
+    assert timing.check_limits(tr, vmax).ok
+    tr = getattr(profiles, fn)(q0, qf, t0=1.0, amax=amax)
+    np.testing.assert_allclose(tr.duration, np.max(np.sqrt(ca * d / amax)), rtol=1e-12)
+    assert timing.check_limits(tr, None, amax).ok

@@ -96,7 +96,7 @@ def _rest_to_rest_tf(q0, qf, t0, vmax, amax, profile):
 
 
 def _min_hint(q0, qf, t0, vmax, amax, profile, rest):
-    if not rest or vmax is None or amax is None:
+    if not rest or (vmax is None and amax is None):
         return ''
     T = float(np.max(timing.min_times_rest_to_rest(q0, qf, vmax, amax, profile)))
     return f'; the minimum is tf = t0 + {T:.12g}'
@@ -114,8 +114,9 @@ def cubic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, vmax=None, amax=None, joint_n
 
     a0 = q0, a1 = v0, a2 = (3 dq - (2 v0 + vf) T) / T^2, a3 = (-2 dq + (v0 + vf) T) / T^3 with
     dq = qf - q0, T = tf - t0. With ``tf=None``: rest-to-rest (v0 = vf = 0) in the shortest
-    synchronized time for ``vmax``/``amax`` (the lab's rule, :func:`timing.min_time_cubic`),
-    or 1 s when no limits are given.
+    synchronized time for ``vmax`` and/or ``amax`` (the lab's rule, :func:`timing.min_time_cubic`:
+    max over joints of 3|dq|/(2 vmax) and sqrt(6|dq|/amax), each term only when its limit is
+    given), or 1 s when no limits are given.
     """
     q0, qf = _points(q0, qf)
     n = q0.size
@@ -123,7 +124,7 @@ def cubic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, vmax=None, amax=None, joint_n
     vmax, amax = _limits(vmax, amax, n)
     rest = not (v0.any() or vf.any())
     t0 = _time(t0, 't0')
-    optimal = tf is None and vmax is not None and amax is not None
+    optimal = tf is None and (vmax is not None or amax is not None)
     if optimal:
         if not rest:
             raise PlanningError('cubic: tf is needed when v0 or vf are not zero')
@@ -149,7 +150,8 @@ def quintic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, a0=0.0, af=0.0, vmax=None, 
     c3 = (20 h - (8 vf + 12 v0) T - (3 a0 - af) T^2) / (2 T^3),
     c4 = (-30 h + (14 vf + 16 v0) T + (3 a0 - 2 af) T^2) / (2 T^4),
     c5 = (12 h - 6 (vf + v0) T + (af - a0) T^2) / (2 T^5).
-    ``tf=None`` with limits: rest-to-rest in the shortest time (peaks 15 h/(8T), 10 h/(sqrt3 T^2)).
+    ``tf=None`` with limits (either or both): rest-to-rest in the shortest time for them (peaks
+    15 h/(8T), 10 h/(sqrt3 T^2)); 1 s when no limits are given.
     """
     q0, qf = _points(q0, qf)
     n = q0.size
@@ -158,7 +160,7 @@ def quintic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, a0=0.0, af=0.0, vmax=None, 
     vmax, amax = _limits(vmax, amax, n)
     rest = not (v0.any() or vf.any() or a0.any() or af.any())
     t0 = _time(t0, 't0')
-    optimal = tf is None and vmax is not None and amax is not None
+    optimal = tf is None and (vmax is not None or amax is not None)
     if optimal:
         if not rest:
             raise PlanningError('quintic: tf is needed when v0, vf, a0 or af are not zero')
@@ -181,13 +183,13 @@ def sinusoidal(q0, qf, t0=0.0, tf=None, vmax=None, amax=None, joint_names=None):
     """The lecture's sinusoid q = q0 + (qf - q0)/2 (1 - cos(pi (t - t0)/T)), rest to rest.
 
     Peaks: |qd| = pi |dq| / (2T) at mid-time, |qdd| = pi^2 |dq| / (2 T^2) at the ends. ``tf=None``
-    with limits picks the shortest T for them (1 s without limits). Not a PPoly: peaks are checked
-    by dense sampling, which hits the exact extrema (mid-time and the ends).
+    with limits (either or both) picks the shortest T for them (1 s without limits). Not a PPoly:
+    peaks are checked by dense sampling, which hits the exact extrema (mid-time and the ends).
     """
     q0, qf = _points(q0, qf)
     vmax, amax = _limits(vmax, amax, q0.size)
     t0 = _time(t0, 't0')
-    optimal = tf is None and vmax is not None and amax is not None
+    optimal = tf is None and (vmax is not None or amax is not None)
     if optimal:
         tf = _rest_to_rest_tf(q0, qf, t0, vmax, amax, 'sinusoidal')
     elif tf is None:

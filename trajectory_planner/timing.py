@@ -215,17 +215,22 @@ def min_times_rest_to_rest(q0, qf, vmax, amax, profile='cubic'):
 
     ``profile`` is 'cubic', 'quintic' or 'sinusoidal'; a joint needs
     T >= CV |dq| / vmax and T >= sqrt(CA |dq| / amax) with the constants of
-    :data:`REST_TO_REST_PEAKS`.
+    :data:`REST_TO_REST_PEAKS`. One of vmax/amax may be None (that bound is then not applied).
     """
     if profile not in REST_TO_REST_PEAKS:
         raise PlanningError(f'profile: unknown rest-to-rest profile {profile!r} '
                             f'(use one of {", ".join(REST_TO_REST_PEAKS)})')
+    if vmax is None and amax is None:
+        raise LimitError(f'{profile}: the minimum time needs vmax and/or amax')
     d = np.abs(_delta(q0, qf))
-    vmax = as_limit(vmax, d.size, 'vmax')
-    amax = as_limit(amax, d.size, 'amax')
     cv, ca = REST_TO_REST_PEAKS[profile]
+    T = np.zeros(d.size)
     with np.errstate(over='ignore'):
-        return np.maximum(cv * d / vmax, np.sqrt(ca * d / amax))
+        if vmax is not None:
+            T = np.maximum(T, cv * d / as_limit(vmax, d.size, 'vmax'))
+        if amax is not None:
+            T = np.maximum(T, np.sqrt(ca * d / as_limit(amax, d.size, 'amax')))
+    return T
 
 
 def min_time_cubic(q0, qf, vmax, amax):
