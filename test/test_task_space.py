@@ -649,3 +649,31 @@ def test_time_optimal_failure_says_path_parameter_time_and_position(robot, p_sta
     # the EE cannot be faster than the joint speeds allow: |xd| <= sum_j |J_j| vmax_j
     # <= (0.5 + 0.4 + 0.2 + 0.4 + 0.2 + 0.2) * 2 m/s along the path, so t >= s / 3.8
     assert s_rep / 3.8 < t_rep < 20.0
+
+
+def test_messages_say_what_happened(robot, p_start):
+    """No invented nominal law in the fitted-timing note; a path dipping into the inner hole
+    of the workspace is 'leaves the workspace', not a singularity; goal == start named."""
+    from trajectory_planner import spec
+    res = spec.plan_spec(dict(_LINE_SPEC))                       # no timing at all
+    assert not any('slowed down' in w for w in res.warnings)
+    note = [w for w in res.warnings if 'fitted to the joint limits' in w]
+    assert note and f'duration {res.trajectory.duration:.6g} s' in note[0]
+    # wrist circle |w| >= |L1 - L2| = 0.1 is the inner boundary (phi held): a spline whose wrist
+    # passes at 0.09999 from the base dips 7e-6 m inside it
+    phi = robot.task_pose(Q_START)[2]
+    e = np.array([np.cos(phi), np.sin(phi)])
+    w0 = p_start[:2] - 0.2 * e
+    u = w0 / np.linalg.norm(w0)
+    tang = np.array([-u[1], u[0]])
+    wt = 0.10001 * u
+    pts = [np.append(w + 0.2 * e, 0.0) for w in (w0, wt - 0.05 * tang, wt, wt + 0.05 * tang)]
+    path = ts.SplinePath(pts)
+    s = np.linspace(0, path.length, 200001)
+    assert np.linalg.norm(path.position(s)[:, :2] - 0.2 * e, axis=1).min() < 0.1
+    with pytest.raises(PlanningError, match='leaves the workspace at path parameter s = .*, t = '):
+        ts.plan_path(robot, Q_START, path, time_law='quintic', duration=3.0, rate=200)
+    with pytest.raises(SpecError, match='^goal: coincides with the start EE position'):
+        spec.plan_spec({'robot': 'lab_3dof', 'profile': 'circle', 'start':
+                        {'positions': Q_START.tolist()}, 'via': (p_start + [0.05, 0.05, 0])
+                        .tolist(), 'goal': p_start.tolist()})

@@ -163,6 +163,12 @@ class CirclePath(_Path):
         so that the arc runs counter-clockwise about it."""
         a, b, c = (_vec3(v, name) for v, name in ((start, 'start'), (via, 'via'), (end, 'goal')))
         u, v = b - a, c - a
+        for vec, name, what in ((v, 'goal', 'start'), (u, 'via', 'start'), (c - b, 'goal', 'via')):
+            if float(vec @ vec) <= 1e-18:
+                where = _fmt(a if what == 'start' else b)
+                raise SpecError(name, f'coincides with the {what} EE position {where}: an arc '
+                                      f'through three points needs three distinct points (for '
+                                      f'full circles give center and turns)')
         n = np.cross(u, v)
         nn = float(n @ n)
         if nn < 1e-18 * max(1.0, float(u @ u) * float(v @ v)):
@@ -1024,21 +1030,43 @@ def _newton1(task, q, p, orient, iters=12, tol=1e-12, damping=0.0):
     return q[None], r, Jt[None]
 
 
+def _first_unreachable(task, q, s_a, s_b, n=32, tol=1e-8):
+    """(s, position, residual) of the first of n path points in (s_a, s_b] that no joint
+    configuration reaches (damped Newton from q, residual above ``tol``), else None."""
+    ss = np.linspace(s_a, s_b, n + 1)[1:]
+    p, _, _ = task.targets(ss)
+    qs = np.repeat(np.asarray(q, dtype=float).reshape(1, -1), ss.size, axis=0)
+    _, r = _newton(task, qs, ss, p, task.orientation_target(ss), iters=200, damping=1e-4)
+    bad = np.flatnonzero(r > tol)
+    if bad.size == 0:
+        return None
+    i = int(bad[0])
+    return float(ss[i]), p[i], float(r[i])
+
+
+def _raise_unreachable(task, law, hit, why):
+    s, p, r = hit
+    raise PlanningError(f'the path leaves the workspace at {_where(task.path, law, s, p)}: no '
+                        f'joint configuration reaches it (best IK residual {r:.3g} m/rad); '
+                        f'{why}')
+
+
 def _raise_singular(task, law, s, q, ratio, singular_tol, ik_tol):
     """Raise for a singular configuration at s: at the workspace boundary when the path goes on
-    to unreachable points right after it, else a singularity inside the workspace."""
+    to unreachable points right after it, at the end of the path, else a singularity inside
+    the workspace."""
     path = task.path
-    ahead = min(path.length, s + 0.02 * path.length)
+    ahead = min(path.length, s + 0.05 * path.length)
     if ahead > s:
-        sa = np.array([ahead])
-        p, _, _ = task.targets(sa)
-        _, r = _newton(task, q, sa, p, task.orientation_target(sa), iters=200, damping=1e-3)
-        if r[0] > ik_tol:
-            raise PlanningError(f'the path leaves the workspace at {_where(path, law, s)}: the arm '
-                                f'is stretched to a singularity there (sigma_min/sigma_max = '
-                                f'{ratio:.3g}) and the path goes on out of reach (at s = '
-                                f'{ahead:.6g} {path.unit}, position {_fmt(p[0])} m, the best IK '
-                                f'residual is {r[0]:.3g} m/rad)')
+        hit = _first_unreachable(task, q, s, ahead, tol=max(ik_tol, 1e-8))
+        if hit is not None:
+            _raise_unreachable(task, law, hit, f'the arm is stretched or folded to a singularity '
+                                               f'just before, at {_where(path, law, s)} '
+                                               f'(sigma_min/sigma_max = {ratio:.3g})')
+    if s >= path.length * (1 - 1e-12):
+        raise PlanningError(f'the path ends at a singular configuration (on the workspace '
+                            f'boundary) at {_where(path, law, s)}: sigma_min/sigma_max = '
+                            f'{ratio:.3g} < {singular_tol:g}; end it inside the workspace')
     raise PlanningError(f'the path crosses a singularity at {_where(path, law, s)}: '
                         f'sigma_min/sigma_max = {ratio:.3g} < {singular_tol:g} (joint velocities '
                         f'would grow without bound)')
@@ -1105,6 +1133,10 @@ def _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol, h0=None,
                 if det_sign:
                     sg = np.sign(np.linalg.det(J0))
                     if sg != det_sign:
+                        hit = _first_unreachable(task, q, s, s1[0], tol=max(ik_tol, 1e-8))
+                        if hit is not None:
+                            _raise_unreachable(task, law, hit, 'the path passes outside the '
+                                                               'reachable workspace there')
                         raise PlanningError(f'the path crosses a singularity between s = {s:.6g} '
                                             f'and {_where(path, law, s1[0])}: det J changes sign')
             if not ok:
@@ -1320,10 +1352,16 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
         ra = float(np.sqrt(np.max(pa / alim))) if alim is not None else 0.0
         k = max(rv, ra) if fit_to_limits else max(1.0, rv, ra)
         if k != 1.0 and k > 0:
-            if k > 1 + 1e-6:
-                j = int(np.argmax(pv / vlim)) if rv >= ra else int(np.argmax(pa / alim))
-                which = 'velocity' if rv >= ra else 'acceleration'
-                lim = (vlim if rv >= ra else alim)[j]
+            j = int(np.argmax(pv / vlim)) if rv >= ra else int(np.argmax(pa / alim))
+            which = 'velocity' if rv >= ra else 'acceleration'
+            lim = (vlim if rv >= ra else alim)[j]
+            if fit_to_limits:
+                # no requested timing to compare with: say what the fitted law is
+                warnings.append(f'no timing given: {time_law} law fitted to the joint limits, '
+                                f'duration {law.duration * k:.6g} s ({robot.joint_names[j]} '
+                                f'{which} at its limit {lim:g})')
+                info['fitted_to_limits'] = True
+            elif k > 1 + 1e-6:
                 warnings.append(f'{time_law} law slowed down {k:.6g}x (duration '
                                 f'{law.duration:.6g} s -> {law.duration * k:.6g} s) to keep '
                                 f'{robot.joint_names[j]} {which} within {lim:g}')
