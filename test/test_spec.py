@@ -132,9 +132,15 @@ def test_task_b_example_file(capsys):
 
 
 def test_design_example_parses_and_plans(capsys, tmp_path):
-    doc, err = plan_json(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
-    # cruise_velocity is listed in the example but only lspb uses it: ignored with a warning
-    assert 'cruise_velocity: ignored' in err
+    # cruise_velocity is listed in the example as lspb-only: a cubic spec carrying it is refused
+    # (nothing is silently ignored); without that line the example plans
+    rc, out, err = run(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
+    assert rc == 2 and out == '' and err.count('\n') == 1
+    assert 'error: cruise_velocity: applies to the lspb profile only' in err
+    example = '\n'.join(ln for ln in DESIGN_EXAMPLE.splitlines()
+                        if not ln.startswith('cruise_velocity'))
+    doc, err = plan_json(capsys, tmp_path, example, '--at', '1.25')
+    assert err == ''
     _, q, _, _ = arrays(doc)
     np.testing.assert_allclose(q[0], task_b_closed_form(1.25)[0], atol=1e-5)
 
@@ -543,10 +549,11 @@ BAD = [
                                            {'positions': [1, 1]}],
           limits={'velocity': 1, 'acceleration': 1}), 'waypoints[0].velocities[1]',
      'exceeds the velocity limit 1 of b'),
-    (with_(profile='lspb', limits={'velocity': 9, 'acceleration': 0.1}), 'limits.acceleration',
-     'blend acceleration'),
-    (with_(profile='lspb'), 'limits', 'needs acceleration limits'),
-    (with_(profile='lspb', cruise_velocity=1), 'cruise_velocity', 'for 2 waypoints'),
+    (with_(profile='lspb', via_velocities=DELETE, limits={'velocity': 9, 'acceleration': 0.1}),
+     'limits.acceleration', 'blend acceleration'),
+    (with_(profile='lspb', via_velocities=DELETE), 'limits', 'needs acceleration limits'),
+    (with_(profile='lspb', via_velocities=DELETE, cruise_velocity=1), 'cruise_velocity',
+     'for 2 waypoints'),
     (dict(P2P, cruise_velocity=1, waypoints=[{'positions': [0, 0]}, {'positions': [1, 1]}],
           limits={'velocity': 1, 'acceleration': 1}), 'cruise_velocity', 'needs waypoint times'),
     (with_(robot='lab_3dof', joint_names=['a', 'b']), 'joint_names', 'expected 3 names, got 2'),
@@ -736,3 +743,23 @@ def test_untimed_repeated_waypoint_refused_with_its_field(capsys, tmp_path, posi
         rc, out, err = run(capsys, tmp_path, data)
         assert rc == 2 and err.count('\n') == 1, err
         assert f'error: waypoints[{k}].positions: equal to waypoints[{k - 1}].positions' in err
+
+
+@pytest.mark.parametrize('extra, field, text', [
+    ({'profile': 'spline', 'via_velocities': 'zero'}, 'via_velocities',
+     'applies to the cubic and quintic profiles only, not spline'),
+    ({'profile': 'lspb', 'via_velocities': 'heuristic'}, 'via_velocities', 'not lspb'),
+    ({'profile': 'cubic', 'cruise_velocity': 0.5}, 'cruise_velocity',
+     'applies to the lspb profile only'),
+    ({'profile': 'trapezoidal', 'cruise_velocity': 0.5}, 'cruise_velocity', 'not trapezoidal'),
+    ({'profile': 'cubic', 'via_velocities': 'zero', 'waypoints': TASK_B['waypoints'][::2]},
+     'via_velocities', 'no via points'),
+])
+def test_fields_a_profile_does_not_use_are_refused(capsys, tmp_path, extra, field, text):
+    data = dict(TASK_B, limits={'velocity': 2, 'acceleration': 2})
+    if 'via_velocities' not in extra:
+        del data['via_velocities']
+    data.update(extra)
+    rc, out, err = run(capsys, tmp_path, data)
+    assert rc == 2 and out == '' and err.count('\n') == 1, err
+    assert f'error: {field}: ' in err and text in err, err

@@ -26,6 +26,9 @@ Joint-space profile mapping (2 waypoints = point-to-point law, more = via-point 
 - ``spline``: ``multipoint.cubic_spline`` (C2, clamped end velocities).
 - ``polynomial``: ``multipoint.polynomial`` (one polynomial through all waypoints).
 
+``via_velocities`` applies to cubic and quintic with via points only and ``cruise_velocity`` to
+lspb only; given anywhere else they are refused (SpecError on the field), never ignored.
+
 Times omitted (all of them): ``multipoint.plan_via`` / the profiles' limit-driven timing pick
 the shortest synchronized times (velocity and acceleration limits both required). Times given
 with limits in force: the result is checked (:func:`enforce_limits`), never clamped.
@@ -601,9 +604,11 @@ def _via_method(profile, spec, wp, v0, vf, a0, af, ctx):
     if mode is not None:
         choice(mode, 'via_velocities', VIA_VELOCITY_MODES)
         if profile not in ('cubic', 'quintic'):
-            ctx.warn(f'via_velocities: ignored: only the cubic and quintic profiles use it, '
-                     f'not {profile}')
-            mode = None
+            raise SpecError('via_velocities', f'applies to the cubic and quintic profiles only, '
+                                              f'not {profile}; remove it')
+        if wp.m == 2:
+            raise SpecError('via_velocities', 'there are no via points (2 waypoints); remove it '
+                                              'or add via points')
     if mode is None and profile in ('cubic', 'quintic'):
         mode = 'heuristic' if profile == 'cubic' else 'continuous'
     vias = list(range(1, wp.m - 1))
@@ -711,12 +716,11 @@ def parse_joint_request(spec, ctx):
     method, kw = _via_method(profile, spec, wp, v0, vf, a0, af, ctx)
     cruise = spec.get('cruise_velocity')
     if cruise is not None:
-        cruise = vector(cruise, 'cruise_velocity', n, broadcast=True)
         if profile != 'lspb':
-            ctx.warn(f"cruise_velocity: ignored: only the lspb profile uses it (the lecture's "
-                     f"V), not {profile}")
-            cruise = None
-        elif wp.m != 2:
+            raise SpecError('cruise_velocity', f"applies to the lspb profile only (the lecture's "
+                                               f"V), not {profile}; remove it")
+        cruise = vector(cruise, 'cruise_velocity', n, broadcast=True)
+        if wp.m != 2:
             raise SpecError('cruise_velocity', f'lspb through {wp.m} waypoints blends at the '
                                                f'acceleration limits; cruise_velocity is for 2 '
                                                f'waypoints')
