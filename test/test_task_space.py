@@ -677,3 +677,20 @@ def test_messages_say_what_happened(robot, p_start):
         spec.plan_spec({'robot': 'lab_3dof', 'profile': 'circle', 'start':
                         {'positions': Q_START.tolist()}, 'via': (p_start + [0.05, 0.05, 0])
                         .tolist(), 'goal': p_start.tolist()})
+
+
+def test_low_ik_rate_is_raised_until_the_path_holds(robot, p_start):
+    """At 2 IK samples/s the quintic segments bow 1.8e-5 m off the line: the rate is raised
+    (reported) until the dense deviation is within path_tol."""
+    line = ts.LinePath(p_start, [0.5, -0.3, 0.0])
+    plan = ts.plan_path(robot, Q_START, line, time_law='quintic', duration=2.0, rate=2)
+    assert any('ik_rate 2/s raised to' in w for w in plan.warnings)
+    t = np.linspace(plan.law.t0, plan.law.tf, 100001)
+    dev = np.abs(plan.ee_position(t) - plan.ee_desired(t)).max()
+    assert dev <= 1e-6 and plan.info['ik_rate'] > 2
+    strict = ts.plan_path(robot, Q_START, line, time_law='quintic', duration=2.0, rate=2,
+                          path_tol=1e-9)
+    dev = np.abs(strict.ee_position(t) - strict.ee_desired(t)).max()
+    assert dev <= 1e-9
+    fine = ts.plan_path(robot, Q_START, line, time_law='quintic', duration=2.0, rate=100)
+    assert fine.warnings == [] and fine.info['ik_rate'] == 100

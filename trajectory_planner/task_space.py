@@ -1249,7 +1249,7 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
               path_acceleration=None, cartesian_velocity=None, cartesian_acceleration=None,
               orientation='auto', goal_orientation=None, vmax=None, amax=None, rate=100.0,
               fit_to_limits=False, ik_tol=1e-10, jump_tol=0.3, singular_tol=1e-3, t0=0.0,
-              verify=True):
+              verify=True, path_tol=1e-6):
     """Map a timed Cartesian path to a limit-respecting joint trajectory.
 
     Parameters
@@ -1272,6 +1272,10 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     fit_to_limits : bool
         Also speed the law up until the first joint limit is reached (shortest uniformly scaled
         motion); used when no timing is given.
+    path_tol : float
+        Largest EE position deviation (m) of the joint trajectory from the path between the IK
+        samples, estimated at segment midpoints (at most 2048 of them, evenly spread); when
+        it is exceeded the IK rate is doubled (up to 64x, reported as a warning) until it holds.
     verify : bool
         Take the slow-down factor from the exact peaks (:func:`~.timing.check_limits`), check the
         final joint trajectory again and store the report in ``TaskPlan.limits``. Without it the
@@ -1339,9 +1343,25 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
                                               'cartesian_acceleration or joint limits')
     # 3. dense IK at the sample times and the joint trajectory
     traj = _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_tol)
+    dev = _midpoint_deviation(task, traj, law)
+    rate0, dev0 = rate, dev
+    while dev > path_tol and rate < 64 * rate0:
+        rate *= 2.0
+        traj = _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_tol)
+        dev = _midpoint_deviation(task, traj, law)
+    info['ik_rate'] = rate
+    info['path_deviation'] = dev
+    extra_warnings = []
+    if rate != rate0:
+        extra_warnings.append(f'ik_rate {rate0:g}/s raised to {rate:g}/s: between the IK samples '
+                              f'the end effector was {dev0:.3g} m off the path (now {dev:.3g} m, '
+                              f'tolerance {path_tol:g} m)')
+    if dev > path_tol:
+        extra_warnings.append(f'the end effector stays up to {dev:.3g} m off the path between the '
+                              f'IK samples at ik_rate {rate:g}/s (tolerance {path_tol:g} m)')
     _check_position_limits(task, traj, law)
     # 4. joint velocity / acceleration limits: uniform time scaling of the law
-    slowdown, report, warnings = 1.0, None, []
+    slowdown, report, warnings = 1.0, None, extra_warnings
     if vlim is not None or alim is not None:
         if verify:
             rep0 = check_limits(traj, vlim, alim)          # exact peaks
@@ -1405,6 +1425,19 @@ def _time_to_failure(task, exc, V, A, vc, ac, vlim, alim, ik_tol, jump_tol):
     except (PlanningError, FloatingPointError):
         return None
     return float(law.tf)
+
+
+def _midpoint_deviation(task, traj, law, most=2048):
+    """Estimated max EE position deviation (m) of ``traj`` from the path: FK at the midpoints of
+    (at most ``most``, evenly spread) segments against p(s(t))."""
+    x = traj.breakpoints
+    idx = np.arange(x.size - 1)
+    if idx.size > most:
+        idx = np.unique(np.linspace(0, x.size - 2, most).round().astype(int))
+    tm = 0.5 * (x[idx] + x[idx + 1])
+    p = task.path.position(np.clip(law.position(tm)[:, 0], 0.0, task.path.length))
+    ee = task.robot.fk_batch(traj.position(tm))[:, :3, 3]
+    return float(np.abs(ee - p)[:, task.pos].max())
 
 
 def _check_linear_at_rest(task):
