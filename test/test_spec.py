@@ -230,8 +230,20 @@ def test_nonzero_start_time(capsys, tmp_path):
         wp['time'] = t
     doc, _ = plan_json(capsys, tmp_path, data, '--rate', '2')
     t, q, _, _ = arrays(doc)
-    assert doc['duration'] == 5.0 and t[0] == 10.0 and t[-1] == 15.0
+    # time_from_start counts from the first waypoint (trajectory_msgs), the duration too
+    assert doc['duration'] == 5.0 and t[0] == 0.0 and t[-1] == 5.0
+    np.testing.assert_allclose(t, np.arange(11) * 0.5, atol=1e-12)
     np.testing.assert_allclose(q[3], task_b_closed_form(1.5)[0], atol=1e-12)   # t = 11.5
+    # --at times are on the spec's clock; a time before the start is negative
+    doc, _ = plan_json(capsys, tmp_path, data, '--at', '9,11.5')
+    t, q, _, _ = arrays(doc)
+    np.testing.assert_allclose(t, [-1.0, 1.5], atol=1e-12)
+    np.testing.assert_allclose(q[1], task_b_closed_form(1.5)[0], atol=1e-12)
+    # CSV's t column stays on the spec's clock
+    rc, out, err = run(capsys, tmp_path, data, '--rate', '2', '--format', 'csv')
+    assert rc == 0, err
+    col = [float(ln.split(',')[0]) for ln in out.strip().splitlines()[1:]]
+    np.testing.assert_allclose(col, 10.0 + np.arange(11) * 0.5, atol=1e-12)
 
 
 def test_point_to_point_profiles_closed_forms():

@@ -1083,13 +1083,15 @@ def _finite_samples(traj, t):
 def trajectory_to_dict(traj, times, extra=None):
     """JointTrajectory-shaped dict: joint_names, duration, points with time_from_start, q, qd, qdd.
 
-    ``time_from_start`` is the time on the spec's clock (waypoint times), ``duration`` is
-    tf - t0. ``extra`` (name -> f(t) -> (N, k)) adds a field to every point.
+    ``times`` are on the spec's clock (the waypoint times; ``--at``/``--rate``). As in
+    trajectory_msgs, ``time_from_start`` counts from the start of the trajectory:
+    ``t - t0`` with t0 the first waypoint's time (negative for an ``--at`` time before it);
+    ``duration`` is tf - t0. ``extra`` (name -> f(t) -> (N, k)) adds a field to every point.
     """
     t = np.asarray(times, dtype=float).ravel()
     s = _finite_samples(traj, t)
     ex = {k: v.tolist() for k, v in _extra_values(extra, t).items()}
-    q, qd, qdd, tl = s.q.tolist(), s.qd.tolist(), s.qdd.tolist(), t.tolist()
+    q, qd, qdd, tl = s.q.tolist(), s.qd.tolist(), s.qdd.tolist(), (t - traj.t0).tolist()
     points = []
     for i in range(t.size):
         p = {'time_from_start': tl[i], 'positions': q[i], 'velocities': qd[i],
@@ -1111,6 +1113,8 @@ _AXES = ('x', 'y', 'z')
 
 def result_to_csv(result, times):
     """CSV text: header ``t,<joint>_q,<joint>_qd,<joint>_qdd,...`` (per joint), one row per time.
+
+    ``t`` is on the spec's clock (the waypoint times), unlike JSON's ``time_from_start``.
 
     Extra fields follow as ``<name>_x,<name>_y,<name>_z`` (3 columns) or ``<name>_<i>``.
     """
