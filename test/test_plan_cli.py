@@ -99,3 +99,14 @@ def test_limits_goal_example_respects_limits():
     assert np.all(np.abs(qd) <= np.array([1.0, 0.8, 1.5]) * (1 + 1e-9))
     assert np.all(np.abs(qdd) <= 2.0 * (1 + 1e-9))
     assert doc['duration'] == pytest.approx(PI / 2 + 0.5, rel=1e-12)
+
+
+def test_negative_at_times_without_equals():
+    # '--at -1,2' is a value, not an option (as fk's --q); before t0 the start state is held
+    r = plan('config/task_b.yaml', '--at', '-1,-pi/4,2.5')
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    np.testing.assert_allclose([p['time_from_start'] for p in doc['points']],
+                               [-1.0, -PI / 4, 2.5], atol=1e-12)
+    np.testing.assert_allclose(doc['points'][0]['positions'], [0, 0, 0], atol=0)
+    np.testing.assert_allclose(doc['points'][2]['positions'], [-PI / 4, PI / 2, 0], atol=1e-12)

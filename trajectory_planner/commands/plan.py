@@ -17,14 +17,17 @@ Omit every waypoint time to have the limits choose the shortest times.
 example:
   trajectory-planner plan config/task_b.yaml --at 0,1.25,2.5,5
   trajectory-planner plan config/limits_goal.yaml --rate 50 --format csv
-  (times starting with '-' need the = form: --at=-1,0,1)
+  trajectory-planner plan config/task_b.yaml --at -1,0,2.5   (negative times work as is)
 """
 
 
 def add_arguments(parser):
     """Declare the options of ``plan``."""
     import argparse
+    import re
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    # let '--at -1,2' through (as fk does for --q): '-' then a digit, '.digit' or pi is a value
+    parser._negative_number_matcher = re.compile(r'^-(\d|\.\d|pi)')
     parser.epilog = EPILOG
     parser.add_argument('spec', metavar='SPEC',
                         help="plan spec: a YAML or JSON file, or '-' for stdin")
