@@ -26,6 +26,8 @@ bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[ros,test,bench]'
 	$(PY) benchmarks/planning.py
 	$(PY) benchmarks/kinematics.py
+	$(PY) benchmarks/task_space.py
+	$(PY) benchmarks/graph.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info runs

@@ -35,6 +35,8 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from .errors import BagError
+
 __all__ = [
     'BagError', 'BagMessage', 'BagWriter', 'TopicInfo', 'RECORDER_METADATA',
     'default_qos', 'qos_to_yaml', 'qos_from_yaml', 'message_definition', 'resolve_bag',
@@ -62,10 +64,6 @@ _POLICY_NAMES = {
 }
 _COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE, '': CompressionType.NONE}
-
-
-class BagError(ValueError):
-    """A bag cannot be written or read as asked (path, topic, type, file contents)."""
 
 
 BagMessage = namedtuple('BagMessage', 'topic type_name data log_time')

@@ -9,7 +9,7 @@ import argparse
 import importlib
 import sys
 
-from .errors import KinematicsError, PlanningError
+from .errors import BagError, KinematicsError, PlanningError
 
 COMMANDS = {
     'plan': 'Plan a trajectory offline from a YAML/JSON spec (no ROS needed).',
@@ -53,7 +53,7 @@ def main(argv=None):
     args = build_parser(wanted).parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except (PlanningError, KinematicsError) as exc:
+    except (PlanningError, KinematicsError, BagError) as exc:
         print(f'trajectory-planner {args.command}: error: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -27,3 +27,7 @@ class SpecError(PlanningError):
 
 class KinematicsError(ValueError):
     """A robot description or a kinematics query that is not valid."""
+
+
+class BagError(ValueError):
+    """A bag cannot be written or read as asked (path, topic, type, file contents)."""
