@@ -468,3 +468,20 @@ def test_one_limit_times_the_move_from_that_limit(fn, cv, ca):
     tr = getattr(profiles, fn)(q0, qf, t0=1.0, amax=amax)
     np.testing.assert_allclose(tr.duration, np.max(np.sqrt(ca * d / amax)), rtol=1e-12)
     assert timing.check_limits(tr, None, amax).ok
+
+
+@pytest.mark.parametrize('tf, count, last3', [
+    (1.0000000001, 101, [0.98, 0.99, 1.0000000001]),      # 1e-8 of a period after 1.0: merged
+    (0.99999999999, 101, [0.98, 0.99, 0.99999999999]),    # just before 1.0: merged too
+    (1.0 + 1e-7, 102, [0.99, 1.0, 1.0 + 1e-7]),           # 1e-5 of a period: kept apart
+    (1.0, 101, [0.98, 0.99, 1.0]),
+    (0.015, 3, [0.0, 0.01, 0.015]),
+])
+def test_uniform_times_merge_a_last_sample_next_to_tf(tf, count, last3):
+    t = profiles.cubic([0.0], [1.0], t0=0.0, tf=tf).times(100)
+    assert t.size == count and t[0] == 0.0 and t[-1] == tf
+    np.testing.assert_allclose(t[-3:], last3, rtol=0, atol=1e-15)
+    assert np.diff(t).min() > 1e-6 / 100
+    # a duration shorter than the merge distance still has both ends
+    t = profiles.cubic([0.0], [1.0], t0=2.0, tf=2.0 + 1e-9).times(100)
+    assert t.tolist() == [2.0, 2.0 + 1e-9]

@@ -174,16 +174,30 @@ class Trajectory:
         t = np.asarray(t, dtype=float).ravel()
         return Samples(t, self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2))
 
+    #: Uniform sampling merges its last sample into tf when they are closer than this fraction
+    #: of the sample period (see :meth:`times`).
+    MERGE_FRACTION = 1e-6
+
     def times(self, rate=100.0):
-        """Uniform times at ``rate`` Hz from t0, always including tf as the last time."""
+        """Uniform times t0 + k/rate at ``rate`` Hz, always including t0 and tf (the last time).
+
+        When the last uniform time lies within ``MERGE_FRACTION`` (1e-6) of a period of tf, on
+        either side (or within a few ulps of tf at large times), it *is* tf: so tf = 1.0000000001
+        at 100 Hz ends ..., 0.99, 1.0000000001 rather than adding a sample 1e-10 s after 1.0.
+        Otherwise tf is appended after the last uniform time: the last interval is then shorter
+        than a period but not shorter than ``MERGE_FRACTION`` of one (unless the whole duration
+        is: t0 and tf are always both there).
+        """
         if not (np.isfinite(rate) and rate > 0):
             raise PlanningError(f'rate: must be a positive number of Hz, got {rate}')
-        n = int(np.floor(self.duration * rate + 1e-9))
-        t = self.t0 + np.arange(n + 1) / rate
-        if self.tf - t[-1] > 1e-12:
-            t = np.append(t, self.tf)
+        t0, tf = self.t0, self.tf
+        n = int(np.floor(self.duration * rate + self.MERGE_FRACTION))
+        t = t0 + np.arange(n + 1) / rate
+        close = max(self.MERGE_FRACTION / rate, 8 * np.spacing(abs(tf)))
+        if n >= 1 and abs(tf - t[-1]) <= close:
+            t[-1] = tf
         else:
-            t[-1] = self.tf
+            t = np.append(t, tf)
         return t
 
     def sample(self, rate=100.0):
