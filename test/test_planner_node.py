@@ -267,3 +267,21 @@ def test_via_from_a_moving_state_keeps_the_state_the_points_and_the_limits(metho
         np.testing.assert_allclose(tr.position(tr.breakpoints), Q, atol=1e-9)
         np.testing.assert_allclose(tr.velocity(tr.tf - 1e-12), 0.0, atol=1e-6)
         assert check_limits(tr, vmax, amax, tol=1e-6).ok
+
+
+@pytest.mark.parametrize('method', ['cubic', 'spline', 'quintic'])
+def test_via_from_state_imposes_a0_only_with_methods_that_honour_it(method):
+    from trajectory_planner.ros.planner import A0_METHODS, via_from_state
+    vmax, amax = np.full(3, 2.0), np.full(3, 4.0)
+    Q = np.array([[0.0, 0.0, 0.0], [0.5, -0.4, 0.3], [1.0, 0.2, -0.5]])
+    v0, a0 = np.array([0.3, -0.2, 0.1]), np.array([1.0, -0.5, 0.8])
+    tr = via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0)
+    np.testing.assert_allclose(tr.velocity(0.0), v0, atol=1e-9)
+    if method in A0_METHODS:
+        np.testing.assert_allclose(tr.acceleration(0.0), a0, atol=1e-9)
+    else:       # the cubic methods cannot impose a0: planned exactly as from a0 = 0
+        ref = via_from_state(Q, method, vmax, amax, v0, np.zeros(3), t0=0.0)
+        t = np.linspace(0.0, ref.tf, 50)
+        assert tr.tf == ref.tf
+        np.testing.assert_allclose(tr.position(t), ref.position(t), atol=1e-12)
+    assert check_limits(tr, vmax, amax, tol=1e-6).ok

@@ -9,9 +9,12 @@ at ``command_rate``) and reports on ``/diagnostics``. ``~/cancel`` (std_srvs/Tri
 arm to rest with a synchronized deceleration within the acceleration limits.
 
 Where a plan starts: while a trajectory runs, from the current *setpoint* (q, qd, qdd), so that a
-new goal replaces the running one with q and qd continuous (and qdd too for ``profile:=quintic``);
-when idle, from the measured ``joint_states`` (q and qd; qd counts as zero when every joint is
-within ``rest_velocity``, the noise floor of an arm at rest). Without a ``joint_states`` message
+new goal replaces the running one with q and qd continuous (and qdd too for ``profile:=quintic``;
+for waypoints only with ``via_method`` quintic or polynomial, the methods that impose a start
+acceleration: cubic, spline and lspb start from qdd = 0, so at such a replan the acceleration may
+jump while q and qd stay continuous); when idle, from the measured ``joint_states`` (q and qd;
+qd counts as zero when every joint is within ``rest_velocity``, the noise floor of an arm at
+rest). Without a ``joint_states`` message
 newer than ``joint_states_timeout`` nothing is planned.
 
 Goal profiles (parameter ``profile``):
@@ -41,6 +44,7 @@ from ..timing import check_limits
 from ..trajectory import Trajectory
 
 PROFILES = ('trapezoidal', 'quintic', 'cubic')
+A0_METHODS = ('quintic', 'polynomial')   # via methods that impose the start acceleration a0
 MIN_DURATION = 1e-3          # s; a plan to where the arm already rests still lasts this long
 
 
@@ -244,6 +248,8 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
 
     n = Q.shape[1]
     zeros = np.zeros(n)
+    if method not in A0_METHODS:              # cubic/spline/lspb cannot impose a0
+        a0 = zeros
     moving = bool(np.any(v0) or np.any(a0))
     if not moving and not method_kwargs:
         return plan_via(Q, None, method, vmax, amax, t0=t0, joint_names=joint_names)
@@ -577,6 +583,9 @@ def _make_node_class():
                     method, kw = 'quintic', {'velocities': qd, 'accelerations': qdd}
                 else:
                     method, kw = 'cubic', {'velocities': qd}
+            # only 'quintic' and 'polynomial' impose a start acceleration; the cubic methods
+            # cannot, so they get a0 = 0 (q and qd stay continuous at a replan, qdd may jump)
+            a0 = a0 if method in A0_METHODS else np.zeros(n)
             if times is None:
                 return via_from_state(Q, method, vmax, amax, v0, a0, t, self.joint_names,
                                       **kw), src
