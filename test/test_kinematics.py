@@ -749,3 +749,26 @@ def test_dh_fields_that_do_not_apply_are_refused_with_their_path(joint, field):
     joints = [{'alpha': 0.0, 'a': 0.5, 'd': 0.0}, joint]
     with pytest.raises(KinematicsError, match=rf'^arm\.joints\[1\]\.{field}: '):
         Robot.from_dh(joints, name='arm')
+
+
+def test_ik_q0_outside_limits_is_reported_not_clipped():
+    r = load_robot('lab_3dof')
+    lo, hi = r.limits.position[0]
+    target = [0.6, 0.2, 0.3]
+    with pytest.raises(KinematicsError, match=r'q0\[0\] \(joint1\) = 10 is outside its position'):
+        r.ik(target, mode='planar', q0=[10.0, 0.0, 0.0])
+    # at the limit (and within rounding of it) is fine
+    res = r.ik(target, mode='planar', q0=[hi, 0.0, 0.0])
+    assert res.success
+    r.ik(target, mode='planar', q0=[lo - 1e-15, 0.0, 0.0])
+
+
+def test_ik_pose_target_bottom_row_validated():
+    r = load_robot('puma560')
+    T = r.fk(np.array([0.1, -0.3, 0.2, 0.4, 0.5, -0.6]))
+    for bad_row in ([0, 0, 0, 2.0], [0.1, 0, 0, 1.0]):
+        Tb = T.copy()
+        Tb[3] = bad_row
+        with pytest.raises(KinematicsError, match=r'bottom row must be \[0, 0, 0, 1\]'):
+            r.ik(Tb)
+    assert r.ik(T).success

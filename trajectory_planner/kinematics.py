@@ -699,7 +699,9 @@ class Robot:
         with ``lam`` adapted (halved after a step that lowers the error, quadrupled and the
         step rejected otherwise); every step is projected onto the position limits, and joints
         pinned at a limit by the step are left out of it. Starts from ``q0`` (or the middle of
-        the limits), then from up to ``seeds - 1`` random configurations within the limits
+        the limits; a ``q0`` outside the position limits raises :class:`KinematicsError` naming
+        the joint -- it is not clipped -- beyond a rounding slack of 1e-12 (1 + |limit|)), then
+        from up to ``seeds - 1`` random configurations within the limits
         (``rng``: seed or Generator); stops at the first seed whose residual is ``<= tol``. A
         seed is abandoned after ``max_iter`` iterations or when ``stall_iter`` iterations lower
         the squared error by less than 1 %. The orientation error is weighted by
@@ -712,6 +714,9 @@ class Robot:
         if mode == 'pose':
             if target.shape != (4, 4) or not np.all(np.isfinite(target)):
                 raise KinematicsError(f'{self.name}: pose target must be a finite 4x4 matrix')
+            if np.max(np.abs(target[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
+                raise KinematicsError(f'{self.name}: pose target bottom row must be [0, 0, 0, 1] '
+                                      f'(a homogeneous transform), got {target[3].tolist()}')
             rows = list(range(6))
             Rt = target[:3, :3]
             if np.max(np.abs(Rt @ Rt.T - np.eye(3))) > 1e-6 or np.linalg.det(Rt) < 0:
@@ -752,7 +757,16 @@ class Robot:
         blo, bhi = self._seed_box()
         if q0 is None:
             q0 = 0.5 * (blo + bhi)
-        q0 = np.asarray(self.check_q(q0))
+        q0 = np.asarray(self.check_q(q0), dtype=float)
+        slack = 1e-12 * (1.0 + np.abs(np.where(np.isfinite(lo), lo, 0.0)) +
+                         np.abs(np.where(np.isfinite(hi), hi, 0.0)))
+        out = (q0 < lo - slack) | (q0 > hi + slack)
+        if out.any():
+            j = int(np.argmax(out))
+            raise KinematicsError(f'{self.name}: ik q0[{j}] ({self.joint_names[j]}) = {q0[j]:.6g} '
+                                  f'is outside its position limits [{lo[j]:.6g}, {hi[j]:.6g}]; '
+                                  f'give a start inside the limits (IK keeps every iterate '
+                                  f'within them)')
         best = None
         total = 0
         eye = np.eye(self.n)
