@@ -63,32 +63,77 @@ def test_noisy_data_fit_error_is_the_noise():
     assert fit2.rms_error == pytest.approx(np.array([0.05, 0.03]) / np.sqrt(2), rel=1e-3)
 
 
+def _signal_derivative(t, order, period=T_TRUE):
+    """Analytic d^order/dt^order of _signal (d^n cos(x) = cos(x + n pi/2))."""
+    w = 2 * np.pi / period
+    q = np.zeros((t.size, 2))
+    for (k, j), c in COS.items():
+        q[:, j] += c * (k * w) ** order * np.cos(k * w * t + order * np.pi / 2)
+    for (k, j), c in SIN.items():
+        q[:, j] += c * (k * w) ** order * np.sin(k * w * t + order * np.pi / 2)
+    return q
+
+
 def test_speed_factor_two_halves_the_period():
     t = np.arange(0, 3 * T_TRUE, 0.01)
     fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
-    base, _ = fit.regenerate(cycles=1)
-    fast, _ = fit.regenerate(speed=2.0, cycles=2)
-    assert base.duration == pytest.approx(T_TRUE)
+    fast, notes = fit.regenerate(speed=2.0, cycles=2, ramp_cycles=0)
     assert fast.duration == pytest.approx(T_TRUE)            # two cycles of T/2
-    tt = np.linspace(0, T_TRUE / 2, 101)
-    assert np.allclose(fast.position(tt + T_TRUE / 2), fast.position(tt), atol=1e-12)
-    assert np.allclose(fast.position(tt), base.position(2 * tt), atol=1e-12)
-    assert np.allclose(fast.velocity(tt), 2 * base.velocity(2 * tt), atol=1e-12)
-    assert np.allclose(fast.acceleration(tt), 4 * base.acceleration(2 * tt), atol=1e-10)
-    # starts where the data start
-    assert np.allclose(base.position(0.0), _signal(np.array([0.0]))[0], atol=1e-12)
+    assert notes and 'velocity step' in notes[0]             # no ramp: reported
+    tt = np.linspace(0, T_TRUE, 1001)
+    # against the analytic signal played twice as fast, at many times
+    assert np.allclose(fast.position(tt), _signal(2 * tt), atol=1e-11)
+    assert np.allclose(fast.velocity(tt), 2 * _signal_derivative(2 * tt, 1), atol=1e-10)
+    assert np.allclose(fast.acceleration(tt), 4 * _signal_derivative(2 * tt, 2), atol=1e-9)
+    half = tt[tt <= T_TRUE / 2]
+    assert np.allclose(fast.position(half + T_TRUE / 2), fast.position(half), atol=1e-11)
+
+
+def test_regenerated_motion_ramps_from_rest_and_back():
+    """Default: the speed ramps over one regenerated period at each end (phase warp)."""
+    t = np.arange(0, 3 * T_TRUE, 0.01)
+    fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
+    tr, notes = fit.regenerate(speed=2.0, cycles=3)
+    Tr = T_TRUE / 2
+    assert tr.duration == pytest.approx(3 * Tr + Tr)          # 3 periods of phase + one ramp
+    ends = np.array([tr.t0, tr.tf])
+    assert np.allclose(tr.velocity(ends), 0, atol=1e-12)
+    assert np.allclose(tr.acceleration(ends), 0, atol=1e-12)
+    assert np.allclose(tr.position(ends), _signal(np.zeros(2)), atol=1e-11)
+    # steady part: the signal at twice the speed, the phase lagging half a ramp
+    ts_ = np.linspace(Tr, tr.tf - Tr, 2001)
+    assert np.allclose(tr.position(ts_), _signal(2 * (ts_ - Tr / 2)), atol=1e-11)
+    assert np.allclose(tr.velocity(ts_), 2 * _signal_derivative(2 * (ts_ - Tr / 2), 1),
+                       atol=1e-10)
+    # velocity continuous and never above the steady peak; acceleration finite differences
+    dense = np.linspace(tr.t0, tr.tf, 400001)
+    v, a = tr.velocity(dense), tr.acceleration(dense)
+    steady_peak = 2 * np.abs(_signal_derivative(np.linspace(0, T_TRUE, 100001), 1)).max(axis=0)
+    assert np.all(np.abs(v).max(axis=0) <= steady_peak * (1 + 1e-9))
+    fd = np.diff(tr.position(dense), axis=0) / np.diff(dense)[:, None]
+    assert np.allclose(fd, 0.5 * (v[1:] + v[:-1]), atol=1e-6)
+    fda = np.diff(v, axis=0) / np.diff(dense)[:, None]
+    assert np.allclose(fda, 0.5 * (a[1:] + a[:-1]), atol=1e-4)
+    # limits with the ramps: refused/rescaled on the ramp's bound, and then held everywhere
+    pv = np.abs(_signal_derivative(ts_, 1)).max(axis=0)
+    vmax, amax = 10 * pv, np.array([1.0, 1.0])
+    tr, notes = fit.regenerate(speed=3.0, cycles=2, vmax=vmax, amax=amax, on_limit='rescale')
+    assert notes and 'rescaled' in notes[0]
+    dense = np.linspace(tr.t0, tr.tf, 400001)
+    assert np.abs(tr.acceleration(dense)).max(axis=0).max() <= 1.0 + 1e-9
+    assert np.abs(tr.acceleration(dense)).max() > 0.9                # not overly cautious
 
 
 def test_amplitude_factor_scales_about_the_mean():
     t = np.arange(0, 3 * T_TRUE, 0.01)
     fit = fourier.fit_fourier(t, _signal(t), 3, period=T_TRUE)
-    half, _ = fit.regenerate(amplitude=0.5)
+    half, _ = fit.regenerate(amplitude=0.5, ramp_cycles=0)
     tt = np.linspace(0, T_TRUE, 50)
     assert np.allclose(half.position(tt) - A0, 0.5 * (_signal(tt) - A0), atol=1e-12)
 
 
 def _dense_peaks(fit, speed=1.0):
-    tr, _ = fit.regenerate(speed=speed)
+    tr, _ = fit.regenerate(speed=speed, ramp_cycles=0)
     tt = np.linspace(0, tr.tf, 200001)
     return np.abs(tr.velocity(tt)).max(axis=0), np.abs(tr.acceleration(tt)).max(axis=0)
 
@@ -102,8 +147,9 @@ def test_limits_refuse_or_rescale():
     c_fit = min((vmax / pv).min(), np.sqrt(amax / pa).min())
     assert 1.0 < c_fit < 3.0
     with pytest.raises(LimitError, match='largest speed that fits is'):
-        fit.regenerate(speed=3.0, vmax=vmax, amax=amax)
-    tr, notes = fit.regenerate(speed=3.0, vmax=vmax, amax=amax, on_limit='rescale')
+        fit.regenerate(speed=3.0, vmax=vmax, amax=amax, ramp_cycles=0)
+    tr, notes = fit.regenerate(speed=3.0, vmax=vmax, amax=amax, on_limit='rescale',
+                               ramp_cycles=0)
     assert notes and 'rescaled' in notes[0]
     assert T_TRUE / tr.duration == pytest.approx(c_fit, rel=1e-6)
     assert check_limits(tr, vmax, amax).ok
@@ -136,7 +182,8 @@ def test_csv_input_and_plan_spec(tmp_path):
     res = spec.plan_spec({'profile': 'fourier', 'data': str(path), 'harmonics': 3,
                           'speed': 2.0, 'cycles': 3})
     assert res.info['period'] == pytest.approx(T_TRUE, rel=1e-5)
-    assert res.trajectory.duration == pytest.approx(1.5 * T_TRUE, rel=1e-5)
+    # 3 periods of T/2 plus one period for the speed ramps (half at each end)
+    assert res.trajectory.duration == pytest.approx(2.0 * T_TRUE, rel=1e-5)
     assert any('rms error' in w for w in res.warnings)
     with pytest.raises(SpecError, match='^speed'):
         spec.plan_spec({'profile': 'fourier', 'data': str(path), 'harmonics': 3,

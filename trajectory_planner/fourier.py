@@ -25,7 +25,8 @@ import numpy as np
 from .errors import LimitError, PlanningError, SpecError
 from .trajectory import Trajectory
 
-__all__ = ['FourierFit', 'FourierCurve', 'fit_fourier', 'find_period', 'read_joint_csv',
+__all__ = ['FourierFit', 'FourierCurve', 'RampedCurve', 'ramp_acceleration_factor',
+           'fit_fourier', 'find_period', 'read_joint_csv',
            'read_joint_states_bag', 'parse_joint_state_cdr', 'load_joint_samples',
            'SPEC_FIELDS', 'plan_fourier_spec']
 
@@ -70,6 +71,72 @@ class FourierCurve:
         return out
 
 
+def _smoothstep(x, nu=0):
+    """sigma(x) = 3x^2 - 2x^3 on [0, 1] (0 below, 1 above) and its derivatives in x."""
+    x = np.clip(x, 0.0, 1.0)
+    if nu == 0:
+        return x * x * (3.0 - 2.0 * x)
+    if nu == 1:
+        return 6.0 * x * (1.0 - x)
+    return 6.0 - 12.0 * x
+
+
+class RampedCurve:
+    """A curve F run on the phase tau(t): speed ramps from rest over ``ramp`` s, steady for
+    ``steady`` s, and back to rest over ``ramp`` s (PPoly-like: ``x`` and ``__call__(t, nu)``).
+
+    dtau/dt = sigma((t - t0)/Tr) on the ramp-in, 1 in between, sigma(1 - (t - t1)/Tr) on the
+    ramp-out (sigma = 3x^2 - 2x^3, so dtau/dt and its derivative are continuous and vanish at
+    both ends); q(t) = F(t0 + tau), derivatives by the chain rule (up to the third). The phase
+    advances by steady + Tr in the total time steady + 2 Tr.
+    """
+
+    def __init__(self, curve, t_start, ramp, steady):
+        self.curve = curve
+        self.t_start, self.ramp, self.steady = float(t_start), float(ramp), float(steady)
+        self.x = np.array([self.t_start, self.t_start + self.steady + 2.0 * self.ramp])
+
+    def phase(self, t):
+        """tau and its first three time derivatives at times t (s)."""
+        u = np.asarray(t, dtype=float).ravel() - self.t_start
+        R, D = self.ramp, self.steady
+        x_in = u / R
+        y = (u - R - D) / R
+        tau = np.where(u < R, R * (x_in ** 3 - 0.5 * x_in ** 4), 0.5 * R + (u - R))
+        tau = np.where(u > R + D, 0.5 * R + D + R * (y - (y ** 3 - 0.5 * y ** 4)), tau)
+        d1 = np.where(u < R, _smoothstep(x_in), np.where(u > R + D, _smoothstep(1.0 - y), 1.0))
+        d2 = np.where(u < R, _smoothstep(x_in, 1) / R,
+                      np.where(u > R + D, -_smoothstep(1.0 - y, 1) / R, 0.0))
+        d3 = np.where(u < R, _smoothstep(x_in, 2) / R ** 2,
+                      np.where(u > R + D, _smoothstep(1.0 - y, 2) / R ** 2, 0.0))
+        return tau, d1, d2, d3
+
+    def __call__(self, t, nu=0):
+        """nu-th time derivative (nu <= 3) at t, shape (len(t), n)."""
+        tau, d1, d2, d3 = (v[:, None] for v in self.phase(t))
+        tt = self.t_start + tau[:, 0]
+        if nu == 0:
+            return self.curve(tt, 0)
+        f1 = self.curve(tt, 1)
+        if nu == 1:
+            return f1 * d1
+        f2 = self.curve(tt, 2)
+        if nu == 2:
+            return f2 * d1 ** 2 + f1 * d2
+        if nu == 3:
+            return self.curve(tt, 3) * d1 ** 3 + 3.0 * f2 * d1 * d2 + f1 * d3
+        raise ValueError(f'RampedCurve: derivative order {nu} > 3')
+
+
+def ramp_acceleration_factor(pv, pa, ramp_time, samples=2001):
+    """Bound of the peak acceleration over a speed ramp of ``ramp_time`` s for a curve whose
+    velocity and acceleration peaks are pv and pa (per joint): max over x in [0, 1] of
+    pa sigma(x)^2 + pv sigma'(x) / Tr."""
+    x = np.linspace(0.0, 1.0, samples)[:, None]
+    return (np.asarray(pa) * _smoothstep(x) ** 2 +
+            np.asarray(pv) * _smoothstep(x, 1) / ramp_time).max(axis=0)
+
+
 @dataclass
 class FourierFit:
     """A fitted series: ``period`` T (s), mean ``a0`` (n,), ``a``/``b`` (H, n) cosine/sine
@@ -107,13 +174,20 @@ class FourierFit:
                 -_extreme_abs(curve, 0, self, sign=-1), _extreme_abs(curve, 0, self, sign=1))
 
     def regenerate(self, speed=1.0, amplitude=1.0, cycles=1.0, duration=None, vmax=None,
-                   amax=None, position_limits=None, on_limit='refuse', t_start=0.0):
+                   amax=None, position_limits=None, on_limit='refuse', t_start=0.0,
+                   ramp_cycles=1.0):
         """The motion with ``speed`` (period T/speed) and ``amplitude`` factors as a Trajectory.
 
-        Runs ``cycles`` periods (or ``duration`` s) from ``t_start``, starting at the phase of the
-        data's first sample. Limits: ``vmax``/``amax`` (n,) and ``position_limits`` (n, 2). A
-        factor that would break one raises :class:`LimitError` naming joint, limit and the largest
-        factor that fits (``on_limit='refuse'``), or is lowered to that factor
+        Runs ``cycles`` periods of phase (or lasts ``duration`` s) from ``t_start``, starting at
+        the phase of the data's first sample. It starts and ends at rest: the speed ramps up
+        over ``ramp_cycles`` regenerated periods and down again at the end (the phase is
+        warped, the path in joint space is the fitted one; the ramps add ``ramp_cycles``
+        periods to the duration). ``ramp_cycles=0`` starts and ends at full speed: a velocity
+        step from rest, reported in the notes. Limits: ``vmax``/``amax`` (n,) and
+        ``position_limits`` (n, 2); the ramps never exceed the steady peak velocity, and their
+        acceleration bound (see :func:`ramp_acceleration_factor`) enters the speed check. A
+        factor that would break a limit raises :class:`LimitError` naming joint, limit and the
+        largest factor that fits (``on_limit='refuse'``), or is lowered to that factor
         (``'rescale'``; the change is in ``self.notes``, and returned). Returns (Trajectory,
         notes).
         """
@@ -124,8 +198,15 @@ class FourierFit:
             raise SpecError('amplitude', f'must be >= 0, got {amplitude!r}')
         if on_limit not in ('refuse', 'rescale'):
             raise SpecError('on_limit', f"expected 'refuse' or 'rescale', got {on_limit!r}")
+        ramp_cycles = float(ramp_cycles)
+        if not (np.isfinite(ramp_cycles) and ramp_cycles >= 0):
+            raise SpecError('ramp_cycles', f'must be >= 0, got {ramp_cycles!r}')
         notes = []
         pv, pa, qmin, qmax = self.peaks()
+        if ramp_cycles > 0:
+            # the ramp time scales with the period, so its acceleration bound scales with
+            # speed^2 like the steady peak: use the larger of the two in the speed check
+            pa = np.maximum(pa, ramp_acceleration_factor(pv, pa, ramp_cycles * self.period))
         names = self.joint_names
         # position: the oscillation about a0 scales with the amplitude factor
         if position_limits is not None:
@@ -169,11 +250,23 @@ class FourierFit:
             notes.append(f'{msg}: rescaled to it')
             speed = c_max * (1 - 1e-12)
         T = self.period / speed
-        dur = T * float(cycles) if duration is None else float(duration)
+        ramp = ramp_cycles * T
+        dur = T * float(cycles) + ramp if duration is None else float(duration)
         if not (np.isfinite(dur) and dur > 0):
             raise SpecError('cycles', f'the motion must last a positive time, got {dur!r}')
+        if dur < 2.0 * ramp:
+            raise SpecError('duration' if duration is not None else 'cycles',
+                            f'the motion ({dur:.6g} s) is shorter than its two speed ramps '
+                            f'({ramp_cycles:g} period(s) of {T:.6g} s each); lower ramp_cycles')
         curve = FourierCurve(self.a0, self.a, self.b, T, t_start, t_start + dur, tau0=t_start,
                              amplitude=amplitude)
+        if ramp > 0:
+            curve = RampedCurve(curve, t_start, ramp, dur - 2.0 * ramp)
+        else:
+            step = float(np.abs(curve(np.array([t_start, t_start + dur]), 1)).max())
+            if amplitude > 0 and step > 0:
+                notes.append(f'no speed ramp (ramp_cycles 0): the motion starts and ends at '
+                             f'full speed, a velocity step of up to {step:.6g} from and to rest')
         self.notes.extend(notes)
         return Trajectory(curve, self.joint_names), notes
 
@@ -463,7 +556,7 @@ def load_joint_samples(path, topic='joint_states', joints=None):
 # plan spec
 # ---------------------------------------------------------------------------------------------
 SPEC_FIELDS = ('data', 'topic', 'joints', 'harmonics', 'period', 'speed', 'amplitude', 'cycles',
-               'duration', 'on_limit')
+               'duration', 'on_limit', 'ramp_cycles')
 """Fields of ``profile: fourier`` (besides profile, robot, joint_names, limits)."""
 
 
@@ -513,10 +606,12 @@ def plan_fourier_spec(spec, ctx):
     cycles = sp.number(spec.get('cycles', 1.0), 'cycles', positive=True)
     duration = None if spec.get('duration') is None else sp.number(spec['duration'], 'duration',
                                                                    positive=True)
+    ramp_cycles = sp.number(spec.get('ramp_cycles', 1.0), 'ramp_cycles', nonnegative=True)
     on_limit = spec.get('on_limit', 'refuse')
     sp.choice(on_limit, 'on_limit', ('refuse', 'rescale'))
     try:
-        traj, notes = fit.regenerate(speed, amp, cycles, duration, vmax, amax, pos, on_limit)
+        traj, notes = fit.regenerate(speed, amp, cycles, duration, vmax, amax, pos, on_limit,
+                                     ramp_cycles=ramp_cycles)
     except LimitError as exc:
         raise SpecError('speed', str(exc)) from None
     traj = Trajectory(traj.curve, out_names)
