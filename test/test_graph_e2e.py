@@ -205,6 +205,111 @@ def test_cancel_decelerates_to_rest_within_the_limits(graph):
     assert resp.success and 'not moving' in resp.message
 
 
+# -- task space: ee_goal / ee_path -----------------------------------------------------------
+def _fk(q):
+    from trajectory_planner.kinematics import load_robot
+    return load_robot('lab_3dof').fk_batch(np.atleast_2d(q))[:, :3, 3]
+
+
+def _ee_settled(client, target, plan, timeout=5.0, tol=2e-3):
+    """Wait for the motion to end and ee_pose to come within tol of target; returns the error."""
+    client.spin(_sec(plan.points[-1].time_from_start))
+
+    def close():
+        if not client.msgs['ee_pose']:
+            return None
+        p = client.msgs['ee_pose'][-1].pose.position
+        err = float(np.linalg.norm(np.array([p.x, p.y, p.z]) - target))
+        return err if err < tol else None
+    client.wait(close, timeout)
+    p = client.msgs['ee_pose'][-1].pose.position
+    return float(np.linalg.norm(np.array([p.x, p.y, p.z]) - target))
+
+
+@pytest.mark.skipif(not HAVE_KIN, reason='needs the kinematics node (ee_pose)')
+def test_ee_goal_moves_the_end_effector_on_a_straight_line_to_the_goal(graph):
+    start = [0.0, 1.2, 0.3]
+    _go(graph, start)
+    p0 = _fk(start)[0]
+    target = p0 + np.array([0.08, -0.06, 0.0])
+    plan, reason, _ = graph.send_ee_goal(target)
+    assert plan is not None, reason
+    t, q, qd, qdd = _arrays(plan)
+    np.testing.assert_allclose(q[0], start, atol=2e-3)
+    assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-9)
+    # every sample's FK lies on the segment p0 -> target (distance from the line)
+    x = _fk(q)
+    u = (target - p0) / np.linalg.norm(target - p0)
+    rel = x - x[0]
+    off = rel - np.outer(rel @ u, u)
+    assert np.linalg.norm(off, axis=1).max() < 1e-5
+    s = rel @ u
+    assert np.all(np.diff(s) >= -1e-9) and s[-1] == pytest.approx(np.linalg.norm(target - x[0]))
+    np.testing.assert_allclose(x[-1], target, atol=1e-6)          # the plan ends on the goal
+    assert _ee_settled(graph, target, plan) < 2e-3               # and so does the arm
+
+
+def test_ee_goal_out_of_reach_is_rejected_with_the_reason_and_the_node_keeps_answering(graph):
+    since = len(graph.msgs['diagnostics'])
+    n_plan = len(graph.msgs['planned_trajectory'])
+    plan, reason, _ = graph.send_ee_goal([3.0, 0.0, 0.0])     # links sum to 1 m
+    assert plan is None
+    assert reason.startswith('rejected') and 'workspace' in reason, reason
+    assert 'position' in reason                                # says where
+    assert _rejection(graph, 'ee_goal', since)
+    graph.spin(0.2)
+    assert len(graph.msgs['planned_trajectory']) == n_plan       # nothing was planned
+    plan, reason, _ = graph.send_goal(NAMES, [0.0, 1.0, 0.5])    # still answering
+    assert plan is not None, reason
+    assert graph.wait_settled([0.0, 1.0, 0.5], NAMES, _sec(plan.points[-1].time_from_start)
+                              + 5.0, tol=1e-3)
+
+
+def test_ee_goal_while_moving_is_refused_with_the_reason(graph):
+    _go(graph, [0.0, 1.0, 0.5])
+    plan, reason, _ = graph.send_goal(NAMES, [1.0, 0.0, 0.0])
+    assert plan is not None, reason
+    target = _fk([0.0, 1.0, 0.5])[0] + [0.05, 0.0, 0.0]
+    ee, reason, _ = graph.send_ee_goal(target)
+    assert ee is None and 'at rest' in reason and 'moving' in reason, reason
+    assert graph.wait_settled([1.0, 0.0, 0.0], NAMES, _sec(plan.points[-1].time_from_start)
+                              + 5.0, tol=1e-3)                  # the running plan went on
+
+
+@pytest.mark.skipif(not HAVE_KIN, reason='needs the kinematics node (ee_pose)')
+def test_ee_path_passes_through_its_three_poses(graph):
+    start = [0.0, 1.2, 0.3]
+    _go(graph, start)
+    p0 = _fk(start)[0]
+    poses = [p0 + d for d in ([0.06, 0.0, 0.0], [0.06, 0.06, 0.0], [0.0, 0.06, 0.0])]
+    plan, reason, _ = graph.send_ee_path(poses)
+    assert plan is not None, reason
+    t, q, qd, qdd = _arrays(plan)
+    assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
+    x = _fk(q)
+    np.testing.assert_allclose(x[0], p0, atol=2e-3)
+    np.testing.assert_allclose(x[-1], poses[-1], atol=1e-6)
+    # the samples come within half a sample step of each intermediate pose, in order
+    step = np.linalg.norm(np.diff(x, axis=0), axis=1).max()
+    idx = []
+    for p in poses[:2]:
+        d = np.linalg.norm(x - p, axis=1)
+        idx.append(int(np.argmin(d)))
+        assert d.min() <= 0.5 * step + 1e-6, (p, d.min(), step)
+    assert 0 < idx[0] < idx[1] < len(x) - 1
+    assert _ee_settled(graph, poses[-1], plan) < 2e-3
+
+
+def test_bad_ee_path_is_rejected(graph):
+    since = len(graph.msgs['diagnostics'])
+    plan, reason, _ = graph.send_ee_path([])
+    assert plan is None and 'empty' in reason, reason
+    plan, reason, _ = graph.send_ee_path([[0.6, float('nan'), 0.0]])
+    assert plan is None and 'ee_path.poses[0].pose.position' in reason, reason
+    assert _rejection(graph, 'ee_path', since)
+
+
 # -- bad input -------------------------------------------------------------------------------
 def _goal(names, q):
     from sensor_msgs.msg import JointState

@@ -238,6 +238,10 @@ class Client:
         sub(DiagnosticArray, '/diagnostics', self._keeper('diagnostics'), 100)
         self.goal_pub = self.node.create_publisher(JointState, 'goal', 10)
         self.waypoints_pub = self.node.create_publisher(JointTrajectory, 'waypoints', 10)
+        from nav_msgs.msg import Path
+        self.PoseStamped, self.Path = PoseStamped, Path
+        self.ee_goal_pub = self.node.create_publisher(PoseStamped, 'ee_goal', 10)
+        self.ee_path_pub = self.node.create_publisher(Path, 'ee_path', 10)
         self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
 
@@ -313,6 +317,37 @@ class Client:
     def send_waypoints(self, msg, timeout=5.0):
         """Publish a JointTrajectory on ``waypoints``; returns like :meth:`send_goal`."""
         return self._send(self.waypoints_pub, msg, 'waypoints', timeout)
+
+    def _pose(self, position, quaternion=None, frame_id='base_link'):
+        msg = self.PoseStamped()
+        msg.header.frame_id = frame_id
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = \
+            (float(v) for v in position)
+        q = (0.0, 0.0, 0.0, 0.0) if quaternion is None else quaternion
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in q)
+        return msg
+
+    def _matched(self, publisher, timeout=2.0):
+        return self.wait(lambda: publisher.get_subscription_count() > 0, timeout)
+
+    def send_ee_goal(self, position, quaternion=None, timeout=5.0):
+        """Publish an ``ee_goal`` (PoseStamped; quaternion x y z w, None = orientation not
+        given, sent as all zeros); returns like :meth:`send_goal`."""
+        self._matched(self.ee_goal_pub)
+        return self._send(self.ee_goal_pub, self._pose(position, quaternion), 'ee_goal', timeout)
+
+    def send_ee_path(self, poses, timeout=5.0):
+        """Publish an ``ee_path`` (nav_msgs/Path) through ``poses``: positions or
+        (position, quaternion) pairs; returns like :meth:`send_goal`."""
+        msg = self.Path()
+        msg.header.frame_id = 'base_link'
+        for p in poses:
+            pos, quat = (p if len(p) == 2 and len(p[0]) == 3 else (p, None))
+            msg.poses.append(self._pose(pos, quat))
+        self._matched(self.ee_path_pub)
+        return self._send(self.ee_path_pub, msg, 'ee_path', timeout)
 
     def last_state(self):
         """(q, qd) of the latest joint_states as arrays, or None."""

@@ -281,6 +281,28 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
                     joint_names=joint_names)
 
 
+def convert_pose(pose, where):
+    """(position (3,), quaternion x y z w or None) of a geometry_msgs/Pose, validated.
+
+    The all-zero quaternion (not a rotation) means "no orientation given": the orientation is
+    then held (task_space decides; see plan_ee_goal). Raises PlanningError naming ``where``.
+    """
+    p, o = pose.position, pose.orientation
+    pos = np.array([p.x, p.y, p.z], dtype=float)
+    quat = np.array([o.x, o.y, o.z, o.w], dtype=float)
+    if not np.all(np.isfinite(pos)):
+        raise PlanningError(f'{where}.position: not finite ({pos.tolist()})')
+    if not np.all(np.isfinite(quat)):
+        raise PlanningError(f'{where}.orientation: not finite ({quat.tolist()})')
+    norm = float(np.linalg.norm(quat))
+    if norm == 0.0:
+        return pos, None
+    if abs(norm - 1.0) > 1e-3:
+        raise PlanningError(f'{where}.orientation: quaternion norm {norm:.6g}, expected 1 (or '
+                            f'all zero for "orientation not given")')
+    return pos, quat / norm
+
+
 def check_plan_positions(traj, position_limits, rate=200.0, tol=1e-9):
     """Raise PlanningError when the plan leaves the position limits (sampled at rate + breaks)."""
     lim = np.asarray(position_limits, dtype=float)
@@ -299,6 +321,8 @@ def _make_node_class():
     """Build the node class (imports rclpy lazily so the planning functions need no ROS)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
     from rcl_interfaces.msg import (
         FloatingPointRange,
         IntegerRange,
@@ -321,6 +345,7 @@ def _make_node_class():
     from trajectory_msgs.msg import JointTrajectory
 
     from .. import multipoint
+    from ..errors import KinematicsError
     from ..kinematics import load_robot
     from . import convert
     from .diagnostics import Diagnostics
@@ -401,6 +426,8 @@ def _make_node_class():
             self._pub_cmd = self.create_publisher(JointTrajectory, 'joint_command', 10)
             self.create_subscription(JointState, 'goal', self._on_goal, 10)
             self.create_subscription(JointTrajectory, 'waypoints', self._on_waypoints, 10)
+            self.create_subscription(PoseStamped, 'ee_goal', self._on_ee_goal, 10)
+            self.create_subscription(Path, 'ee_path', self._on_ee_path, 10)
             self.create_subscription(JointState, 'joint_states', self._on_joint_states,
                                      qos_profile_sensor_data)
             self.create_service(Trigger, '~/cancel', self._on_cancel)
@@ -592,6 +619,67 @@ def _make_node_class():
             traj = multipoint.plan_via(Q, times + t, method, vmax, amax, v0=v0, vf=np.zeros(n),
                                        a0=a0, joint_names=self.joint_names, **kw)
             return traj, src
+
+        def _ee_start(self, t, what):
+            """(q0, src) for a task-space motion: it starts at rest, so refuse while moving."""
+            if self.moving(t):
+                raise PlanningError(
+                    f'{what}: task-space motions start at rest and the arm is moving (the '
+                    f'running plan ends in {self._traj.tf - t:.3f} s); send it when the motion '
+                    f'has ended or call ~/cancel first')
+            q0, v0, _, src = self._start_state(t, what)
+            if self._traj is not None:
+                # holding the end of the last plan: start from that setpoint, exactly at rest
+                # (the command stays continuous; the measured qd is only the tracking transient)
+                return self._traj.position(self._traj.tf), 'held setpoint'
+            if np.any(v0):
+                raise PlanningError(
+                    f'{what}: task-space motions start at rest and joint_states reports |qd| '
+                    f'up to {np.abs(v0).max():.3g} rad/s (rest_velocity '
+                    f'{self._cfg["rest_velocity"]:g}); wait until the arm has settled')
+            return q0, src
+
+        def _plan_ee(self, what, poses, t):
+            """TaskPlan through ``poses`` [(position, quaternion or None)] from the rest state."""
+            from .. import task_space
+            q0, src = self._ee_start(t, what)
+            vmax, amax = self.limits()
+            if what == 'ee_goal':
+                plan = task_space.plan_ee_goal(self.robot, q0, poses[0], vmax=vmax, amax=amax,
+                                               t0=t)
+            else:
+                plan = task_space.plan_ee_path(self.robot, q0, poses, vmax=vmax, amax=amax,
+                                               t0=t)
+            traj = plan.trajectory
+            traj.joint_names = list(self.joint_names)
+            check_plan_positions(traj, self._pos_lim)
+            return traj, src
+
+        def _on_ee_goal(self, msg):
+            t = self._now()
+            try:
+                pose = convert_pose(msg.pose, 'ee_goal.pose')
+                traj, src = self._plan_ee('ee_goal', [pose], t)
+            except (PlanningError, KinematicsError) as exc:
+                self.diag.reject('ee_goal', str(exc))
+                return
+            self._accept(traj, 'ee_goal', src)
+
+        def _on_ee_path(self, msg):
+            t = self._now()
+            try:
+                if not msg.poses:
+                    raise PlanningError('ee_path.poses: empty (give at least one pose)')
+                if len(msg.poses) > self._cfg['max_points']:
+                    raise PlanningError(f'ee_path.poses: {len(msg.poses)} poses, more than '
+                                        f'max_points ({self._cfg["max_points"]})')
+                poses = [convert_pose(p.pose, f'ee_path.poses[{i}].pose')
+                         for i, p in enumerate(msg.poses)]
+                traj, src = self._plan_ee('ee_path', poses, t)
+            except (PlanningError, KinematicsError) as exc:
+                self.diag.reject('ee_path', str(exc))
+                return
+            self._accept(traj, 'ee_path', src)
 
         def _accept(self, traj, what, src):
             self._traj = traj
