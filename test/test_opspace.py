@@ -119,3 +119,19 @@ def test_make_controller_modes(robot):
     assert isinstance(hold, JointSetpoint)
     with pytest.raises(PlanningError, match='setpoint.x'):
         op.check_setpoint(opspace.TaskSetpoint([0.1, 0.2], None, None), 3)
+
+
+def test_lab_circle_sweep_bound():
+    """The lab's own motion (three turns, 2 pi/25 rad/s^2 to 2 pi/5 rad/s, 20 s) tracked from
+    0.02 rad off: after the transient (t > 1 s) the error falls with the gains, and at kp = 400
+    stays below 5e-6 m. Without the feedforward (xdd_d, Jdot qd) it would be about
+    |xdd_d| / kp = r w^2 / kp = 0.143 (2 pi/5)^2 / 400 = 5.6e-4 m; the 1 kHz hold leaves about
+    r w^3 dt / kp ~ 4e-7 m."""
+    lab = task_space.lab_circle_plan(rate=100)
+    assert lab.law.duration == pytest.approx(20.0)
+    late = []
+    for kp in (25.0, 400.0):
+        res = opspace.simulate_task_tracking(lab, kp, 2 * np.sqrt(kp), q0_offset=OFFSET)
+        late.append(res.error[res.t > 1.0].max())
+    assert late[0] > 10 * late[1]
+    assert late[1] < 5e-6

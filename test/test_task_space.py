@@ -344,7 +344,17 @@ def test_time_optimal_with_joint_limits(robot, p_start):
     plan = ts.plan_path(robot, Q_START, line, time_law='time_optimal', cartesian_velocity=1.0,
                         cartesian_acceleration=5.0, rate=200)
     rep = check_limits(plan.trajectory, robot.limits.velocity, robot.limits.acceleration)
-    assert rep.ok and rep.ratio > 0.95         # some joint limit is (nearly) active
+    assert rep.ok
+    # time-optimal means bang-bang: at (almost) every instant some limit is (nearly) active --
+    # a joint velocity or acceleration, the EE speed or the EE acceleration (dense sampling)
+    tr = plan.trajectory
+    t = np.linspace(tr.t0, tr.tf, 20001)
+    _, v, a = plan.ee_desired_state(t)
+    use = np.maximum.reduce([(np.abs(tr.velocity(t)) / robot.limits.velocity).max(axis=1),
+                             (np.abs(tr.acceleration(t)) / robot.limits.acceleration).max(axis=1),
+                             np.linalg.norm(v, axis=1) / 1.0, np.linalg.norm(a, axis=1) / 5.0])
+    assert use.max() <= 1 + 1e-6
+    assert np.mean(use >= 0.97) >= 0.98
     # faster than the best uniformly scaled quintic over the same line
     quint = ts.plan_path(robot, Q_START, line, time_law='quintic', duration=1.0,
                          fit_to_limits=True, rate=200)
