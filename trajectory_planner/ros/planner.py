@@ -28,6 +28,17 @@ Goal profiles (parameter ``profile``):
   duration that keeps every joint within its limits; C2 (no acceleration steps), slower.
 - ``cubic``: the lecture's cubic from (q0, qd0), limit-timed the same way.
 
+End-effector motions: ``ee_goal`` (geometry_msgs/PoseStamped) is a straight line of the end
+effector from the current pose to the goal (:func:`~trajectory_planner.task_space.plan_ee_goal`),
+``ee_path`` (nav_msgs/Path) a C2 spline through its poses
+(:func:`~trajectory_planner.task_space.plan_ee_path`), both with a quintic time law fitted to the
+joint limits. An all-zero quaternion means "orientation not given" (held); a unit quaternion is
+slerped to where the arm has the freedom (on the planar lab arm: its yaw). They start at rest:
+while a plan runs they are refused (send them after it or ``~/cancel`` first); when holding they
+start from the held setpoint, when idle from ``joint_states`` at rest. Poses out of reach, through
+a singularity or over the position limits are rejected with task_space's reason (path parameter,
+time, position) on ``/diagnostics``.
+
 Bad input (NaN/inf, wrong/duplicate/missing names, wrong lengths, empty messages, non-increasing
 times, positions outside the joint limits, more than ``max_points`` points, times that need more
 than the limits) is rejected with the reason in the log and on ``/diagnostics``; the node keeps
