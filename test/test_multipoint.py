@@ -568,3 +568,20 @@ def test_plan_via_polynomial_repeated_waypoint_named_not_ill_conditioned():
     with pytest.raises(PlanningError, match='waypoint 2 repeats waypoint 1') as exc:
         mp.plan_via(q, method='polynomial', vmax=1.0, amax=1.0)
     assert 'ill-conditioned' not in str(exc.value)
+
+
+def test_lspb_via_joints_are_independent():
+    # the joints share breakpoints (the union of their blends) but each must be its own
+    # one-joint LSPB: compare every joint with the plan of that joint alone, densely
+    rng = np.random.default_rng(21)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(1.0, 2.5, 5))])
+    q = rng.uniform(-1, 1, (6, 4))
+    q[:, 2] = 0.3                                      # a still joint
+    acc = rng.uniform(4.0, 12.0, (6, 4))
+    tr = mp.lspb_via(t, q, acc)
+    ts = np.linspace(t[0], t[-1], 2001)
+    for j in range(4):
+        one = mp.lspb_via(t, q[:, j], acc[:, j])
+        for order in (0, 1, 2):
+            np.testing.assert_allclose(tr.evaluate(ts, order)[:, j], one.evaluate(ts, order)[:, 0],
+                                       atol=1e-12)

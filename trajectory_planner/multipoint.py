@@ -434,16 +434,33 @@ def lspb_via(times, q, acceleration, joint_names=None, through=False):
     x[-1] = t[-1]
     x = x[(x >= t[0]) & (x <= t[-1])]
     mids = 0.5 * (x[:-1] + x[1:])
+    piece = _column_searchsorted(starts, mids)                  # (M, n) piece of each segment
+    piece = np.clip(piece - 1, 0, P - 1)
+    flat = piece * n + np.arange(n)                             # one gather index for all four
+    d = x[:-1, None] - starts.ravel()[flat]
+    a_ = pacc.ravel()[flat]
+    v_ = pvel.ravel()[flat]
     c = np.empty((3, x.size - 1, n))
-    for j in range(n):
-        piece = np.clip(np.searchsorted(starts[:, j], mids, side='right') - 1, 0, P - 1)
-        d = x[:-1] - starts[piece, j]
-        a_ = pacc[piece, j]
-        v_ = pvel[piece, j] + a_ * d
-        c[0, :, j] = 0.5 * a_
-        c[1, :, j] = v_
-        c[2, :, j] = ppos[piece, j] + pvel[piece, j] * d + 0.5 * a_ * d ** 2
+    c[0] = 0.5 * a_
+    c[1] = v_ + a_ * d
+    c[2] = ppos.ravel()[flat] + v_ * d + 0.5 * a_ * d ** 2
     return _traj(PPoly(c, x), joint_names, t)
+
+
+def _column_searchsorted(a, v):
+    """``searchsorted(a[:, j], v, side='right')`` for every column j of ``a`` (P, n) at once.
+
+    Each column of ``a`` must be sorted. The values are replaced by their exact ranks in one
+    joint sort, and column j's ranks are offset by j * (number of ranks), so one searchsorted
+    over the flattened, still sorted, integer keys answers all columns. Returns (len(v), n).
+    """
+    P, n = a.shape
+    _, rank = np.unique(np.concatenate([a.ravel(), v]), return_inverse=True)
+    R = int(rank.max()) + 1
+    off = np.arange(n, dtype=np.int64) * R
+    keys = (rank[:a.size].reshape(P, n) + off).T.ravel()        # column blocks, each sorted
+    q = rank[a.size:, None] + off                                # (len(v), n)
+    return np.searchsorted(keys, q, side='right') - np.arange(n) * P
 
 
 # -- per-segment exact peaks -----------------------------------------------------------------
