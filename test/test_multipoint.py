@@ -581,7 +581,7 @@ def test_lspb_via_joints_are_independent():
     tr = mp.lspb_via(t, q, acc)
     ts = np.linspace(t[0], t[-1], 2001)
     for j in range(4):
-        one = mp.lspb_via(t, q[:, j], acc[:, j])
+        one = mp.lspb_via(t, q[:, j], acc[:, j:j + 1])
         for order in (0, 1, 2):
             np.testing.assert_allclose(tr.evaluate(ts, order)[:, j], one.evaluate(ts, order)[:, 0],
                                        atol=1e-12)
