@@ -36,6 +36,7 @@ from rcl_interfaces.msg import (
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
@@ -161,7 +162,7 @@ class SimArmNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.counts = {'commands': 0, 'rejected': 0, 'limited_steps': 0, 'published': 0}
-        self._last_command = None     # monotonic time of the last accepted command
+        self._last_command = None     # perf_counter time of the last accepted command
         self._command = None          # its JointSetpoint (extrapolated between commands)
         self._timed_out = False
         self.stats = LoopStats(self.dt, max(int(self.control_rate * 2), 16))
@@ -342,7 +343,7 @@ class SimArmNode(Node):
             resumed = self._timed_out
             self.arm.command(cmd)
             self._command = self.arm.setpoint
-            self._last_command = time.monotonic()
+            self._last_command = time.perf_counter()
             self._timed_out = False
             self.counts['commands'] += 1
         if resumed:
@@ -374,6 +375,10 @@ class SimArmNode(Node):
         self._set_realtime()
         perf = time.perf_counter
         deadline = perf()
+        # joint_states are stamped with the ideal time of their step (the deadline mapped to ROS
+        # time), not the moment the publish call happens: the simulated state belongs to that
+        # instant, so finite differences of the stream are exact despite scheduling jitter
+        ros_t0, perf_t0 = self.get_clock().now().nanoseconds, deadline
         next_stats = deadline + self.stats_period
         next_limit_report, last_flags = deadline, b''
         k = 0
@@ -381,8 +386,8 @@ class SimArmNode(Node):
             start = perf()
             self.stats.add(start, start - deadline)
             with self._lock:
-                self._check_timeout()
-                self._extrapolate()
+                self._check_timeout(deadline)
+                self._extrapolate(deadline)
                 result = self.arm.step()     # a failing controller -> result.fault, brakes
                 q, qd = self.arm.q, self.arm.qd
                 publish = k % self.publish_every == 0
@@ -405,8 +410,8 @@ class SimArmNode(Node):
                 self._events.put(('stats', self.stats.summary(), None))
             try:
                 if publish:
-                    self.pub.publish(joint_state_msg(self.joint_names, q, qd,
-                                                     stamp=self.get_clock().now()))
+                    stamp = Time(nanoseconds=ros_t0 + round((deadline - perf_t0) * 1e9))
+                    self.pub.publish(joint_state_msg(self.joint_names, q, qd, stamp=stamp))
                     self.counts['published'] += 1
             except Exception as exc:  # noqa: BLE001 - context shut down under the thread
                 if self._stop.is_set() or not rclpy.ok(context=self.context):
@@ -424,7 +429,7 @@ class SimArmNode(Node):
             while perf() < deadline:
                 pass
 
-    def _extrapolate(self):
+    def _extrapolate(self, now):
         """Between commands, advance the last setpoint at its own velocity and acceleration.
 
         A command streamed at command_rate < control_rate would otherwise be a staircase that the
@@ -432,15 +437,15 @@ class SimArmNode(Node):
         """
         if self.arm.mode != TRACK or self._command is None or self.extrapolation_limit <= 0:
             return
-        s = min(time.monotonic() - self._last_command, self.extrapolation_limit)
+        s = min(max(now - self._last_command, 0.0), self.extrapolation_limit)
         q, qd, qdd = self._command
         self.arm.setpoint = JointSetpoint(q + qd * s + 0.5 * qdd * s * s, qd + qdd * s, qdd)
 
-    def _check_timeout(self):
+    def _check_timeout(self, now):
         if (self.arm.mode != TRACK or self.command_timeout <= 0 or self._last_command is None
                 or self._timed_out):
             return
-        idle = time.monotonic() - self._last_command
+        idle = now - self._last_command
         if idle < self.command_timeout:
             return
         self._timed_out = True
