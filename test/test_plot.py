@@ -111,3 +111,23 @@ def test_plot_of_a_bag_without_joint_states_fails_with_a_message(tmp_path, capsy
     assert plot.run(SimpleNamespace(bag=str(path), output=str(tmp_path / 'x.png'))) == 2
     assert 'no joint_states' in capsys.readouterr().err
     assert plot.run(SimpleNamespace(bag=str(tmp_path / 'nope'), output=None)) == 2
+
+
+def test_commanded_and_actual_end_effector_from_the_robot(bag, tmp_path):
+    from trajectory_planner.kinematics import load_robot
+    robot = load_robot('lab_3dof')                 # joints joint1..3 (the bag has them reversed)
+    run = plot.load_run(bag)
+    phase = np.arange(3.0)
+    q_cmd = np.sin(run.cmd_t[:, None] + phase)     # robot order, closed form
+    np.testing.assert_allclose(plot.commanded_ee(run, robot),
+                               robot.fk_batch(q_cmd)[:, :3, 3], atol=1e-9)
+    t, e, rms, mx = plot.ee_tracking(run, robot)
+    q = np.sin(t[:, None] + phase)
+    expected = np.linalg.norm(robot.fk_batch(q)[:, :3, 3]
+                              - robot.fk_batch(q - 0.01)[:, :3, 3], axis=1)
+    np.testing.assert_allclose(e, expected, atol=1e-6)
+    assert rms == pytest.approx(np.sqrt(np.mean(expected ** 2)), abs=1e-6)
+    assert mx == pytest.approx(expected.max(), abs=1e-6) and mx > 1e-3
+    out = tmp_path / 'ee.png'
+    assert plot.run(SimpleNamespace(bag=bag, output=str(out), robot='lab_3dof')) == 0
+    assert plot.commanded_ee(run._replace(joint_names=['a', 'b', 'c']), robot) is None

@@ -2,7 +2,8 @@
 
 One PNG (matplotlib, Agg backend): for every joint q, qd and qdd over time, commanded
 (``joint_command``) against actual (``joint_states``; the actual qdd is the finite difference of
-the measured qd), the tracking error q_cmd - q, and the end-effector path (``ee_pose`` x/y).
+the measured qd), the tracking error q_cmd - q, and the end-effector path in x/y: commanded (FK of
+``joint_command``, with ``--robot``) and actual (``ee_pose``, else FK of ``joint_states``).
 No running ROS graph is needed; messages are decoded with rclpy's deserializer when rclpy is
 importable, else with the ``rosbags`` library's.
 
@@ -155,8 +156,51 @@ def tracking(run):
     return t, err, np.sqrt(np.mean(err ** 2, axis=0)), np.abs(err).max(axis=0)
 
 
-def plot_run(run, out_png, title=None):
-    """Write the figure of a :data:`Run` to ``out_png``; returns the path."""
+def _robot_order(run, robot):
+    """Column indices mapping the run's joints to ``robot``'s order, or None if they differ."""
+    names = list(robot.joint_names)
+    if sorted(names) != sorted(run.joint_names):
+        return None
+    return [run.joint_names.index(n) for n in names]
+
+
+def commanded_ee(run, robot):
+    """FK of the joint_command setpoints: (N, 3) commanded EE positions, or None when the run's
+    joints are not ``robot``'s."""
+    order = _robot_order(run, robot)
+    if order is None or run.cmd_t.size == 0:
+        return None
+    return robot.fk_batch(run.cmd_q[:, order])[:, :3, 3]
+
+
+def ee_tracking(run, robot):
+    """End-effector tracking error |FK(q_cmd(t)) - x(t)| at the joint_states times t inside the
+    commanded span, x = FK(joint_states) (the pose the kinematics node publishes as ee_pose).
+
+    q_cmd(t) as in :func:`tracking`. Returns (t, err (M,) m, rms m, max m), or None when the
+    run's joints are not ``robot``'s.
+    """
+    order = _robot_order(run, robot)
+    if order is None:
+        return None
+    t, err, _, _ = tracking(run)
+    if t.size == 0:
+        return t, np.empty(0), 0.0, 0.0
+    inside = (run.js_t >= run.cmd_t[0]) & (run.js_t <= run.cmd_t[-1])
+    q = run.js_q[inside]
+    q_cmd = q + err
+    e = np.linalg.norm(robot.fk_batch(q_cmd[:, order])[:, :3, 3]
+                       - robot.fk_batch(q[:, order])[:, :3, 3], axis=1)
+    return t, e, float(np.sqrt(np.mean(e ** 2))), float(e.max())
+
+
+def plot_run(run, out_png, title=None, robot=None):
+    """Write the figure of a :data:`Run` to ``out_png``; returns the path.
+
+    With ``robot`` (kinematics.Robot with the run's joints) the end-effector panel also shows the
+    commanded path, FK of joint_command, next to the actual one (ee_pose, else FK of
+    joint_states), and the EE tracking error in its title.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -188,17 +232,32 @@ def plot_run(run, out_png, title=None):
         ax.set_xlabel('t [s]')
         ax.grid(alpha=0.3)
     ax = fig.add_subplot(gs[:, n])
-    if run.ee_xyz.size:
-        ax.plot(run.ee_xyz[:, 0], run.ee_xyz[:, 1], lw=1.2)
-        ax.plot(*run.ee_xyz[0, :2], 'o', color='C2', label='start')
-        ax.plot(*run.ee_xyz[-1, :2], 's', color='C3', label='end')
+    cmd_ee = None if robot is None else commanded_ee(run, robot)
+    actual, source = run.ee_xyz, 'ee_pose'
+    if not actual.size and robot is not None and _robot_order(run, robot) is not None \
+            and run.js_t.size:
+        actual = robot.fk_batch(run.js_q[:, _robot_order(run, robot)])[:, :3, 3]
+        source = 'FK of joint_states'
+    if cmd_ee is not None:
+        ax.plot(cmd_ee[:, 0], cmd_ee[:, 1], lw=2.2, color='C0', alpha=0.6,
+                label='commanded (FK of joint_command)')
+    if actual.size:
+        ax.plot(actual[:, 0], actual[:, 1], lw=1.0, ls='--', color='C1',
+                label=f'actual ({source})')
+        ax.plot(*actual[0, :2], 'o', color='C2', label='start')
+        ax.plot(*actual[-1, :2], 's', color='C3', label='end')
+    if cmd_ee is not None or actual.size:
         ax.legend(fontsize=8)
     else:
         ax.text(0.5, 0.5, 'no ee_pose in this bag', ha='center', transform=ax.transAxes)
     ax.set_aspect('equal', adjustable='datalim')
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
-    ax.set_title('end-effector path (ee_pose)')
+    head = 'end-effector path x/y'
+    trk = None if robot is None else ee_tracking(run, robot)
+    if trk is not None and trk[1].size:
+        head += f'\nEE error rms {1e3 * trk[2]:.3f} mm, max {1e3 * trk[3]:.3f} mm'
+    ax.set_title(head)
     ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
@@ -212,6 +271,9 @@ def add_arguments(parser):
     parser.add_argument('bag', metavar='BAG', help='rosbag2 directory or .mcap file')
     parser.add_argument('-o', '--output', metavar='PNG',
                         help='output image (default: next to the bag, <bag>.png)')
+    parser.add_argument('--robot', default='lab_3dof',
+                        help='robot (builtin name or file) for the commanded end-effector path '
+                             '(FK of joint_command); "none" to skip (default lab_3dof)')
 
 
 def run(args):
@@ -225,8 +287,12 @@ def run(args):
         p = Path(args.bag)
         out = str(p.with_name(p.name + '.png')) if p.is_dir() else str(p.with_suffix('.png'))
     try:
+        robot = None
+        if getattr(args, 'robot', 'none') not in (None, '', 'none'):
+            from ..kinematics import load_robot
+            robot = load_robot(args.robot)
         data = load_run(args.bag)
-        plot_run(data, out, title=str(args.bag))
+        plot_run(data, out, title=str(args.bag), robot=robot)
     except (BagError, OSError, ValueError, RuntimeError) as exc:
         print(f'trajectory-planner plot: error: {exc}', file=sys.stderr)
         return 2
