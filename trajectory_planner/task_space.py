@@ -1390,7 +1390,9 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
             law = law.scaled(k)
             slowdown = k
         if verify:
-            report = check_limits(traj, vlim, alim)
+            # the peaks of the uniformly scaled trajectory are exactly pv/k and pa/k^2
+            report = _scaled_report(traj, pv / slowdown, pa / slowdown ** 2, vlim, alim) \
+                if slowdown != 1.0 else rep0
             if not report.ok:
                 raise LimitError(f'joint limits broken after the time scaling: {report.worst}')
     info['duration'] = law.duration
@@ -1456,6 +1458,21 @@ def _check_linear_at_rest(task):
                                         f'make the end effector jump in velocity there; use a '
                                         f'rest-to-rest law (quintic, cubic, sinusoidal, lspb, '
                                         f'trapezoidal or time_optimal)')
+
+
+def _scaled_report(traj, pv, pa, vlim, alim, tol=1e-9):
+    """LimitReport (as :func:`~.timing.check_limits` builds it) from given exact peaks."""
+    from .timing import LimitReport
+    ratio, worst = 0.0, ''
+    for name, lim, peak in (('velocity', vlim, pv), ('acceleration', alim, pa)):
+        if lim is None:
+            continue
+        r = peak / lim
+        j = int(np.argmax(r))
+        if r[j] > ratio:
+            ratio = float(r[j])
+            worst = f'{traj.joint_names[j]} {name} peak {peak[j]:.9g} vs limit {lim[j]:.9g}'
+    return LimitReport(ratio <= 1.0 + tol, pv, pa, ratio, worst)
 
 
 def _bernstein_matrix(d):
@@ -1597,14 +1614,12 @@ def _joint_trajectory(task, ks, kq, kqp, law, rate, ik_tol, jump_tol, singular_t
                            qdd_left=base + qp * sdd_left[:, None])
 
 
-def position_extremes(traj, box=None):
+def position_extremes(traj):
     """Exact (min, max) of every joint over every segment of a piecewise-polynomial trajectory.
 
     Returns (qmin, tmin, qmax, tmax), each (segments, n): the extreme values and the times where
     they are reached. A Bernstein-hull bound decides which segments need more; only those get the
     real roots of q' (companion eigenvalues), so the cost stays near one pass over the
-    coefficients. With ``box`` (n, 2) (position limits) only segments whose hull leaves the box
-    are refined: the others report their end values, and lie inside the box anyway.
     Non-polynomial curves are sampled densely (20001 points plus breakpoints, one "segment").
     """
     if not traj.is_polynomial:
@@ -1619,24 +1634,20 @@ def position_extremes(traj, box=None):
     x = pp.x
     h = np.diff(x)
     m, n = c.shape[1:]
-    # segment ends
+    # segment ends (ca: coefficients of the powers of u = tau / h, ascending)
+    ca = c[::-1] * (h[None, :] ** np.arange(d + 1)[:, None])[:, :, None]
     q0 = c[-1]
-    q1 = np.einsum('kmn,km->mn', c, h[None, :] ** np.arange(d, -1, -1)[:, None])
+    q1 = ca.sum(axis=0)
     lo = np.minimum(q0, q1)
     hi = np.maximum(q0, q1)
-    tlo = np.where(q0 <= q1, x[:-1, None], x[1:, None])
-    thi = np.where(q0 >= q1, x[:-1, None], x[1:, None])
+    first = q0 <= q1
+    tlo = np.where(first, x[:-1, None], x[1:, None])
+    thi = np.where(first, x[1:, None], x[:-1, None])
     if d >= 2:
         # Bernstein coefficients in u = tau / h: the hull brackets the segment's range
-        ca = c[::-1] * (h[None, :] ** np.arange(d + 1)[:, None])[:, :, None]
         b = np.einsum('ik,kmn->imn', _bernstein_matrix(d), ca)
         tol = 1e-13 * np.maximum(1.0, np.abs(b).max(axis=0))
-        if box is None:
-            cand = (b.min(axis=0) < lo - tol) | (b.max(axis=0) > hi + tol)
-        else:
-            box = np.asarray(box, dtype=float)
-            cand = (b.min(axis=0) < box[:, 0]) | (b.max(axis=0) > box[:, 1])
-        cand = np.argwhere(cand)
+        cand = np.argwhere((b.min(axis=0) < lo - tol) | (b.max(axis=0) > hi + tol))
         if cand.size:
             seg, jnt = cand[:, 0], cand[:, 1]
             cu = ca[:, seg, jnt]                          # ascending in u, (d+1, K)
@@ -1667,7 +1678,16 @@ def _check_position_limits(task, traj, law):
     P = np.asarray(lim.position, dtype=float)
     if P.shape != (traj.n_joints, 2):
         return
-    lo, tlo, hi, thi = position_extremes(traj, P)
+    if traj.is_polynomial:
+        # cheap screen: |q(t) - q(t_i)| <= sum_k |c_k| h^k on segment i (Horner on |c|)
+        c, h = traj.curve.c, np.diff(traj.curve.x)[:, None]
+        reach = np.abs(c[0])
+        for row in c[1:-1]:
+            reach = reach * h + np.abs(row)
+        reach = reach * h
+        if not np.any((c[-1] - reach < P[:, 0]) | (c[-1] + reach > P[:, 1])):
+            return
+    lo, tlo, hi, thi = position_extremes(traj)
     over = np.maximum(P[:, 0] - lo, hi - P[:, 1])     # (segments, n)
     bad = over > 1e-12
     if bad.any():
