@@ -1566,7 +1566,13 @@ def _dense_ik(task, ks, kq, kqp, s, ik_tol, jump_tol, law, singular_tol=None, se
                                     f'{_where(task.path, law, s[i], p[i])}: sigma_min/sigma_max '
                                     f'= {_sigma_ratio(J[i:i + 1])[0]:.3g} < {singular_tol:g}')
     qp = np.einsum('nij,nj->ni', Jinv, x1)
-    qpp = np.einsum('nij,nj->ni', Jinv, x2 - _jdot_qp(task, q, qp))
+    if seed is not None and task.m == task.robot.n:
+        # q'' of the seed (quintic in s through exact q, q', q'' samples, 16 per knot interval;
+        # relative error ~1e-7 on the lab circle against closed-form IK, vs ~1e-9 for the J-dot
+        # difference): saves that difference's two Jacobian evaluations per sample
+        qpp = seed.acceleration(s)
+    else:
+        qpp = np.einsum('nij,nj->ni', Jinv, x2 - _jdot_qp(task, q, qp))
     return q, qp, qpp
 
 
