@@ -7,6 +7,18 @@ q_c = (-pi/2, pi/4, 0) at 5 s), then a goal timed from the limits, stops everyth
 and prints a summary: duration, peak velocity/acceleration against the limits, tracking RMS and
 max error, samples recorded and lost. The bag, the plot and the node logs are written under
 ``runs/<UTC timestamp>/``. Every wait is bounded; a graph that fails exits with code 1.
+
+``--scenario circle`` runs the lab's Task C circle instead: three turns of the end effector about
+task_space.LAB_CIRCLE's centre, the angle accelerating at 2 pi/25 rad/s^2 to 2 pi/5 rad/s,
+cruising and braking to rest (switches at 5 s and 15 s, 20 s in all; ``--speed F`` runs it F
+times faster: velocity x F, acceleration x F^2). The circle is mapped to joint space with
+``task_space.plan_path`` (IK along the path) before the graph starts, the arm is sent to the
+circle's start with a goal, then the joint trajectory goes to the planner as ``waypoints`` with
+positions, velocities and accelerations (``--waypoint-rate`` Hz samples, piecewise quintic in
+the planner; the final acceleration is sent as 0, the planner's rule for the last point, where
+the law itself steps from braking to rest). ``--control-mode operational`` runs sim_arm with the
+operational-space controller. The summary adds the end-effector tracking error and the plot shows
+the commanded (FK of joint_command) and actual (ee_pose) paths in x/y.
 """
 
 import importlib.util
@@ -35,6 +47,16 @@ def add_arguments(parser):
     parser.add_argument('--startup-timeout', type=float, default=30.0,
                         help='s to wait for the graph to come up (default 30)')
     parser.add_argument('--no-plot', action='store_true', help='skip the PNG')
+    parser.add_argument('--scenario', choices=('lab', 'circle'), default='lab',
+                        help='lab: Task B via points then a limit-timed goal (default); circle: '
+                             'the lab\'s three end-effector circles (20 s)')
+    parser.add_argument('--control-mode', choices=('joint', 'operational'), default=None,
+                        help='sim_arm control_mode (default: the params file\'s, joint)')
+    parser.add_argument('--speed', type=float, default=1.0,
+                        help='circle: time scale F (velocity x F, acceleration x F^2, '
+                             'duration 20/F s; default 1)')
+    parser.add_argument('--waypoint-rate', type=float, default=25.0,
+                        help='circle: Hz of the joint samples sent as waypoints (default 25)')
     parser.add_argument('--nodes', default=','.join(NODES),
                         help='comma-separated nodes to start (default: all four; the recorder '
                              'is needed for the summary)')
@@ -50,6 +72,56 @@ def _waypoints_msg(client, names, points):
         msg.points.append(JointTrajectoryPoint(
             positions=[float(x) for x in q],
             time_from_start=Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)))))
+    return msg
+
+
+def circle_plan(speed=1.0, robot=None):
+    """TaskPlan of the lab circle (task_space.LAB_CIRCLE) at time scale ``speed``.
+
+    speed 1 is task_space.lab_circle_plan's law: LSPB on the angle with 2 pi/25 rad/s^2 and
+    2 pi/5 rad/s (20 s); speed F multiplies the velocity by F and the acceleration by F^2.
+    """
+    import numpy as np
+
+    from .. import task_space as ts
+    from ..kinematics import load_robot
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f'--speed: must be a positive number, got {speed}')
+    robot = load_robot(ts.LAB_CIRCLE['robot']) if robot is None else robot
+    if speed == 1.0:
+        return ts.lab_circle_plan(robot=robot)
+    q0 = np.array(ts.LAB_CIRCLE['start']['positions'], dtype=float)
+    circ = ts.CirclePath(ts.LAB_CIRCLE['center'], ts.LAB_CIRCLE['normal'], robot.fk(q0)[:3, 3],
+                         turns=ts.LAB_CIRCLE['turns'])
+    return ts.plan_path(robot, q0, circ, time_law='lspb', path_velocity=speed * 2 * np.pi / 5,
+                        path_acceleration=speed ** 2 * 2 * np.pi / 25)
+
+
+def circle_waypoints(plan, rate):
+    """(t, q, qd, qdd) samples of the plan's joint trajectory at ``rate`` Hz (t from 0; the end
+    is included; last qd, qdd sent as exactly 0, the planner's at-rest rule for the last point)."""
+    import numpy as np
+    tr = plan.trajectory
+    n = max(int(math.ceil(tr.duration * rate)), 1)
+    t = tr.t0 + np.linspace(0.0, tr.duration, n + 1)
+    q, qd, qdd = tr.position(t), tr.velocity(t), tr.acceleration(t)
+    qd[-1] = 0.0
+    qdd[-1] = 0.0
+    qd[0] = 0.0
+    qdd[0] = 0.0
+    return t - tr.t0, q, qd, qdd
+
+
+def _full_waypoints_msg(client, names, t, q, qd, qdd):
+    from trajectory_msgs.msg import JointTrajectoryPoint
+
+    from ..ros.convert import sec_to_duration
+    msg = client.JointTrajectory()
+    msg.joint_names = list(names)
+    msg.points = [JointTrajectoryPoint(positions=q[k].tolist(), velocities=qd[k].tolist(),
+                                       accelerations=qdd[k].tolist(),
+                                       time_from_start=sec_to_duration(float(t[k])))
+                  for k in range(len(t))]
     return msg
 
 
@@ -72,6 +144,7 @@ def _motion(client, graph, what, send, q_goal, names, settle_timeout):
     last = plan.points[-1].time_from_start
     duration = last.sec + last.nanosec * 1e-9
     print(f'  {what}: planned {duration:.3f} s, {len(plan.points)} samples', flush=True)
+    client.spin(max(0.0, duration - (time.monotonic() - t0)))   # a closed path ends at its start
     if not client.wait_settled(q_goal, names, duration + settle_timeout, tol=2e-3):
         _check_alive(graph, what)
         state = client.last_state()
@@ -81,7 +154,8 @@ def _motion(client, graph, what, send, q_goal, names, settle_timeout):
     return plan, time.monotonic() - t0
 
 
-def _summary(bag, run_dir, names, vmax, amax, wall, plot):
+def _summary(bag, run_dir, names, vmax, amax, wall, plot, robot=None, circle=None,
+             control_mode=None):
     from ..bag import bag_info
     from .plot import load_run, plot_run, tracking
 
@@ -111,11 +185,34 @@ def _summary(bag, run_dir, names, vmax, amax, wall, plot):
                  + ', '.join(f'{k} {v}' for k, v in sorted(counts.items())) + '); lost: '
                  + ('unknown' if lost is None else str(lost))
                  + ('' if info['complete'] else ' (bag NOT complete)'))
+    if circle is not None:
+        from .plot import commanded_ee, ee_tracking
+        start, dur, _ = run.plans[-1] if run.plans else (0.0, 0.0, 0)   # the circle's plan
+        trk = ee_tracking(run, robot)
+        if trk is not None:
+            on = (trk[0] >= start) & (trk[0] <= start + dur)
+            if on.any():
+                e = trk[1][on]
+                lines.append(f'circle: EE tracking |FK(q_cmd) - FK(q)| '
+                             f'({control_mode or "joint"} control): rms '
+                             f'{1e3 * np.sqrt(np.mean(e ** 2)):.3f} mm, max {1e3 * e.max():.3f} '
+                             f'mm')
+        x = commanded_ee(run, robot)
+        if x is not None:
+            c = np.asarray(circle.path.center, dtype=float)
+            r = float(np.linalg.norm(circle.ee_desired(circle.trajectory.t0)[0] - c))
+            ring = np.abs(np.linalg.norm(x[:, :2] - c[:2], axis=1) - r)
+            on = (run.cmd_t >= start) & (run.cmd_t <= start + dur)
+            if on.any():
+                lines.append(f'circle: commanded EE off the circle (radius {r:.4f} m): max '
+                             f'{1e3 * ring[on].max():.4f} mm over {dur:.2f} s')
     lines.append(f'bag: {bag}')
     png = None
     if plot:
         png = str(Path(run_dir) / 'plot.png')
-        plot_run(run, png, title='trajectory-planner demo: Task B via points, then a goal')
+        what = ('the lab circle (three turns, LSPB on the angle)' if circle is not None
+                else 'Task B via points, then a goal')
+        plot_run(run, png, title=f'trajectory-planner demo: {what}', robot=robot)
         lines.append(f'plot: {png}')
     over = [n for j, n in enumerate(run.joint_names)
             if pv[j] > vmax[names.index(n)] * (1 + 1e-6) or
@@ -166,10 +263,28 @@ def run(args):
     vmax = [float(v) for v in robot.limits.velocity]
     amax = [float(a) for a in robot.limits.acceleration]
 
+    circle = None
+    if args.scenario == 'circle':
+        try:
+            if not (math.isfinite(args.waypoint_rate) and args.waypoint_rate > 0):
+                raise ValueError(f'--waypoint-rate: must be a positive number, got '
+                                 f'{args.waypoint_rate}')
+            circle = circle_plan(args.speed, robot)
+            wp = circle_waypoints(circle, args.waypoint_rate)
+        except ValueError as exc:
+            print(f'trajectory-planner demo: error: the circle: {exc}', file=sys.stderr)
+            return 1
+    node_params = {'recorder': {'output': bag}}
+    if args.control_mode is not None:
+        node_params['sim_arm'] = {'control_mode': args.control_mode}
+    if circle is not None:
+        # the arm starts on the circle (the lab's start; q = 0 is a stretched-arm singularity,
+        # no place to start operational-space control from)
+        node_params.setdefault('sim_arm', {})['initial_positions'] = wp[1][0].tolist()
     print(f'demo: ROS_DOMAIN_ID={env["ROS_DOMAIN_ID"]} (localhost only), run directory '
           f'{run_dir}', flush=True)
     wall0 = time.monotonic()
-    graph = Graph(nodes, params_file=params_file, params={'recorder': {'output': bag}},
+    graph = Graph(nodes, params_file=params_file, params=node_params,
                   env=env, log_dir=run_dir / 'logs')
     client = None
     failure = None
@@ -186,11 +301,21 @@ def run(args):
                                 f'{args.startup_timeout:g} s (logs in {run_dir / "logs"})')
         client.spin(0.5)                  # let the recorder finish subscribing everything
         print(f'  graph up in {time.monotonic() - wall0:.1f} s: {", ".join(nodes)}', flush=True)
-        _motion(client, graph, 'Task B waypoints',
-                lambda: client.send_waypoints(_waypoints_msg(client, names, TASK_B)),
-                TASK_B[-1][1], names, 5.0)
-        _motion(client, graph, 'limit-timed goal',
-                lambda: client.send_goal(names, GOAL), GOAL, names, 5.0)
+        if circle is None:
+            _motion(client, graph, 'Task B waypoints',
+                    lambda: client.send_waypoints(_waypoints_msg(client, names, TASK_B)),
+                    TASK_B[-1][1], names, 5.0)
+            _motion(client, graph, 'limit-timed goal',
+                    lambda: client.send_goal(names, GOAL), GOAL, names, 5.0)
+        else:
+            q_start = wp[1][0].tolist()
+            _motion(client, graph, 'to the circle\'s start',
+                    lambda: client.send_goal(names, q_start), q_start, names, 5.0)
+            client.spin(0.3)
+            msg = _full_waypoints_msg(client, names, *wp)
+            _motion(client, graph, f'circle ({len(msg.points)} waypoints with velocities and '
+                    f'accelerations)', lambda: client.send_waypoints(msg, timeout=10.0),
+                    wp[1][-1].tolist(), names, 5.0)
         client.spin(0.3)
     except DemoError as exc:
         failure = str(exc)
@@ -207,7 +332,9 @@ def run(args):
         return 1
     try:
         lines, over, lost, complete = _summary(bag, run_dir, names, vmax, amax,
-                                               time.monotonic() - wall0, not args.no_plot)
+                                               time.monotonic() - wall0, not args.no_plot,
+                                               robot=robot, circle=circle,
+                                               control_mode=args.control_mode)
     except (OSError, ValueError, RuntimeError) as exc:
         print(f'trajectory-planner demo: error: reading the bag {bag}: {exc}', file=sys.stderr)
         return 1
