@@ -6,8 +6,9 @@
    straightforward per-sample loop (kinematics.Robot.ik seeded by the previous solution, then the
    same quintic-Hermite joint trajectory).
 2. Operational-space tracking of that circle on the simulated arm at 1 kHz (offline, no ROS),
-   starting 0.02 rad off in every joint, over critically damped gains (kv = 2 sqrt(kp)): RMS and
-   max EE error, the max after the first second, next to joint-space PD with the same gains.
+   starting 0.02 rad off in every joint, over critically damped gains (kv = 2 sqrt(kp)): RMS EE
+   error over the run, RMS and max after the initial transient (t > 1 s), next to joint-space
+   PD with the same gains.
 
 Run: .venv/bin/python benchmarks/task_space.py [--quick]
 """
@@ -101,14 +102,18 @@ def main():
     plan100 = plan_circle(robot, 100, True)
     gains = (25.0, 100.0, 400.0) if args.quick else (25.0, 100.0, 400.0, 1600.0)
     off = np.array([0.02, -0.02, 0.02])
-    print(f'{"kp":>7s} {"kv":>6s} | {"opspace rms m":>13s} {"max m":>9s} {"max t>1s":>9s} | '
-          f'{"joint PD rms":>12s} {"max t>1s":>9s}')
+    print('(the max over the whole run is the initial offset, the same for every gain: the '
+          'columns after the transient, t > 1 s, are what the gains change)')
+    print(f'{"kp":>7s} {"kv":>6s} | {"opspace rms m":>13s} {"rms t>1s":>9s} {"max t>1s":>9s} | '
+          f'{"joint PD rms":>12s} {"rms t>1s":>9s} {"max t>1s":>9s}')
     for kp in gains:
         kv = 2 * np.sqrt(kp)
         r = opspace.simulate_task_tracking(plan100, kp, kv, q0_offset=off)
         j = opspace.simulate_task_tracking(plan100, kp, kv, mode='joint', q0_offset=off)
-        print(f'{kp:7.0f} {kv:6.1f} | {r.rms:13.3e} {r.max:9.3e} '
-              f'{r.error[r.t > 1].max():9.2e} | {j.rms:12.3e} {j.error[j.t > 1].max():9.2e}')
+        late_r, late_j = r.error[r.t > 1], j.error[j.t > 1]
+        print(f'{kp:7.0f} {kv:6.1f} | {r.rms:13.3e} {np.sqrt(np.mean(late_r ** 2)):9.2e} '
+              f'{late_r.max():9.2e} | {j.rms:12.3e} {np.sqrt(np.mean(late_j ** 2)):9.2e} '
+              f'{late_j.max():9.2e}')
 
 
 if __name__ == '__main__':
