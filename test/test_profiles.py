@@ -485,3 +485,38 @@ def test_uniform_times_merge_a_last_sample_next_to_tf(tf, count, last3):
     # a duration shorter than the merge distance still has both ends
     t = profiles.cubic([0.0], [1.0], t0=2.0, tf=2.0 + 1e-9).times(100)
     assert t.tolist() == [2.0, 2.0 + 1e-9]
+
+
+def _ppoly_reference(traj, t, order):
+    """scipy's own derivative PPoly, clipped to [t0, tf], derivatives zero outside."""
+    pp = traj.curve
+    v = pp.derivative(order)(np.clip(t, pp.x[0], pp.x[-1])) if order else \
+        pp(np.clip(t, pp.x[0], pp.x[-1]))
+    if order:
+        v[(t < pp.x[0]) | (t > pp.x[-1])] = 0.0
+    return v
+
+
+@pytest.mark.parametrize('t0', [0.0, -3.0, 1.7e9])
+def test_sample_at_matches_scipy_ppoly_evaluation(t0):
+    from scipy.interpolate import PPoly
+
+    from trajectory_planner import multipoint
+    from trajectory_planner.trajectory import Trajectory
+    rng = np.random.default_rng(4)
+    q = np.cumsum(rng.uniform(-1, 1, (10, 6)), axis=0)
+    trajs = [multipoint.plan_via(q, method='spline', vmax=2.0, amax=4.0, t0=t0),
+             multipoint.plan_via(q, method='quintic', vmax=2.0, amax=4.0, t0=t0),
+             profiles.trapezoidal(q[0], q[1], 1.0, 2.0, t0=t0),
+             Trajectory(PPoly(rng.normal(size=(2, 3, 2)), t0 + np.array([0.0, 1, 2, 4]))),
+             Trajectory(PPoly(rng.normal(size=(1, 2, 2)), t0 + np.array([0.0, 1, 2])))]
+    for tr in trajs:
+        dense = np.sort(np.concatenate([tr.times(1000.0), tr.breakpoints,
+                                        [tr.t0 - 1.0, tr.tf + 0.5]]))
+        for t in (dense, rng.permutation(dense)[:50]):
+            smp = tr.sample_at(t)
+            for order, got in enumerate((smp.q, smp.qd, smp.qdd)):
+                ref = _ppoly_reference(tr, t, order)
+                assert got.shape == ref.shape
+                np.testing.assert_allclose(got, ref, rtol=0,
+                                           atol=1e-12 * max(1.0, np.abs(ref).max()))

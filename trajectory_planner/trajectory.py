@@ -170,8 +170,18 @@ class Trajectory:
         return self.evaluate(t, 3)
 
     def sample_at(self, t):
-        """Samples (t, q, qd, qdd) at the given times."""
+        """Samples (t, q, qd, qdd) at the given times.
+
+        Dense sorted times on a PPoly curve (uniform sampling) take a faster path: per segment
+        block, small matrix products of the powers of the local time with the coefficients of
+        q, qd and qdd (the same values as three PPoly evaluations up to rounding, ~1e-15).
+        """
         t = np.asarray(t, dtype=float).ravel()
+        pp = self.curve
+        if isinstance(pp, PPoly) and pp.c.ndim == 3:
+            out = _ppoly_q_qd_qdd(pp, t)
+            if out is not None:
+                return Samples(t, *out)
         return Samples(t, self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2))
 
     #: Uniform sampling merges its last sample into tf when they are closer than this fraction
@@ -230,6 +240,49 @@ class Trajectory:
     def __repr__(self):
         return (f'Trajectory({self.n_joints} joints, t0={self.t0:g}, tf={self.tf:g}, '
                 f'{self.breakpoints.size - 1} segments)')
+
+
+def _ppoly_q_qd_qdd(pp, t):
+    """q, qd, qdd (N, n) of a PPoly (k+1, m, n) at sorted times t, or None to use PPoly itself.
+
+    Sorted times fall into contiguous blocks, one per segment: one searchsorted of the m + 1
+    breakpoints (not of the N times) finds the blocks, the powers of the local time
+    s = t - x_j form one (k+1, N) Vandermonde array, and each block is three small matrix
+    products with the segment's coefficients and their derivatives (BLAS). It pays off when
+    the segments are few compared with the samples (m <= N/64, dense sampling); otherwise, or
+    for unsorted or NaN times, None is returned. Outside [x0, xm] q holds and qd, qdd are zero.
+    """
+    x, c = pp.x, pp.c
+    k1, m, n = c.shape
+    N = t.size
+    if m > N // 64 or not (t[1:] >= t[:-1]).all():
+        return None
+    tc = np.clip(t, x[0], x[-1])
+    bounds = np.searchsorted(tc, x, side='left')
+    bounds[0], bounds[-1] = 0, N
+    counts = np.diff(bounds)
+    s = tc - np.repeat(x[:-1], counts)
+    VT = np.empty((k1, N))                         # rows s^k, ..., s, 1 (PPoly order)
+    VT[-1] = 1.0
+    if k1 > 1:
+        VT[-2] = s
+    for p in range(k1 - 3, -1, -1):
+        np.multiply(VT[p + 1], s, out=VT[p])
+    pw = np.arange(k1 - 1, 0, -1, dtype=float)
+    dc = c[:-1] * pw[:, None, None]                # coefficients of qd, then of qdd
+    ddc = dc[:-1] * pw[1:, None, None]
+    q, qd, qdd = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+    for j in np.flatnonzero(counts):
+        a, b = bounds[j], bounds[j + 1]
+        V = VT[:, a:b].T
+        np.dot(V, c[:, j], out=q[a:b])
+        np.dot(V[:, 1:], dc[:, j], out=qd[a:b])
+        np.dot(V[:, 2:], ddc[:, j], out=qdd[a:b])
+    if t[0] < x[0] or t[-1] > x[-1]:
+        outside = (t < x[0]) | (t > x[-1])
+        qd[outside] = 0.0
+        qdd[outside] = 0.0
+    return q, qd, qdd
 
 
 class _ShiftedCurve:
