@@ -22,6 +22,7 @@ Targets: latency p99 < 10 ms; loop rate >= 98 % of 1 kHz; zero loss; conversion 
 """
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -87,8 +88,10 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
     kinds = ('waypoints', 'goal', 'reject') if from_rest else ('waypoints', 'goal')
     out = {}
     for kind in kinds:
-        plan_lat, cmd_lat, failures, sizes = [], [], [], []
+        plan_lat, cmd_lat, failures, sizes, decode = [], [], [], [], []
+        n_diag0 = len(client.msgs['diagnostics'])
         for i in range(n_goals):
+            gc.freeze()      # the stored messages never get traversed by a collection again
             around = None
             if from_rest:
                 state = client.last_state()
@@ -115,8 +118,10 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
                 failures.append(next((st.message for _, st in client.statuses(n_diag, what)),
                                      'timeout'))
                 continue
-            plan = client.msgs['planned_trajectory'][n_plan]
             plan_lat.append(client.recv['planned_trajectory'][n_plan] - t_pub)
+            t_dec = time.perf_counter()
+            plan = client.plan(n_plan)              # decoded after the receipt time was taken
+            decode.append(time.perf_counter() - t_dec)
             sizes.append(len(plan.points))
             stamp = _stamp(plan)
             j = client.wait(lambda n_cmd=n_cmd, stamp=stamp: _first_after(
@@ -128,7 +133,10 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
                 client.spin(last.sec + last.nanosec * 1e-9 + 0.03)
             else:
                 client.spin(0.1)            # no backlog: one request at a time
-        out[kind] = (plan_lat, cmd_lat, failures, sizes)
+        client.spin(0.2)
+        handling = [float(kv.value) * 1e-3 for _, st in client.statuses(n_diag0, kind)
+                    for kv in st.values if kv.key == 'handling_ms']
+        out[kind] = (plan_lat, cmd_lat, failures, sizes, decode, handling)
     return out
 
 
@@ -196,11 +204,27 @@ def naive_conversion(n_points=1000, n_joints=6, repeat=20):
     return float(np.median(times) * 1e3)
 
 
+def set_fifo(pid, priority):
+    """SCHED_FIFO ``priority`` for every thread of process ``pid`` (as ``chrt -a -f -p``);
+    returns the number of threads changed (0 without the privilege)."""
+    done = 0
+    for task in os.listdir(f'/proc/{pid}/task'):
+        try:
+            os.sched_setscheduler(int(task), os.SCHED_FIFO, os.sched_param(priority))
+            done += 1
+        except (PermissionError, ProcessLookupError, OSError):
+            pass
+    return done
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--goals', type=int, default=200)
     ap.add_argument('--recorder-seconds', type=float, default=60.0)
     ap.add_argument('--robot', default='puma560')
+    ap.add_argument('--realtime-priority', type=int, default=0,
+                    help='SCHED_FIFO priority for all threads of the planner and sim_arm '
+                         'processes, as chrt -a -f would on a control host (0 = off)')
     args = ap.parse_args()
 
     env = private_env()
@@ -228,6 +252,8 @@ def main():
     line('1000x6 trajectory -> JointTrajectory', f'{conv:.2f} ms (median)',
          f'{naive:.2f} ms point by point ({naive / conv:.0f}x)', '< 3 ms')
 
+    from trajectory_planner.ros.planner import quiet_gc
+    quiet_gc()                 # as in the planner process (and for the client's stored messages)
     via_call, p2p_call = bench_plan_call(names, lim, vmax, amax, 50, rng)
 
     robot_param = {'robot': args.robot}
@@ -239,7 +265,12 @@ def main():
     client = None
     try:
         graph.start()
-        client = Client(name='bench_client')
+        if args.realtime_priority > 0:
+            time.sleep(1.0)          # let the DDS threads start, then raise them all
+            for name in ('planner', 'sim_arm'):
+                k = set_fifo(graph.procs[name].pid, args.realtime_priority)
+                print(f'{name}: SCHED_FIFO {args.realtime_priority} on {k} threads')
+        client = Client(name='bench_client', raw_plans=True)
         if not client.wait_ready(timeout=30.0):
             print(f'error: graph not ready (dead: {graph.dead()})', file=sys.stderr)
             return 1
@@ -259,7 +290,7 @@ def main():
         ('waypoints', '10 via points', via_call), ('goal', 'point to point', p2p_call))]
     rows += [(moving, kind, label + ', preempting', call) for _, kind, label, call in rows]
     for res, kind, label, call in rows:
-        plan_lat, cmd_lat, fails, sizes = res[kind]
+        plan_lat, cmd_lat, fails, sizes, decode, handling = res[kind]
         if not plan_lat:
             line(f'{kind} -> planned_trajectory', 'no plans', f'failures: {fails[:3]}')
             continue
@@ -271,6 +302,11 @@ def main():
              f'p50 {pct(cmd_lat, 50):.2f} p99 {pct(cmd_lat, 99):.2f} ms',
              f'plan call alone p50 {pct(call, 50):.2f} p99 {pct(call, 99):.2f} ms',
              'p99 < 10 ms')
+        print(f'    (receipt of the serialized message; decoding it in Python afterwards: '
+              f'p50 {pct(decode, 50):.2f} p99 {pct(decode, 99):.2f} ms; inside the planner, '
+              f'callback -> plan published: '
+              + (f'p50 {pct(handling, 50):.2f} p99 {pct(handling, 99):.2f} ms)' if handling
+                 else 'not reported)'))
         if fails:
             print(f'    {len(fails)} {kind} requests not planned, e.g.: {fails[0]}')
     bare_rate, bare_p99 = bare_loop()

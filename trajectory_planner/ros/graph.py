@@ -213,7 +213,8 @@ class Client:
 
     TOPICS = ('planned_trajectory', 'joint_command', 'joint_states', 'ee_pose', 'diagnostics')
 
-    def __init__(self, name='tp_client', planner='planner', context=None, keep_commands=True):
+    def __init__(self, name='tp_client', planner='planner', context=None, keep_commands=True,
+                 raw_plans=False):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
@@ -230,7 +231,11 @@ class Client:
         self.JointTrajectory = JointTrajectory
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         sub = self.node.create_subscription
-        sub(JointTrajectory, 'planned_trajectory', self._keeper('planned_trajectory'), latched)
+        # raw_plans: keep planned_trajectory serialized (receipt time without the Python
+        # deserialization of a long plan, ~10 us per point); plan(i) decodes on demand
+        self.raw_plans = raw_plans
+        sub(JointTrajectory, 'planned_trajectory', self._keeper('planned_trajectory'), latched,
+            raw=raw_plans)
         if keep_commands:
             sub(JointTrajectory, 'joint_command', self._keeper('joint_command'), 100)
         sub(JointState, 'joint_states', self._keeper('joint_states'), qos_profile_sensor_data)
@@ -252,6 +257,14 @@ class Client:
             store.append(msg)
             times.append(time.monotonic())
         return keep
+
+    def plan(self, i):
+        """The i-th planned_trajectory received, as a message (decoded when raw_plans)."""
+        m = self.msgs['planned_trajectory'][i]
+        if isinstance(m, (bytes, bytearray)):
+            from rclpy.serialization import deserialize_message
+            m = self.msgs['planned_trajectory'][i] = deserialize_message(m, self.JointTrajectory)
+        return m
 
     def spin(self, duration):
         """Process callbacks for ``duration`` seconds."""
@@ -304,8 +317,7 @@ class Client:
         result = self.wait(outcome, timeout)
         if result == 'plan':
             i = n_plan
-            return self.msgs['planned_trajectory'][i], None, self.recv['planned_trajectory'][i] \
-                - t_sent
+            return self.plan(i), None, self.recv['planned_trajectory'][i] - t_sent
         return None, result or f'no planned_trajectory within {timeout:g} s', None
 
     def send_goal(self, joint_names, q, timeout=5.0):

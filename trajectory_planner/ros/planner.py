@@ -47,6 +47,7 @@ running and the running plan (or the held setpoint) continues unchanged.
 
 import math
 import sys
+import time
 
 import numpy as np
 
@@ -544,6 +545,7 @@ def _make_node_class():
                 self._on_status(throttle=False)    # tell waiting clients at once: goals accepted
 
         def _on_goal(self, msg):
+            t_in = time.perf_counter()
             t = self._now()
             try:
                 js = convert.joint_state_to_arrays(msg, self._names_t, where='goal')
@@ -559,9 +561,10 @@ def _make_node_class():
                 return
             if note:
                 self.diag.warn('goal', note)
-            self._accept(traj, 'goal', src)
+            self._accept(traj, 'goal', src, t_in)
 
         def _on_waypoints(self, msg):
+            t_in = time.perf_counter()
             t = self._now()
             try:
                 traj, src = self._plan_waypoints(msg, t)
@@ -569,7 +572,7 @@ def _make_node_class():
             except PlanningError as exc:
                 self.diag.reject('waypoints', str(exc))
                 return
-            self._accept(traj, 'waypoints', src)
+            self._accept(traj, 'waypoints', src, t_in)
 
         def _plan_waypoints(self, msg, t):
             wp = convert.msg_to_waypoints(msg, self._names_t, self._pos_lim,
@@ -667,6 +670,7 @@ def _make_node_class():
             return traj, src
 
         def _on_ee_goal(self, msg):
+            t_in = time.perf_counter()
             t = self._now()
             try:
                 pose = convert_pose(msg.pose, 'ee_goal.pose')
@@ -674,9 +678,10 @@ def _make_node_class():
             except (PlanningError, KinematicsError) as exc:
                 self.diag.reject('ee_goal', str(exc))
                 return
-            self._accept(traj, 'ee_goal', src)
+            self._accept(traj, 'ee_goal', src, t_in)
 
         def _on_ee_path(self, msg):
+            t_in = time.perf_counter()
             t = self._now()
             try:
                 if not msg.poses:
@@ -690,25 +695,31 @@ def _make_node_class():
             except (PlanningError, KinematicsError) as exc:
                 self.diag.reject('ee_path', str(exc))
                 return
-            self._accept(traj, 'ee_path', src)
+            self._accept(traj, 'ee_path', src, t_in)
 
-        def _accept(self, traj, what, src):
+        def _accept(self, traj, what, src, t_in=None):
             self._traj = traj
             self.plans += 1
             self._on_command()            # the arm gets the new plan's first setpoint first
             if self._timer is not None:
                 self._timer.reset()
-            msg = convert.trajectory_to_msg(traj, rate=self._cfg['sample_rate'],
-                                            stamp=self._stamp(traj.t0))
+            # sampled once: the message and the reported peaks come from the same samples (the
+            # limits were verified exactly when planning; no second check_limits here)
+            t = traj.times(self._cfg['sample_rate'])
+            q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
+            msg = convert.samples_to_msg(self.joint_names, t - traj.t0, q, qd, qdd,
+                                         stamp=self._stamp(traj.t0))
             self._pub_plan.publish(msg)
+            handling = None if t_in is None else time.perf_counter() - t_in
             vmax, amax = self.limits()
-            rep = check_limits(traj, vmax, amax, tol=1e-6)
+            ratio = max(float((np.abs(qd) / vmax).max()), float((np.abs(qdd) / amax).max()))
             text = (f'planned {traj.duration:.3f} s from the {src} ({len(msg.points)} points, '
-                    f'peak/limit {rep.ratio:.3f})')
+                    f'sampled peak/limit {ratio:.3f})')
             self._log.info(f'{what}: {text}')
             self.diag.report(DiagnosticStatus.OK, what, text, log=False, throttle=False,
                              duration=f'{traj.duration:.6f}', points=len(msg.points),
-                             start=src)
+                             start=src, **({} if handling is None else
+                                           {'handling_ms': f'{1e3 * handling:.3f}'}))
 
         def _on_command(self):
             t = self._now()
@@ -720,6 +731,7 @@ def _make_node_class():
                                                          stamp=self._stamp(t)))
 
         def _on_cancel(self, request, response):
+            t_in = time.perf_counter()
             t = self._now()
             if not self.moving(t):
                 response.success = True
@@ -728,7 +740,7 @@ def _make_node_class():
             q, v, _ = self.setpoint(t)
             _, amax = self.limits()
             traj = brake_from_state(q, v, amax, t, self.joint_names)
-            self._accept(traj, 'cancel', 'setpoint')
+            self._accept(traj, 'cancel', 'setpoint', t_in)
             response.success = True
             response.message = f'stopping in {traj.duration:.3f} s'
             return response
@@ -761,6 +773,22 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
+def quiet_gc(threshold0=20000):
+    """Keep garbage-collector pauses out of the planning latency.
+
+    Freezes every object alive now (modules, numpy/scipy/rclpy state: gc.freeze) so that no
+    collection traverses them again, and collects the youngest generation less often. A full
+    collection over those objects took 20-40 ms, and it was the p99 of goal -> plan: message
+    construction allocates thousands of objects and triggered it. Memory is freed by reference
+    counting as before; only cycles wait longer.
+    """
+    import gc
+    gc.collect()
+    gc.freeze()
+    _, t1, t2 = gc.get_threshold()
+    gc.set_threshold(threshold0, t1, t2)
+
+
 def main(args=None):
     """Run the planner node until Ctrl-C or shutdown."""
     import rclpy
@@ -777,6 +805,7 @@ def main(args=None):
         except (InvalidParameterValueException, KinematicsError, PlanningError, OSError) as exc:
             print(f'planner: cannot start: {exc}', file=sys.stderr, flush=True)
             return 1
+        quiet_gc()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
