@@ -728,7 +728,7 @@ def time_optimal_law(path, cartesian_velocity=None, cartesian_acceleration=None,
         norms.append((dp, ddp, ac))
     if joint_constraints is not None:
         _, q1, q2, vmax, amax = joint_constraints
-        with np.errstate(divide='ignore'):
+        with np.errstate(divide='ignore', over='ignore'):
             r = np.where(np.abs(q1) > 1e-12, (vmax / np.maximum(np.abs(q1), 1e-300)) ** 2,
                          np.inf)
         xcap = np.minimum(xcap, r.min(axis=1))
