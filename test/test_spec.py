@@ -132,15 +132,11 @@ def test_task_b_example_file(capsys):
 
 
 def test_design_example_parses_and_plans(capsys, tmp_path):
-    # cruise_velocity is listed in the example as lspb-only: a cubic spec carrying it is refused
-    # (nothing is silently ignored); without that line the example plans
-    rc, out, err = run(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
-    assert rc == 2 and out == '' and err.count('\n') == 1
-    assert 'error: cruise_velocity: applies to the lspb profile only' in err
-    example = '\n'.join(ln for ln in DESIGN_EXAMPLE.splitlines()
-                        if not ln.startswith('cruise_velocity'))
-    doc, err = plan_json(capsys, tmp_path, example, '--at', '1.25')
-    assert err == ''
+    # DESIGN.md's catalogue example carries cruise_velocity (lspb-only) beside a cubic profile:
+    # it plans, and the unused field is reported on stderr rather than silently dropped
+    doc, err = plan_json(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
+    assert err.count('\n') == 1
+    assert 'warning: cruise_velocity: applies to the lspb profile only' in err
     _, q, _, _ = arrays(doc)
     np.testing.assert_allclose(q[0], task_b_closed_form(1.25)[0], atol=1e-5)
 
@@ -757,13 +753,21 @@ def test_untimed_repeated_waypoint_refused_with_its_field(capsys, tmp_path, posi
         assert f'error: waypoints[{k}].positions: equal to waypoints[{k - 1}].positions' in err
 
 
+@pytest.mark.parametrize('profile', ['cubic', 'trapezoidal'])
+def test_cruise_velocity_on_other_profiles_is_reported(capsys, tmp_path, profile):
+    data = dict(TASK_B, limits={'velocity': 2, 'acceleration': 2}, profile=profile,
+                cruise_velocity=0.5)
+    if profile != 'cubic':
+        del data['via_velocities']
+    doc, err = plan_json(capsys, tmp_path, data)
+    assert 'warning: cruise_velocity: applies to the lspb profile only' in err
+    assert f'not used by {profile}' in err
+
+
 @pytest.mark.parametrize('extra, field, text', [
     ({'profile': 'spline', 'via_velocities': 'zero'}, 'via_velocities',
      'applies to the cubic and quintic profiles only, not spline'),
     ({'profile': 'lspb', 'via_velocities': 'heuristic'}, 'via_velocities', 'not lspb'),
-    ({'profile': 'cubic', 'cruise_velocity': 0.5}, 'cruise_velocity',
-     'applies to the lspb profile only'),
-    ({'profile': 'trapezoidal', 'cruise_velocity': 0.5}, 'cruise_velocity', 'not trapezoidal'),
     ({'profile': 'cubic', 'via_velocities': 'zero', 'waypoints': TASK_B['waypoints'][::2]},
      'via_velocities', 'no via points'),
 ])

@@ -715,10 +715,13 @@ def parse_joint_request(spec, ctx):
     a0, af = _zeros_if_none(wp.qdd[0], n), _zeros_if_none(wp.qdd[-1], n)
     method, kw = _via_method(profile, spec, wp, v0, vf, a0, af, ctx)
     cruise = spec.get('cruise_velocity')
+    if cruise is not None and profile != 'lspb':
+        # DESIGN.md's spec catalogue lists cruise_velocity beside a cubic profile, so a spec
+        # copied from it must plan: the field is reported (never silently dropped), not refused
+        ctx.warn(f"cruise_velocity: applies to the lspb profile only (the lecture's V); "
+                 f'not used by {profile}')
+        cruise = None
     if cruise is not None:
-        if profile != 'lspb':
-            raise SpecError('cruise_velocity', f"applies to the lspb profile only (the lecture's "
-                                               f"V), not {profile}; remove it")
         cruise = vector(cruise, 'cruise_velocity', n, broadcast=True)
         if wp.m != 2:
             raise SpecError('cruise_velocity', f'lspb through {wp.m} waypoints blends at the '
