@@ -1036,7 +1036,11 @@ def _first_unreachable(task, q, s_a, s_b, n=32, tol=1e-8):
     ss = np.linspace(s_a, s_b, n + 1)[1:]
     p, _, _ = task.targets(ss)
     qs = np.repeat(np.asarray(q, dtype=float).reshape(1, -1), ss.size, axis=0)
-    _, r = _newton(task, qs, ss, p, task.orientation_target(ss), iters=200, damping=1e-4)
+    o = task.orientation_target(ss)
+    # light damping converges fast next to singular (reachable) points, heavy damping gives a
+    # sensible best residual beyond the boundary: the better of the two
+    r = np.minimum(_newton(task, qs, ss, p, o, iters=200, damping=1e-4)[1],
+                   _newton(task, qs, ss, p, o, iters=200, damping=1e-2)[1])
     bad = np.flatnonzero(r > tol)
     if bad.size == 0:
         return None
@@ -1308,18 +1312,23 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
                             cartesian_velocity=cartesian_velocity,
                             cartesian_acceleration=cartesian_acceleration)
     # 2. IK continuation along the geometry (seeded by the previous solution)
+    # under joint limits the time-optimal law is only known after the continuation: a failure
+    # is then located in time on the time-optimal law of the part before it (not on the
+    # Cartesian-only law, which would understate the time)
+    joint_topp = time_law == 'time_optimal' and vlim is not None and alim is not None
     try:
-        ks, kq, kqp = _continuation(task, q_start, law, ik_tol, jump_tol, singular_tol)
+        ks, kq, kqp = _continuation(task, q_start, None if joint_topp else law, ik_tol,
+                                    jump_tol, singular_tol)
     except PlanningError as exc:
-        if law is None and getattr(exc, 'path_s', None) is not None:
-            # time_optimal under joint limits: the law needs the whole path; locate the failure
-            # in time on the time-optimal law of the part before it
+        if (law is None or joint_topp) and getattr(exc, 'path_s', None) is not None:
             t = _time_to_failure(task, exc, path_velocity, path_acceleration,
                                  cartesian_velocity, cartesian_acceleration, vlim, alim,
                                  ik_tol, jump_tol)
             if t is not None:
-                key = f'path parameter s = {exc.path_s:.6g} {path.unit}'
-                msg = str(exc).replace(key, f'{key}, t = {t:.6g} s', 1)
+                # the first location of the message (as _where writes it without a law)
+                import re
+                msg = re.sub(r'(path parameter s = \S+ ' + re.escape(path.unit) + r')(?!,? t =)',
+                             lambda mo: f'{mo.group(1)}, t = {t:.6g} s', str(exc), count=1)
                 raise type(exc)(msg) from None
         raise
     info['ik_knots'] = int(ks.size)
