@@ -585,3 +585,14 @@ def test_lspb_via_joints_are_independent():
         for order in (0, 1, 2):
             np.testing.assert_allclose(tr.evaluate(ts, order)[:, j], one.evaluate(ts, order)[:, 0],
                                        atol=1e-12)
+
+
+@pytest.mark.parametrize('method', ['cubic', 'spline'])
+def test_plan_via_refuses_end_accelerations_a_cubic_cannot_impose(method):
+    q = np.array([[0.0], [1.0], [0.5]])
+    with pytest.raises(PlanningError, match='cannot impose end accelerations'):
+        mp.plan_via(q, None, method, vmax=1.0, amax=2.0, a0=[0.5])
+    with pytest.raises(PlanningError, match='cannot impose end accelerations'):
+        mp.plan_via(q, [0.0, 1.0, 2.0], method, af=[0.1])
+    # zero end accelerations are what a cubic has anyway: accepted
+    assert mp.plan_via(q, None, method, vmax=1.0, amax=2.0, a0=[0.0]).duration > 0

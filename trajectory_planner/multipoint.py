@@ -697,8 +697,8 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
     default ``amax``, and ``through``; rest to rest). ``a0``/``af`` are imposed by 'polynomial'
-    and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations and
-    do not use them.
+    and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations, so
+    a non-zero ``a0``/``af`` with them is refused rather than dropped.
 
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
@@ -722,6 +722,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
                       for v, name in ((v0, 'v0'), (vf, 'vf'), (a0, 'a0'), (af, 'af')))
     vmax = None if vmax is None else as_limit(vmax, n, 'vmax')
     amax = None if amax is None else as_limit(amax, n, 'amax')
+    if method in ('cubic', 'spline') and (a0.any() or af.any()):
+        raise PlanningError(f'{who}: method {method!r} cannot impose end accelerations '
+                            f'(a0={a0.tolist()}, af={af.tolist()}); use quintic or polynomial')
     kwargs = dict(method_kwargs)
     build, blend_acc, fast = _builder(method, qq, v0, vf, a0, af, joint_names, kwargs, amax)
     if kwargs:
