@@ -186,10 +186,13 @@ class CirclePath(_Path):
         """p, dp/ds, d2p/ds2 on the circle (s = angle swept, rad)."""
         s = _s_array(s)[:, None]
         c, sn = np.cos(s), np.sin(s)
-        r = self.radius
-        p = self.center + r * (c * self.e1 + sn * self.e2)
-        dp = r * (-sn * self.e1 + c * self.e2)
-        ddp = -r * (c * self.e1 + sn * self.e2)
+        re1, re2 = self.radius * self.e1, self.radius * self.e2
+        ddp = c * re1
+        ddp += sn * re2                      # r (cos s e1 + sin s e2), negated below
+        dp = c * re2
+        dp -= sn * re1
+        p = ddp + self.center
+        np.negative(ddp, out=ddp)
         return p, dp, ddp
 
 
