@@ -779,3 +779,21 @@ def test_fields_a_profile_does_not_use_are_refused(capsys, tmp_path, extra, fiel
     rc, out, err = run(capsys, tmp_path, data)
     assert rc == 2 and out == '' and err.count('\n') == 1, err
     assert f'error: {field}: ' in err and text in err, err
+
+
+def test_position_limit_violation_reports_the_exact_extreme(capsys, tmp_path):
+    # a clamped spline through 0, 3.1, 3.1 overshoots joint1's limit (pi) between waypoints;
+    # the reported value and time are the exact extreme (checked against 1e6 samples)
+    data = {'robot': 'lab_3dof', 'profile': 'spline', 'waypoints': [
+        {'time': 0, 'positions': [0, 0, 0]}, {'time': 1, 'positions': [3.1, 0, 0]},
+        {'time': 2, 'positions': [3.1, 0, 0.1]}]}
+    res = spec.plan_spec(data, allow_violations=True)
+    t = np.linspace(0, 2, 1_000_001)
+    q = res.trajectory.position(t)[:, 0]
+    text = [w for w in res.warnings if 'position limits' in w][0]
+    value = float(text.split('reaches ')[1].split(' ')[0])
+    when = float(text.split('at t = ')[1].split(' ')[0])
+    assert value == pytest.approx(q.max(), abs=1e-5)      # printed with 6 significant digits
+    assert when == pytest.approx(t[q.argmax()], abs=1e-5)
+    rc, out, err = run(capsys, tmp_path, data)
+    assert rc == 2 and err.count('\n') == 1       # the first problem (acceleration) is the error

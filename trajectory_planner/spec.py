@@ -916,7 +916,7 @@ def enforce_limits(ctx, result, hint=''):
     """Check ``result.trajectory`` against the limits in force; a violation raises SpecError.
 
     Velocity/acceleration peaks are exact for polynomial trajectories (timing.check_limits);
-    the robot's position limits are checked on a dense sampling. With
+    the robot's position limits at the exact extremes of every segment. With
     ``ctx.allow_violations`` the violation becomes a warning instead. Plugins may call this too.
     """
     traj = result.trajectory
@@ -942,13 +942,15 @@ def enforce_limits(ctx, result, hint=''):
                                          f'over its limit {lim:.6g}{where} ({ratio:.4g}x)'))
     pos = _position_limits(ctx)
     if pos is not None and pos.shape[0] == traj.n_joints:
-        t = np.union1d(np.linspace(traj.t0, traj.tf, 4001), traj.breakpoints)
-        q = traj.position(t)
+        from .timing import position_extremes
+        lo, tlo, hi, thi = position_extremes(traj)       # exact per segment and joint
+        q = np.concatenate([lo, hi])
+        t = np.concatenate([tlo, thi])
         over = np.maximum(q - pos[:, 1], pos[:, 0] - q)
         if over.max() > 1e-9:
             i, j = np.unravel_index(int(np.argmax(over)), over.shape)
             problems.append(('waypoints', f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at t = '
-                                          f'{t[i]:.6g} s, outside its position limits '
+                                          f'{t[i, j]:.6g} s, outside its position limits '
                                           f'[{pos[j, 0]:.6g}, {pos[j, 1]:.6g}] '
                                           f'({_robot_name(ctx.robot)})'))
     if not problems:

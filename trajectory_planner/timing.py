@@ -143,6 +143,70 @@ def peak_abs(traj, order, dense=20001):
     return best
 
 
+def bernstein_matrix(d):
+    """(d+1) x (d+1) matrix taking ascending power coefficients on [0, 1] to Bernstein ones."""
+    from math import comb
+    M = np.zeros((d + 1, d + 1))
+    for i in range(d + 1):
+        for k in range(i + 1):
+            M[i, k] = comb(i, k) / comb(d, k)
+    return M
+
+
+def position_extremes(traj):
+    """Exact (min, max) of every joint over every segment of a piecewise-polynomial trajectory.
+
+    Returns (qmin, tmin, qmax, tmax), each (segments, n): the extreme values and the times where
+    they are reached. A Bernstein-hull bound decides which segments need more; only those get the
+    real roots of q', so the cost stays near one pass over the coefficients.
+    Non-polynomial curves are sampled densely (20001 points plus breakpoints, one "segment").
+    """
+    if not traj.is_polynomial:
+        t = np.union1d(np.linspace(traj.t0, traj.tf, 20001), traj.breakpoints)
+        q = traj.position(t)
+        i0, i1 = q.argmin(axis=0), q.argmax(axis=0)
+        n = np.arange(q.shape[1])
+        return q[i0, n][None], t[i0][None], q[i1, n][None], t[i1][None]
+    pp = traj.curve
+    c = pp.c                                          # (d+1, m, n), descending local powers
+    d = c.shape[0] - 1
+    x = pp.x
+    h = np.diff(x)
+    m, n = c.shape[1:]
+    # segment ends (ca: coefficients of the powers of u = tau / h, ascending)
+    ca = c[::-1] * (h[None, :] ** np.arange(d + 1)[:, None])[:, :, None]
+    q0 = c[-1]
+    q1 = ca.sum(axis=0)
+    lo = np.minimum(q0, q1)
+    hi = np.maximum(q0, q1)
+    first = q0 <= q1
+    tlo = np.where(first, x[:-1, None], x[1:, None])
+    thi = np.where(first, x[1:, None], x[:-1, None])
+    if d >= 2:
+        # Bernstein coefficients in u = tau / h: the hull brackets the segment's range
+        b = np.einsum('ik,kmn->imn', bernstein_matrix(d), ca)
+        tol = 1e-13 * np.maximum(1.0, np.abs(b).max(axis=0))
+        cand = np.argwhere((b.min(axis=0) < lo - tol) | (b.max(axis=0) > hi + tol))
+        if cand.size:
+            seg, jnt = cand[:, 0], cand[:, 1]
+            cu = ca[:, seg, jnt]                          # ascending in u, (d+1, K)
+            du = cu[1:] * np.arange(1, d + 1)[:, None]    # q' in u, ascending (d, K)
+            u, own = _unit_roots_batch(du[::-1])
+            if u.size:
+                val = np.zeros(u.size)
+                for row in cu[::-1]:
+                    val = val * u + row[own]
+                tt = x[seg[own]] + u * h[seg[own]]
+                for sign, arr, tarr in ((1.0, lo, tlo), (-1.0, hi, thi)):
+                    order = np.argsort(-sign * val)       # the most extreme written last
+                    i, j = seg[own][order], jnt[own][order]
+                    v, tv = val[order], tt[order]
+                    keep = sign * v < sign * arr[i, j]
+                    arr[i[keep], j[keep]] = v[keep]
+                    tarr[i[keep], j[keep]] = tv[keep]
+    return lo, tlo, hi, thi
+
+
 def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):
     """Check a trajectory against per-joint limits; returns a :data:`LimitReport`.
 
