@@ -706,7 +706,10 @@ def _make_node_class():
             # sampled once: the message and the reported peaks come from the same samples (the
             # limits were verified exactly when planning; no second check_limits here)
             t = traj.times(self._cfg['sample_rate'])
-            q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
+            if hasattr(traj, 'sample_at'):              # q, qd, qdd in one pass
+                _, q, qd, qdd = traj.sample_at(t)
+            else:
+                q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
             msg = convert.samples_to_msg(self.joint_names, t - traj.t0, q, qd, qdd,
                                          stamp=self._stamp(traj.t0))
             self._pub_plan.publish(msg)
