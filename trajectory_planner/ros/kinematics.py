@@ -36,6 +36,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot, quaternion_from_matrix
+from . import runtime
 from .convert import as_number, descriptor, joint_state_to_arrays, number_descriptor
 from .diagnostics import Diagnostics
 
@@ -253,7 +254,7 @@ def main(args=None):
     node = None
     try:
         node = KinematicsNode()
-        rclpy.spin(node)
+        runtime.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:   # bad parameters or robot at start-up

@@ -799,6 +799,7 @@ def main(args=None):
     from rclpy.executors import ExternalShutdownException
 
     from ..errors import KinematicsError
+    from .runtime import spin
 
     rclpy.init(args=args)
     node = None
@@ -809,7 +810,7 @@ def main(args=None):
             print(f'planner: cannot start: {exc}', file=sys.stderr, flush=True)
             return 1
         quiet_gc()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

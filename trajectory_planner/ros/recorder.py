@@ -34,6 +34,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriter
+from trajectory_planner.ros import runtime
 from trajectory_planner.ros.qos import profile_to_dict, request_for_offers
 
 DEFAULT_TOPICS = ['joint_states', 'joint_command', 'planned_trajectory', 'goal', 'waypoints',
@@ -303,7 +304,7 @@ def main(args=None):
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok() and not (node.stopped and node.exit_on_stop):
-            executor.spin_once(timeout_sec=0.5)
+            runtime.spin_once(executor, node.context, 0.5)
     except BagError as exc:
         print(f'recorder: error: {exc}', file=sys.stderr)
         status = 2

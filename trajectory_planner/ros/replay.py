@@ -7,7 +7,8 @@ profile when all recorded offers agree, else the ROS default), so a latched
 factor), ``loop``, ``start_offset`` [s into the bag], ``topics`` (subset), ``remap``
 (``from:=to``), ``clock`` (publish rosgraph_msgs/Clock with the bag time at ``clock_rate``),
 ``delay`` [s] and ``wait_for_subscribers`` (wait until every publisher has that many matched
-subscriptions, at most ``wait_timeout`` s). The node ends by itself when the bag is done
+subscriptions, at most ``wait_timeout`` s, then ``MATCH_SETTLE`` s more so that the
+subscribers have matched the publishers too). The node ends by itself when the bag is done
 (unless ``loop``).
 """
 
@@ -38,6 +39,9 @@ def parse_remaps(items):
         out[src] = dst
     return out
 
+
+
+MATCH_SETTLE = 0.25   # s after the publishers see their subscribers (see wait_for_matches)
 
 class Replay(Node):
     """Publish a bag with recorded timing (see the module docstring)."""
@@ -167,6 +171,9 @@ class Replay(Node):
         while self.context.ok() and time.monotonic() < deadline:
             if all(p.get_subscription_count() >= self.wait_for_subscribers
                    for p in self.bag_publishers.values()):
+                # the publisher matches the subscription before the subscription has matched
+                # the publisher; until it has, a best-effort reader drops what it is sent
+                time.sleep(MATCH_SETTLE)
                 return True
             time.sleep(0.02)
         self.get_logger().warning('not every topic has its subscribers; playing anyway')

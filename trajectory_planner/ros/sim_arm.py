@@ -43,6 +43,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
+from . import runtime
 from .convert import (
     as_float_array,
     as_number,
@@ -531,7 +532,7 @@ def main(args=None):
     node = None
     try:
         node = SimArmNode()
-        rclpy.spin(node)
+        runtime.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:   # bad parameters or robot at start-up
