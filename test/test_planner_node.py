@@ -285,3 +285,18 @@ def test_via_from_state_imposes_a0_only_with_methods_that_honour_it(method):
         assert tr.tf == ref.tf
         np.testing.assert_allclose(tr.position(t), ref.position(t), atol=1e-12)
     assert check_limits(tr, vmax, amax, tol=1e-6).ok
+
+
+def test_plan_position_check_is_exact_between_samples():
+    # q(t) = L + 1e-6 - 0.32 (t - 0.0025)^2 on [0, 0.005]: below the limit L at both ends (and
+    # at any 200 Hz sample), over it by 1e-6 at t = 2.5 ms
+    from trajectory_planner.errors import PlanningError
+    from trajectory_planner.ros.planner import check_plan_positions
+    from trajectory_planner.trajectory import Trajectory
+    L = 1.0
+    c0 = L + 1e-6 - 0.32 * 0.0025 ** 2
+    traj = Trajectory.from_power_coeffs([0.0, 0.005], [[c0], [0.32 * 2 * 0.0025], [-0.32]])
+    assert traj.position([0.0, 0.005]).max() < L
+    with pytest.raises(PlanningError, match=r'reaches 1\.* at 0\.00[23] s'):
+        check_plan_positions(traj, [[-L, L]])
+    check_plan_positions(traj, [[-L, L + 2e-6]])          # within a wider limit: accepted

@@ -52,7 +52,7 @@ import time
 import numpy as np
 
 from ..errors import PlanningError
-from ..timing import check_limits
+from ..timing import check_limits, position_extremes
 from ..trajectory import Trajectory
 
 PROFILES = ('trapezoidal', 'quintic', 'cubic')
@@ -315,17 +315,20 @@ def convert_pose(pose, where):
     return pos, quat / norm
 
 
-def check_plan_positions(traj, position_limits, rate=200.0, tol=1e-9):
-    """Raise PlanningError when the plan leaves the position limits (sampled at rate + breaks)."""
+def check_plan_positions(traj, position_limits, tol=1e-9):
+    """Raise PlanningError when the plan leaves the position limits anywhere.
+
+    Exact for polynomial plans: the extremes of every segment (timing.position_extremes).
+    """
     lim = np.asarray(position_limits, dtype=float)
-    t = np.union1d(traj.times(rate), traj.breakpoints)
-    q = traj.position(t)
+    lo, tlo, hi, thi = position_extremes(traj)
+    q, t = np.concatenate([lo, hi]), np.concatenate([tlo, thi])
     bad = (q < lim[:, 0] - tol) | (q > lim[:, 1] + tol)
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise PlanningError(f'the planned motion leaves the position limits: '
                             f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at '
-                            f'{t[i] - traj.t0:.3f} s (limits [{lim[j, 0]:g}, {lim[j, 1]:g}])')
+                            f'{t[i, j] - traj.t0:.3f} s (limits [{lim[j, 0]:g}, {lim[j, 1]:g}])')
 
 
 # -- the node ---------------------------------------------------------------------------------
