@@ -29,6 +29,7 @@ import numpy as np
 
 from .control import Controller, JointPD, JointSetpoint, SimArm
 from .errors import LimitError, PlanningError
+from .task_space import _rotvec
 
 __all__ = ['TaskSetpoint', 'OperationalSpacePD', 'make_controller', 'CONTROL_MODES',
            'simulate_task_tracking', 'TrackingResult']
@@ -42,18 +43,6 @@ TaskSetpoint.__new__.__defaults__ = (None,)
 
 CONTROL_MODES = ('joint', 'operational')
 """``control_mode`` values of the sim_arm node (see :func:`make_controller`)."""
-
-
-def _rotvec(R):
-    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    th = np.arccos(c)
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if th < 1e-9:
-        return 0.5 * v
-    if np.pi - th < 1e-6:
-        w, V = np.linalg.eigh(0.5 * (R + R.T))
-        return th * V[:, np.argmax(w)]
-    return th / (2.0 * np.sin(th)) * v
 
 
 class OperationalSpacePD(Controller):
