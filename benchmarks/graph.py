@@ -252,7 +252,7 @@ def main():
     line('1000x6 trajectory -> JointTrajectory', f'{conv:.2f} ms (median)',
          f'{naive:.2f} ms point by point ({naive / conv:.0f}x)', '< 3 ms')
 
-    from trajectory_planner.ros.planner import quiet_gc
+    from trajectory_planner.ros.runtime import quiet_gc
     quiet_gc()                 # as in the planner process (and for the client's stored messages)
     via_call, p2p_call = bench_plan_call(names, lim, vmax, amax, 50, rng)
 

@@ -254,6 +254,7 @@ def main(args=None):
     node = None
     try:
         node = KinematicsNode()
+        runtime.quiet_gc()
         runtime.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -779,22 +779,6 @@ def __getattr__(name):
     raise AttributeError(name)
 
 
-def quiet_gc(threshold0=20000):
-    """Keep garbage-collector pauses out of the planning latency.
-
-    Freezes every object alive now (modules, numpy/scipy/rclpy state: gc.freeze) so that no
-    collection traverses them again, and collects the youngest generation less often. A full
-    collection over those objects took 20-40 ms, and it was the p99 of goal -> plan: message
-    construction allocates thousands of objects and triggered it. Memory is freed by reference
-    counting as before; only cycles wait longer.
-    """
-    import gc
-    gc.collect()
-    gc.freeze()
-    _, t1, t2 = gc.get_threshold()
-    gc.set_threshold(threshold0, t1, t2)
-
-
 def main(args=None):
     """Run the planner node until Ctrl-C or shutdown."""
     import rclpy
@@ -802,7 +786,7 @@ def main(args=None):
     from rclpy.executors import ExternalShutdownException
 
     from ..errors import KinematicsError
-    from .runtime import spin
+    from .runtime import quiet_gc, spin
 
     rclpy.init(args=args)
     node = None

@@ -29,3 +29,19 @@ def spin_once(executor, context, timeout_sec):
         if context.ok():
             raise
         raise ExternalShutdownException() from None
+
+
+def quiet_gc(threshold0=20000):
+    """Keep garbage-collector pauses out of the planning latency.
+
+    Freezes every object alive now (modules, numpy/scipy/rclpy state: gc.freeze) so that no
+    collection traverses them again, and collects the youngest generation less often. A full
+    collection over those objects took 20-40 ms: it was the p99 of the planner's goal -> plan
+    latency, and in sim_arm a collection blocks the control thread (same GIL). Memory is
+    freed by reference counting as before; only cycles wait longer.
+    """
+    import gc
+    gc.collect()
+    gc.freeze()
+    _, t1, t2 = gc.get_threshold()
+    gc.set_threshold(threshold0, t1, t2)

@@ -420,7 +420,10 @@ class SimArmNode(Node):
                 self.get_logger().error(f'control loop: {exc!r}')
             deadline += self.dt
             now = perf()
-            if now - deadline > 0.05:   # fell far behind (suspended): resynchronize
+            # behind by less than a second (a stall: scheduling, another thread holding the GIL)
+            # the missed steps run back to back, so simulated time keeps up with the clock and
+            # the arm keeps following; further behind (the process was suspended) it resyncs
+            if now - deadline > 1.0:
                 self.stats.overruns += 1
                 deadline = now
                 continue
@@ -532,6 +535,7 @@ def main(args=None):
     node = None
     try:
         node = SimArmNode()
+        runtime.quiet_gc()
         runtime.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
