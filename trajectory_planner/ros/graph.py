@@ -305,18 +305,24 @@ class Client:
     def _send(self, publisher, msg, what, timeout):
         n_plan, n_diag = len(self.msgs['planned_trajectory']), len(self.msgs['diagnostics'])
         t_sent = time.monotonic()
+        ros_sent = self.node.get_clock().now().nanoseconds
         publisher.publish(msg)
 
         def outcome():
-            if len(self.msgs['planned_trajectory']) > n_plan:
-                return 'plan'
+            # a plan made for this request is stamped (its t0) after the request was sent; an
+            # older one can still arrive late: the latched plan of an earlier request
+            plans = self.msgs['planned_trajectory']
+            for i in range(n_plan, len(plans)):
+                st = self.plan(i).header.stamp          # decodes a raw (benchmark) message
+                if st.sec * 10 ** 9 + st.nanosec >= ros_sent:
+                    return ('plan', i)
             for _, st in self.statuses(n_diag, what):
                 if st.message.startswith('rejected'):
                     return st.message
             return None
         result = self.wait(outcome, timeout)
-        if result == 'plan':
-            i = n_plan
+        if isinstance(result, tuple):
+            i = result[1]
             return self.plan(i), None, self.recv['planned_trajectory'][i] - t_sent
         return None, result or f'no planned_trajectory within {timeout:g} s', None
 
