@@ -10,8 +10,10 @@ planner:
     profile: trapezoidal         # goal law: trapezoidal (time-optimal) | quintic (C2) | cubic
     via_method: cubic            # waypoints: cubic (heuristic via velocities, the lab's Task B)
                                  #   | spline (C2) | quintic | polynomial | lspb
-    velocity_scale: 1.0          # fraction of the robot's velocity limits used for planning
-    acceleration_scale: 1.0      # fraction of the robot's acceleration limits
+    velocity_scale: 0.9          # fraction of the robot's velocity limits used for planning:
+                                 #   headroom for sim_arm's tracking feedback (cf. MoveIt's
+                                 #   scaling factors); 1.0 plans exactly at the limits
+    acceleration_scale: 0.9      # fraction of the robot's acceleration limits (same reason)
     sample_rate: 100.0           # Hz of planned_trajectory samples
     command_rate: 200.0          # Hz of the joint_command setpoint stream
     max_points: 1000             # waypoints messages with more points are rejected

@@ -17,7 +17,21 @@ rclpy = pytest.importorskip('rclpy')
 from trajectory_planner.ros.graph import Client, Graph, private_env  # noqa: E402
 
 NAMES = ['joint1', 'joint2', 'joint3']
-VMAX, AMAX, QMAX = 2.0, 4.0, math.pi
+QMAX = math.pi
+
+
+def _planning_limits():
+    """The planner's limits in these tests: lab_3dof's (2 rad/s, 4 rad/s^2) times the scales of
+    config/params.yaml, the file the graph is started with."""
+    import pathlib
+
+    import yaml
+    cfg = yaml.safe_load((pathlib.Path(__file__).resolve().parents[1] / 'config' /
+                          'params.yaml').read_text())['planner']['ros__parameters']
+    return 2.0 * cfg['velocity_scale'], 4.0 * cfg['acceleration_scale']
+
+
+VMAX, AMAX = _planning_limits()
 HAVE_KIN = importlib.util.find_spec('trajectory_planner.ros.kinematics') is not None
 
 
@@ -102,8 +116,9 @@ def test_goal_flows_through_the_graph(graph):
     np.testing.assert_allclose(q[-1], goal, atol=1e-9)
     np.testing.assert_allclose(qd[-1], 0.0, atol=1e-9)
     assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
-    # rest to rest, 1.2 rad at 2 rad/s and 4 rad/s^2: 1.2/2 + 2/4 = 1.1 s (time-optimal)
-    assert t[-1] == pytest.approx(1.1, abs=1e-6)
+    # rest to rest, 1.2 rad, time-optimal trapezoid reaching VMAX: 1.2/VMAX + VMAX/AMAX
+    # (1.1 s at the robot's 2 rad/s and 4 rad/s^2)
+    assert t[-1] == pytest.approx(1.2 / VMAX + VMAX / AMAX, abs=1e-6)
     # the velocity samples are the derivative of the position samples
     fd = np.gradient(q, t, axis=0)
     assert np.abs(fd - qd)[1:-1].max() < 0.05
