@@ -109,6 +109,23 @@ def _poly(t0, tf, coeffs, joint_names):
     return Trajectory.from_power_coeffs([t0, tf], coeffs, joint_names)
 
 
+def _end_time(kind, q0, qf, t0, tf, vmax, amax, rest, moving):
+    """(tf, optimal) of a polynomial/sinusoidal law: the shortest rest-to-rest time for the
+    limits given when ``tf`` is omitted, 1 s when neither tf nor a limit is given."""
+    if tf is None and (vmax is not None or amax is not None):
+        if not rest:
+            raise PlanningError(f'{kind}: tf is needed when {moving} are not zero')
+        return _rest_to_rest_tf(q0, qf, t0, vmax, amax, kind), True
+    return (t0 + 1.0 if tf is None else tf), False
+
+
+def _finish(traj, kind, q0, qf, t0, vmax, amax, optimal, rest):
+    """A limit-timed law gets the final exact stretch; a given tf is checked (never clamped)."""
+    if optimal:
+        return timing.stretch_to_limits(traj, vmax, amax)
+    return _verify(traj, vmax, amax, kind, _min_hint(q0, qf, t0, vmax, amax, kind, rest))
+
+
 def cubic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, vmax=None, amax=None, joint_names=None):
     """Cubic q(t) = a0 + a1 s + a2 s^2 + a3 s^3, s = t - t0, with q, qd given at t0 and tf.
 
@@ -124,21 +141,13 @@ def cubic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, vmax=None, amax=None, joint_n
     vmax, amax = _limits(vmax, amax, n)
     rest = not (v0.any() or vf.any())
     t0 = _time(t0, 't0')
-    optimal = tf is None and (vmax is not None or amax is not None)
-    if optimal:
-        if not rest:
-            raise PlanningError('cubic: tf is needed when v0 or vf are not zero')
-        tf = _rest_to_rest_tf(q0, qf, t0, vmax, amax, 'cubic')
-    elif tf is None:
-        tf = t0 + 1.0
+    tf, optimal = _end_time('cubic', q0, qf, t0, tf, vmax, amax, rest, 'v0 or vf')
     t0, tf, T = _duration(t0, tf, 'cubic', 3)
     dq = qf - q0
     a2 = (3.0 * dq - (2.0 * v0 + vf) * T) / T ** 2
     a3 = (-2.0 * dq + (v0 + vf) * T) / T ** 3
     traj = _poly(t0, tf, np.stack([q0, v0, a2, a3]), joint_names)
-    if optimal:
-        return timing.stretch_to_limits(traj, vmax, amax)
-    return _verify(traj, vmax, amax, 'cubic', _min_hint(q0, qf, t0, vmax, amax, 'cubic', rest))
+    return _finish(traj, 'cubic', q0, qf, t0, vmax, amax, optimal, rest)
 
 
 def quintic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, a0=0.0, af=0.0, vmax=None, amax=None,
@@ -160,23 +169,14 @@ def quintic(q0, qf, t0=0.0, tf=None, v0=0.0, vf=0.0, a0=0.0, af=0.0, vmax=None, 
     vmax, amax = _limits(vmax, amax, n)
     rest = not (v0.any() or vf.any() or a0.any() or af.any())
     t0 = _time(t0, 't0')
-    optimal = tf is None and (vmax is not None or amax is not None)
-    if optimal:
-        if not rest:
-            raise PlanningError('quintic: tf is needed when v0, vf, a0 or af are not zero')
-        tf = _rest_to_rest_tf(q0, qf, t0, vmax, amax, 'quintic')
-    elif tf is None:
-        tf = t0 + 1.0
+    tf, optimal = _end_time('quintic', q0, qf, t0, tf, vmax, amax, rest, 'v0, vf, a0 or af')
     t0, tf, T = _duration(t0, tf, 'quintic', 5)
     h = qf - q0
     c3 = (20 * h - (8 * vf + 12 * v0) * T - (3 * a0 - af) * T ** 2) / (2 * T ** 3)
     c4 = (-30 * h + (14 * vf + 16 * v0) * T + (3 * a0 - 2 * af) * T ** 2) / (2 * T ** 4)
     c5 = (12 * h - 6 * (vf + v0) * T + (af - a0) * T ** 2) / (2 * T ** 5)
     traj = _poly(t0, tf, np.stack([q0, v0, 0.5 * a0, c3, c4, c5]), joint_names)
-    if optimal:
-        return timing.stretch_to_limits(traj, vmax, amax)
-    return _verify(traj, vmax, amax, 'quintic',
-                   _min_hint(q0, qf, t0, vmax, amax, 'quintic', rest))
+    return _finish(traj, 'quintic', q0, qf, t0, vmax, amax, optimal, rest)
 
 
 def sinusoidal(q0, qf, t0=0.0, tf=None, vmax=None, amax=None, joint_names=None):
@@ -189,17 +189,10 @@ def sinusoidal(q0, qf, t0=0.0, tf=None, vmax=None, amax=None, joint_names=None):
     q0, qf = _points(q0, qf)
     vmax, amax = _limits(vmax, amax, q0.size)
     t0 = _time(t0, 't0')
-    optimal = tf is None and (vmax is not None or amax is not None)
-    if optimal:
-        tf = _rest_to_rest_tf(q0, qf, t0, vmax, amax, 'sinusoidal')
-    elif tf is None:
-        tf = t0 + 1.0
+    tf, optimal = _end_time('sinusoidal', q0, qf, t0, tf, vmax, amax, True, '')
     t0, tf, _ = _duration(t0, tf, 'sinusoidal')
     traj = Trajectory(CosineCurve(t0, tf, q0, qf), joint_names)
-    if optimal:
-        return timing.stretch_to_limits(traj, vmax, amax)
-    return _verify(traj, vmax, amax, 'sinusoidal',
-                   _min_hint(q0, qf, t0, vmax, amax, 'sinusoidal', True))
+    return _finish(traj, 'sinusoidal', q0, qf, t0, vmax, amax, optimal, True)
 
 
 # -- trapezoids (LSPB) -----------------------------------------------------------------------
