@@ -3,7 +3,9 @@
 Outgoing (fast): :func:`trajectory_to_msg` / :func:`samples_to_msg` build a JointTrajectory from
 numpy arrays without per-element checks (a 1000-point, 6-joint trajectory in about 2 ms, see
 :func:`bench_conversion`); :func:`command_to_msg` builds the single-point ``joint_command``;
-:func:`joint_state_msg` a JointState.
+:func:`joint_state_msg` a JointState. :func:`samples_to_cdr` / :func:`command_to_cdr` give the
+same JointTrajectory already serialized (bytes for ``Publisher.publish``), which is what the
+planner publishes.
 
 Incoming (validated): :func:`msg_to_waypoints`, :func:`msg_to_command` and
 :func:`joint_state_to_arrays` reorder the message's joints to the robot's ``joint_names`` and
@@ -28,6 +30,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..errors import PlanningError
+from .cdr import encode_joint_trajectory
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
 Waypoints.__doc__ = """Waypoints read from a JointTrajectory, columns in the robot's joint order.
@@ -181,6 +184,47 @@ def trajectory_to_msg(traj, rate=None, times=None, stamp=None, frame_id='',
     qd = traj.evaluate(t, 1) if velocities else None
     qdd = traj.evaluate(t, 2) if accelerations else None
     return samples_to_msg(traj.joint_names, t - traj.t0, q, qd, qdd, stamp, frame_id)
+
+
+def _stamp_pair(stamp):
+    """A ``stamp`` argument (see the module docstring) or a (sec, nanosec) pair -> the pair."""
+    if stamp is None:
+        return 0, 0
+    if isinstance(stamp, tuple):
+        return stamp
+    if hasattr(stamp, 'nanoseconds'):                       # rclpy.time.Time
+        return divmod(stamp.nanoseconds, 1_000_000_000)
+    m = to_time_msg(stamp)
+    return m.sec, m.nanosec
+
+
+def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''):
+    """The serialized JointTrajectory of :func:`samples_to_msg` (same arguments), as bytes.
+
+    ``Publisher.publish`` takes the bytes as they are; no Python message object is built, which
+    makes long plans about 20 times cheaper to publish (see :mod:`.cdr`).
+    """
+    t = np.asarray(t, dtype=float).ravel()
+    N, n = t.size, len(joint_names)
+    if not np.all(np.isfinite(t)):
+        raise PlanningError('times: not finite')
+    arrays = []
+    for a, name in ((q, 'positions'), (qd, 'velocities'), (qdd, 'accelerations')):
+        if a is not None:
+            a = np.asarray(a, dtype=float)
+            if a.shape != (N, n):
+                raise PlanningError(f'{name}: expected shape ({N}, {n}), got {a.shape}')
+        arrays.append(a)
+    return encode_joint_trajectory(joint_names, t, *arrays, stamp=_stamp_pair(stamp),
+                                   frame_id=frame_id)
+
+
+def command_to_cdr(joint_names, q, qd=None, qdd=None, stamp=None):
+    """The serialized single-point ``joint_command`` of :func:`command_to_msg`, as bytes."""
+    return encode_joint_trajectory(joint_names, _ZERO_TIME, q, qd, qdd, _stamp_pair(stamp))
+
+
+_ZERO_TIME = np.zeros(1)
 
 
 def command_to_msg(joint_names, q, qd=None, qdd=None, stamp=None):

@@ -1,0 +1,148 @@
+"""ros/cdr: serialized JointTrajectory from arrays, byte for byte against independent encoders.
+
+References: the rosbags library's CDR serializer (its own implementation, messages built here
+field by field) and rclpy's deserializer (the C type support the subscribers use).
+"""
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+rosbags_typesys = pytest.importorskip('rosbags.typesys')
+
+from rclpy.serialization import deserialize_message  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from trajectory_planner.errors import PlanningError  # noqa: E402
+from trajectory_planner.ros import convert  # noqa: E402
+from trajectory_planner.ros.cdr import CommandEncoder, encode_joint_trajectory  # noqa: E402
+
+TS = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
+T = TS.types
+JT = 'trajectory_msgs/msg/JointTrajectory'
+
+
+def split(t):
+    """builtin_interfaces Duration fields of t seconds (round to the nearest nanosecond)."""
+    sec = math.floor(t)
+    ns = round((t - sec) * 1e9)
+    if ns == 10 ** 9:
+        sec, ns = sec + 1, 0
+    return int(sec), int(ns)
+
+
+def reference(names, t, q, qd, qdd, stamp, frame_id):
+    """The same message built with rosbags' types and serialized by rosbags."""
+    empty = np.zeros(0)
+    points = []
+    for k, tk in enumerate(t):
+        sec, ns = split(float(tk))
+        points.append(T['trajectory_msgs/msg/JointTrajectoryPoint'](
+            positions=np.array(q[k], dtype=float) if q is not None else empty,
+            velocities=np.array(qd[k], dtype=float) if qd is not None else empty,
+            accelerations=np.array(qdd[k], dtype=float) if qdd is not None else empty,
+            effort=empty,
+            time_from_start=T['builtin_interfaces/msg/Duration'](sec=sec, nanosec=ns)))
+    msg = T[JT](
+        header=T['std_msgs/msg/Header'](
+            stamp=T['builtin_interfaces/msg/Time'](sec=stamp[0], nanosec=stamp[1]),
+            frame_id=frame_id),
+        joint_names=list(names), points=points)
+    return bytes(TS.serialize_cdr(msg, JT))
+
+
+def random_case(rng):
+    n = int(rng.integers(1, 8))
+    N = int(rng.integers(0, 12))
+    # name and frame lengths move every later field through all alignments
+    names = ['j' * int(rng.integers(0, 7)) + str(i) for i in range(n)]
+    t = np.sort(rng.uniform(0.0, 5.0, N)) * rng.choice([1.0, 1e3])
+    q = rng.normal(size=(N, n))
+    qd = None if rng.random() < 0.3 else rng.normal(size=(N, n))
+    qdd = None if rng.random() < 0.3 else rng.normal(size=(N, n))
+    stamp = (int(rng.integers(0, 2 ** 31)), int(rng.integers(0, 10 ** 9)))
+    return names, t, q, qd, qdd, stamp, 'f' * int(rng.integers(0, 9))
+
+
+def test_bytes_equal_rosbags_and_decode_with_rclpy():
+    rng = np.random.default_rng(7)
+    for _ in range(400):
+        names, t, q, qd, qdd, stamp, frame = random_case(rng)
+        ours = encode_joint_trajectory(names, t, q, qd, qdd, stamp, frame)
+        assert ours == reference(names, t, q, qd, qdd, stamp, frame)
+        msg = deserialize_message(ours, JointTrajectory)
+        assert list(msg.joint_names) == names and msg.header.frame_id == frame
+        assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == stamp
+        assert len(msg.points) == t.size
+        for k, pt in enumerate(msg.points):
+            assert list(pt.positions) == q[k].tolist()
+            assert list(pt.velocities) == ([] if qd is None else qd[k].tolist())
+            assert list(pt.accelerations) == ([] if qdd is None else qdd[k].tolist())
+            assert len(pt.effort) == 0
+            assert (pt.time_from_start.sec, pt.time_from_start.nanosec) == split(t[k])
+
+
+def test_nanosecond_rounding_carries_into_seconds():
+    ours = encode_joint_trajectory(['a'], [0.9999999999, 2.5], [[1.0], [2.0]])
+    msg = deserialize_message(ours, JointTrajectory)
+    assert [(p.time_from_start.sec, p.time_from_start.nanosec) for p in msg.points] == \
+        [(1, 0), (2, 500_000_000)]
+
+
+def test_samples_to_cdr_matches_samples_to_msg_and_checks_shapes():
+    rng = np.random.default_rng(3)
+    names = ['shoulder', 'elbow', 'wrist']
+    t = np.linspace(0.0, 1.0, 7)
+    q, qd, qdd = rng.normal(size=(3, 7, 3))
+    raw = convert.samples_to_cdr(names, t, q, qd, qdd, stamp=12.25, frame_id='base')
+    assert deserialize_message(raw, JointTrajectory) == \
+        convert.samples_to_msg(names, t, q, qd, qdd, stamp=12.25, frame_id='base')
+    with pytest.raises(PlanningError, match=r'velocities: expected shape \(7, 3\)'):
+        convert.samples_to_cdr(names, t, q, qd[:, :2])
+    with pytest.raises(PlanningError, match='times: not finite'):
+        convert.samples_to_cdr(names, [0.0, math.nan], q[:2])
+
+
+@pytest.mark.parametrize('velocities,accelerations', [(True, True), (True, False),
+                                                      (False, False)])
+def test_command_encoder_equals_the_general_encoder(velocities, accelerations):
+    rng = np.random.default_rng(5)
+    for n in range(1, 8):
+        for length in range(0, 9):
+            names = ['x' * length + str(i) for i in range(n)]
+            enc = CommandEncoder(names, velocities, accelerations)
+            q, qd, qdd = rng.normal(size=(3, n))
+            qd = qd if velocities else None
+            qdd = qdd if accelerations else None
+            stamp = (int(rng.integers(0, 2 ** 31)), int(rng.integers(0, 10 ** 9)))
+            got = enc.encode(q, qd, qdd, stamp)
+            assert got == reference(names, [0.0], q[None], None if qd is None else qd[None],
+                                    None if qdd is None else qdd[None], stamp, '')
+            # the template is not modified by encoding
+            assert enc.encode(q, qd, qdd, stamp) == got
+
+
+def test_client_keeps_raw_streams_serialized_and_reads_their_stamps():
+    import rclpy
+
+    from trajectory_planner.ros.graph import Client
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    client = None
+    try:
+        with pytest.raises(ValueError, match='kept serialized'):
+            Client(name='raw_probe_bad', context=context, raw=('ee_pose',))
+        client = Client(name='raw_probe', context=context, raw=('joint_command',))
+        enc = CommandEncoder(['a', 'b'])
+        client.msgs['joint_command'].append(enc.encode([1.0, 2.0], [0.0, 0.5], [0.0, 0.0],
+                                                       (17, 250_000_000)))
+        assert client.stamp('joint_command', 0) == 17.25
+        msg = client.message('joint_command', 0)
+        assert list(msg.joint_names) == ['a', 'b']
+        assert list(msg.points[0].positions) == [1.0, 2.0]
+        assert client.stamp('joint_command', 0) == 17.25        # now from the decoded message
+    finally:
+        if client is not None:
+            client.close()
+        rclpy.try_shutdown(context=context)
