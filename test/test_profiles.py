@@ -520,3 +520,36 @@ def test_sample_at_matches_scipy_ppoly_evaluation(t0):
                 assert got.shape == ref.shape
                 np.testing.assert_allclose(got, ref, rtol=0,
                                            atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize('t0', [0.0, -3.0, 1.7e9])
+def test_state_at_one_time_matches_scipy_ppoly_evaluation(t0):
+    from scipy.interpolate import PPoly
+
+    from trajectory_planner import multipoint
+    from trajectory_planner.trajectory import Trajectory
+    rng = np.random.default_rng(8)
+    q = np.cumsum(rng.uniform(-1, 1, (10, 6)), axis=0)
+    trajs = [multipoint.plan_via(q, method='cubic', vmax=2.0, amax=4.0, t0=t0),
+             multipoint.plan_via(q, method='quintic', vmax=2.0, amax=4.0, t0=t0),
+             profiles.trapezoidal(q[0], q[1], 1.0, 2.0, t0=t0),
+             Trajectory(PPoly(rng.normal(size=(1, 2, 2)), t0 + np.array([0.0, 1, 2])))]
+    for tr in trajs:
+        times = np.concatenate([rng.uniform(tr.t0 - 1.0, tr.tf + 1.0, 200), tr.breakpoints,
+                                [tr.t0 - 1.0, tr.tf + 0.5]])
+        for t in times:
+            got = tr.state(t)
+            for order in range(3):
+                ref = _ppoly_reference(tr, np.array([t]), order)[0]
+                assert got[order].shape == ref.shape
+                np.testing.assert_allclose(got[order], ref, rtol=0,
+                                           atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+def test_state_of_a_non_polynomial_curve_is_its_evaluation():
+    tr = profiles.sinusoidal([0.0, 1.0], [2.0, -1.0], t0=1.0, tf=3.0)
+    for t in (0.5, 1.0, 1.7, 3.0, 4.0):
+        got = tr.state(t)
+        ref = (tr.position(t), tr.velocity(t), tr.acceleration(t))
+        for a, b in zip(got, ref):
+            np.testing.assert_array_equal(a, b)

@@ -169,6 +169,37 @@ class Trajectory:
         """Third derivative of q(t)."""
         return self.evaluate(t, 3)
 
+    def state(self, t):
+        """(q, qd, qdd), each (n,), at one time t (s): the same values as position/velocity/
+        acceleration(t) (up to rounding) in one pass. The planner's setpoint stream calls this
+        at every command, so a PPoly curve takes a short path: the segment's q, qd and qdd
+        coefficients side by side in one (k+1, 3n) matrix, multiplied by the powers of the
+        local time."""
+        pp = self.curve
+        if not (isinstance(pp, PPoly) and pp.c.ndim == 3):
+            return self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2)
+        C = self.__dict__.get('_state_coeffs')
+        if C is None:
+            c = pp.c
+            k1, m, n = c.shape
+            pw = np.arange(k1 - 1, -1, -1, dtype=float)
+            C = np.zeros((m, k1, 3 * n))
+            C[:, :, :n] = c.transpose(1, 0, 2)
+            C[:, 1:, n:2 * n] = (c[:-1] * pw[:-1, None, None]).transpose(1, 0, 2)
+            C[:, 2:, 2 * n:] = (c[:-2] * (pw[:-2] * pw[1:-1])[:, None, None]).transpose(1, 0, 2)
+            self._state_coeffs = C
+            self._state_pows = pw
+        x = pp.x
+        t = float(t)
+        inside = x[0] <= t <= x[-1]
+        tc = min(max(t, x[0]), x[-1])
+        i = min(int(np.searchsorted(x, tc, side='right')) - 1, x.size - 2)
+        out = (tc - x[i]) ** self._state_pows @ C[i]
+        n = out.size // 3
+        if not inside:
+            out[n:] = 0.0
+        return out[:n], out[n:2 * n], out[2 * n:]
+
     def sample_at(self, t):
         """Samples (t, q, qd, qdd) at the given times.
 
