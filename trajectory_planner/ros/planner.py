@@ -363,6 +363,7 @@ def _make_node_class():
     from ..errors import KinematicsError
     from ..kinematics import load_robot
     from . import convert
+    from .cdr import CommandEncoder
     from .diagnostics import Diagnostics
 
     via_methods = tuple(getattr(multipoint, 'METHODS', ('spline', 'cubic', 'quintic', 'lspb')))
@@ -439,6 +440,7 @@ def _make_node_class():
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             self._pub_plan = self.create_publisher(JointTrajectory, 'planned_trajectory', latched)
             self._pub_cmd = self.create_publisher(JointTrajectory, 'joint_command', 10)
+            self._cmd_cdr = CommandEncoder(self.joint_names)      # serialized setpoints
             self.create_subscription(JointState, 'goal', self._on_goal, 10)
             self.create_subscription(JointTrajectory, 'waypoints', self._on_waypoints, 10)
             self.create_subscription(PoseStamped, 'ee_goal', self._on_ee_goal, 10)
@@ -500,6 +502,10 @@ def _make_node_class():
         def _now(self):
             return (self.get_clock().now().nanoseconds - self._epoch_ns) * 1e-9
 
+        def _stamp_ns(self, t):
+            """(sec, nanosec) of plan time t (the header stamp, without an rclpy Time)."""
+            return divmod(self._epoch_ns + int(round(t * 1e9)), 1_000_000_000)
+
         def _stamp(self, t):
             return rclpy.time.Time(nanoseconds=self._epoch_ns + int(round(t * 1e9)),
                                    clock_type=self.get_clock().clock_type)
@@ -513,8 +519,7 @@ def _make_node_class():
             """(q, qd, qdd) of the active plan at t, or None before the first plan."""
             if self._traj is None:
                 return None
-            tr = self._traj
-            return tr.position(t), tr.velocity(t), tr.acceleration(t)
+            return self._traj.state(t)
 
         def _start_state(self, t, what):
             """(q0, v0, a0, source) to plan from; raises PlanningError without joint_states."""
@@ -713,17 +718,17 @@ def _make_node_class():
                 _, q, qd, qdd = traj.sample_at(t)
             else:
                 q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
-            msg = convert.samples_to_msg(self.joint_names, t - traj.t0, q, qd, qdd,
-                                         stamp=self._stamp(traj.t0))
-            self._pub_plan.publish(msg)
+            # published serialized: no Python message object per point (see ros/cdr.py)
+            self._pub_plan.publish(convert.samples_to_cdr(self.joint_names, t - traj.t0, q, qd,
+                                                          qdd, stamp=self._stamp_ns(traj.t0)))
             handling = None if t_in is None else time.perf_counter() - t_in
             vmax, amax = self.limits()
             ratio = max(float((np.abs(qd) / vmax).max()), float((np.abs(qdd) / amax).max()))
-            text = (f'planned {traj.duration:.3f} s from the {src} ({len(msg.points)} points, '
+            text = (f'planned {traj.duration:.3f} s from the {src} ({t.size} points, '
                     f'sampled peak/limit {ratio:.3f})')
             self._log.info(f'{what}: {text}')
             self.diag.report(DiagnosticStatus.OK, what, text, log=False, throttle=False,
-                             duration=f'{traj.duration:.6f}', points=len(msg.points),
+                             duration=f'{traj.duration:.6f}', points=t.size,
                              start=src, **({} if handling is None else
                                            {'handling_ms': f'{1e3 * handling:.3f}'}))
 
@@ -733,8 +738,7 @@ def _make_node_class():
             if sp is None:
                 return
             # stamped with the time the setpoint was evaluated at (the plan's clock)
-            self._pub_cmd.publish(convert.command_to_msg(self.joint_names, *sp,
-                                                         stamp=self._stamp(t)))
+            self._pub_cmd.publish(self._cmd_cdr.encode(*sp, stamp=self._stamp_ns(t)))
 
         def _on_cancel(self, request, response):
             t_in = time.perf_counter()
