@@ -629,7 +629,31 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
     if method == 'cubic':
         vel = kwargs.pop('velocities', 'heuristic')
         fast = None
-        if isinstance(vel, str) and vel in ('heuristic', 'zero', 'spline', 'continuous'):
+        if isinstance(vel, str) and vel in ('heuristic', 'zero'):
+            # the timing loop's hot path (the planner's default): the knot velocities of
+            # heuristic_velocities (same arithmetic, without re-validating q at every candidate)
+            dq = np.diff(q, axis=0)
+            heuristic = vel == 'heuristic'
+
+            def knots(h):
+                v = np.empty_like(q)
+                v[0], v[-1] = v0, vf
+                if heuristic:
+                    s = dq / h[:, None]
+                    v[1:-1] = np.where(s[:-1] * s[1:] > 0, 0.5 * (s[:-1] + s[1:]), 0.0)
+                else:
+                    v[1:-1] = 0.0
+                return v
+
+            def fast(tk, vmax, amax):
+                h = np.diff(tk)
+                return _hermite_ratios(h, q, knots(h), vmax, amax, dq)
+
+            def build(t):
+                t = np.asarray(t, dtype=float)
+                return _hermite_traj(t, q, knots(np.diff(t)), names, dq)
+            return build, None, fast
+        if isinstance(vel, str) and vel in ('spline', 'continuous'):
             def fast(tk, vmax, amax):
                 return _hermite_ratios(np.diff(tk), q, _via_velocities(vel, tk, q, v0, vf, who),
                                        vmax, amax)
