@@ -29,3 +29,42 @@ def test_runtime_error_during_shutdown_becomes_external_shutdown():
 def test_runtime_error_while_running_is_raised():
     with pytest.raises(RuntimeError, match='Unable to convert'):
         runtime.spin_once(_Executor(), _Ctx(True), 0.1)
+
+
+def test_executor_choice_follows_the_environment(monkeypatch):
+    from rclpy.executors import SingleThreadedExecutor
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        monkeypatch.setenv(runtime.EXECUTOR_ENV, 'single')
+        assert isinstance(runtime.make_executor(context), SingleThreadedExecutor)
+        monkeypatch.setenv(runtime.EXECUTOR_ENV, 'events')
+        ex = runtime.make_executor(context)
+        try:
+            from rclpy.experimental import EventsExecutor  # noqa: F401
+        except ImportError:
+            assert isinstance(ex, SingleThreadedExecutor)     # this rclpy has no EventsExecutor
+        else:
+            assert type(ex).__name__ == 'EventsExecutor'
+        monkeypatch.setenv(runtime.EXECUTOR_ENV, 'multi')
+        with pytest.raises(ValueError, match='expected events or single'):
+            runtime.make_executor(context)
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_spin_returns_when_asked_and_raises_on_shutdown():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('runtime_spin_probe', context=context)
+    try:
+        ticks = []
+        node.create_timer(0.01, lambda: ticks.append(1))
+        runtime.spin(node, runtime.make_executor(context), until=lambda: len(ticks) >= 3)
+        assert len(ticks) >= 3
+        node.create_timer(0.05, lambda: rclpy.try_shutdown(context=context))
+        with pytest.raises(ExternalShutdownException):
+            runtime.spin(node, runtime.make_executor(context))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

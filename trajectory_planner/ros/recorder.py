@@ -301,10 +301,10 @@ def main(args=None):
     status = 0
     try:
         node = Recorder()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not (node.stopped and node.exit_on_stop):
-            runtime.spin_once(executor, node.context, 0.5)
+        # raw (serialized) subscriptions fail in the Jazzy wheels' EventsExecutor
+        # ("SystemError: null argument to internal routine"): the recorder keeps rclpy's
+        runtime.spin(node, SingleThreadedExecutor(),
+                     until=lambda: node.stopped and node.exit_on_stop)
     except BagError as exc:
         print(f'recorder: error: {exc}', file=sys.stderr)
         status = 2
