@@ -46,11 +46,10 @@ def random_vias(rng, lim, n_points):
     return mid + half * rng.uniform(-1, 1, (n_points, lim.shape[0]))
 
 
-def _first_after(client, key, n0, pred=None):
-    """Index of the first message of ``key`` after n0 (satisfying pred), or None."""
-    msgs = client.msgs[key]
-    for j in range(n0, len(msgs)):
-        if pred is None or pred(msgs[j]):
+def _first_after(client, key, n0, stamp):
+    """Index of the first message of ``key`` after n0 stamped at or after ``stamp``, or None."""
+    for j in range(n0, len(client.msgs[key])):
+        if client.stamp(key, j) >= stamp:
             return j
     return None
 
@@ -125,7 +124,7 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
             sizes.append(len(plan.points))
             stamp = _stamp(plan)
             j = client.wait(lambda n_cmd=n_cmd, stamp=stamp: _first_after(
-                client, 'joint_command', n_cmd, lambda m: _stamp(m) >= stamp), 2.0)
+                client, 'joint_command', n_cmd, stamp), 2.0)
             if j is not None:
                 cmd_lat.append(client.recv['joint_command'][j] - t_pub)
             if from_rest:
@@ -270,7 +269,10 @@ def main():
             for name in ('planner', 'sim_arm'):
                 k = set_fifo(graph.procs[name].pid, args.realtime_priority)
                 print(f'{name}: SCHED_FIFO {args.realtime_priority} on {k} threads')
-        client = Client(name='bench_client', raw_plans=True)
+        # the measuring client keeps the streams serialized: its own Python decoding would
+        # compete with the planner for the 2 CPUs (decoded on demand, after the receipt time)
+        client = Client(name='bench_client',
+                        raw=('planned_trajectory', 'joint_command', 'joint_states'))
         if not client.wait_ready(timeout=30.0):
             print(f'error: graph not ready (dead: {graph.dead()})', file=sys.stderr)
             return 1

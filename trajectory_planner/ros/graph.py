@@ -17,6 +17,7 @@ Example::
 import os
 import random
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -214,7 +215,7 @@ class Client:
     TOPICS = ('planned_trajectory', 'joint_command', 'joint_states', 'ee_pose', 'diagnostics')
 
     def __init__(self, name='tp_client', planner='planner', context=None, keep_commands=True,
-                 raw_plans=False):
+                 raw_plans=False, raw=()):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
@@ -231,14 +232,24 @@ class Client:
         self.JointTrajectory = JointTrajectory
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         sub = self.node.create_subscription
-        # raw_plans: keep planned_trajectory serialized (receipt time without the Python
-        # deserialization of a long plan, ~10 us per point); plan(i) decodes on demand
-        self.raw_plans = raw_plans
+        # raw: topics kept serialized (receipt times without the Python deserialization: ~10 us
+        # per plan point, tens of us per message); message(key, i) decodes on demand, stamp(key,
+        # i) reads the header stamp from the bytes. raw_plans=True is raw=('planned_trajectory',)
+        self.raw = set(raw) | ({'planned_trajectory'} if raw_plans else set())
+        unknown = self.raw - {'planned_trajectory', 'joint_command', 'joint_states'}
+        if unknown:
+            raise ValueError(f'raw: only planned_trajectory, joint_command, joint_states can be '
+                             f'kept serialized, not {sorted(unknown)}')
+        self._types = {'planned_trajectory': JointTrajectory, 'joint_command': JointTrajectory,
+                       'joint_states': JointState}
+        self.raw_plans = 'planned_trajectory' in self.raw
         sub(JointTrajectory, 'planned_trajectory', self._keeper('planned_trajectory'), latched,
-            raw=raw_plans)
+            raw=self.raw_plans)
         if keep_commands:
-            sub(JointTrajectory, 'joint_command', self._keeper('joint_command'), 100)
-        sub(JointState, 'joint_states', self._keeper('joint_states'), qos_profile_sensor_data)
+            sub(JointTrajectory, 'joint_command', self._keeper('joint_command'), 100,
+                raw='joint_command' in self.raw)
+        sub(JointState, 'joint_states', self._keeper('joint_states'), qos_profile_sensor_data,
+            raw='joint_states' in self.raw)
         sub(PoseStamped, 'ee_pose', self._keeper('ee_pose'), qos_profile_sensor_data)
         sub(DiagnosticArray, '/diagnostics', self._keeper('diagnostics'), 100)
         self.goal_pub = self.node.create_publisher(JointState, 'goal', 10)
@@ -258,13 +269,27 @@ class Client:
             times.append(time.monotonic())
         return keep
 
-    def plan(self, i):
-        """The i-th planned_trajectory received, as a message (decoded when raw_plans)."""
-        m = self.msgs['planned_trajectory'][i]
+    def message(self, key, i):
+        """The i-th message received on ``key``, decoded (and kept decoded) if it was raw."""
+        m = self.msgs[key][i]
         if isinstance(m, (bytes, bytearray)):
             from rclpy.serialization import deserialize_message
-            m = self.msgs['planned_trajectory'][i] = deserialize_message(m, self.JointTrajectory)
+            m = self.msgs[key][i] = deserialize_message(m, self._types[key])
         return m
+
+    def stamp(self, key, i):
+        """Header stamp (s) of the i-th message on ``key``; read from the bytes if raw (the
+        header comes first: int32 sec, uint32 nanosec after the 4-byte CDR encapsulation)."""
+        m = self.msgs[key][i]
+        if isinstance(m, (bytes, bytearray)):
+            sec, nsec = struct.unpack_from('<iI', m, 4)
+        else:
+            sec, nsec = m.header.stamp.sec, m.header.stamp.nanosec
+        return sec + nsec * 1e-9
+
+    def plan(self, i):
+        """The i-th planned_trajectory received, as a message (decoded when raw)."""
+        return self.message('planned_trajectory', i)
 
     def spin(self, duration):
         """Process callbacks for ``duration`` seconds."""
@@ -372,7 +397,7 @@ class Client:
         import numpy as np
         if not self.msgs['joint_states']:
             return None
-        m = self.msgs['joint_states'][-1]
+        m = self.message('joint_states', -1)
         return np.array(m.position), np.array(m.velocity) if len(m.velocity) else None
 
     def wait_settled(self, q_goal, joint_names, timeout, tol=1e-3, vel_tol=1e-2):
@@ -383,7 +408,7 @@ class Client:
         def settled():
             if not self.msgs['joint_states']:
                 return False
-            m = self.msgs['joint_states'][-1]
+            m = self.message('joint_states', -1)
             try:
                 err = max(abs(p - goal[n]) for n, p in zip(m.name, m.position))
             except KeyError:
