@@ -17,7 +17,9 @@
 3. recorder at 1 kHz ``joint_states`` (6 joints) for ``--recorder-seconds``: loss and CPU
    (``recorder.measure_recorder``); reference: the publisher's achieved rate.
 4. A 1000-point 6-joint trajectory to a JointTrajectory (``convert.bench_conversion``);
-   reference: the same message built point by point through the checked message setters.
+   reference: the same message built point by point through the checked message setters. And
+   to the serialized message the planner publishes (``samples_to_cdr``); reference: the Python
+   message above plus rclpy's ``serialize_message``.
 Targets: latency p99 < 10 ms; loop rate >= 98 % of 1 kHz; zero loss; conversion < 3 ms.
 """
 
@@ -140,20 +142,29 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
 
 
 def bench_plan_call(names, lim, vmax, amax, n, rng):
+    """The planner's work per request from rest, without ROS: plan, check the position limits,
+    sample at 100 Hz and serialize (s lists for 10 via points and for point to point)."""
     from trajectory_planner.multipoint import plan_via
-    from trajectory_planner.ros.convert import trajectory_to_msg
-    from trajectory_planner.ros.planner import trapezoid_from_state
+    from trajectory_planner.ros.convert import samples_to_cdr
+    from trajectory_planner.ros.planner import check_plan_positions, trapezoid_from_state
+
+    def publishable(tr):
+        check_plan_positions(tr, lim)
+        smp = tr.sample_at(tr.times(100.0))
+        samples_to_cdr(names, smp.t - tr.t0, smp.q, smp.qd, smp.qdd)
+
     via, p2p = [], []
+    mid = 0.5 * (lim[:, 0] + lim[:, 1])
     for _ in range(n):
-        Q = random_vias(rng, lim, 10)
+        # the same small motions as the requests from rest (the sampling depends on the size)
+        Q = mid + 2e-4 * rng.uniform(-1, 1, (11, len(names)))
         t0 = time.perf_counter()
-        tr = plan_via(Q, None, 'cubic', vmax, amax, joint_names=names)
-        trajectory_to_msg(tr, rate=100.0)
+        publishable(plan_via(Q, None, 'cubic', vmax, amax, joint_names=names))
         via.append(time.perf_counter() - t0)
-        q0, qf = random_vias(rng, lim, 2)
+        q0, qf = mid, mid + 2e-3 * rng.uniform(-1, 1, len(names))
         t0 = time.perf_counter()
-        tr = trapezoid_from_state(q0, np.zeros(len(names)), qf, vmax, amax, joint_names=names)
-        trajectory_to_msg(tr, rate=100.0)
+        publishable(trapezoid_from_state(q0, np.zeros(len(names)), qf, vmax, amax,
+                                         joint_names=names))
         p2p.append(time.perf_counter() - t0)
     return via, p2p
 
@@ -199,6 +210,22 @@ def naive_conversion(n_points=1000, n_joints=6, repeat=20):
             msg.points.append(JointTrajectoryPoint(
                 positions=q[k].tolist(), velocities=q[k].tolist(), accelerations=q[k].tolist(),
                 time_from_start=Duration(sec=sec, nanosec=int((t[k] - sec) * 1e9))))
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e3)
+
+
+def serialize_reference(n_points=1000, n_joints=6, repeat=20):
+    """Median ms of rclpy's serialize_message for the Python message of bench_conversion."""
+    from rclpy.serialization import serialize_message
+
+    from trajectory_planner.ros.convert import samples_to_msg
+    t = np.linspace(0, 5, n_points)
+    q = np.sin(t)[:, None] * np.ones(n_joints)
+    msg = samples_to_msg([f'j{i}' for i in range(n_joints)], t, q, q, q)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        serialize_message(msg)
         times.append(time.perf_counter() - t0)
     return float(np.median(times) * 1e3)
 
@@ -250,6 +277,12 @@ def main():
     naive = naive_conversion()
     line('1000x6 trajectory -> JointTrajectory', f'{conv:.2f} ms (median)',
          f'{naive:.2f} ms point by point ({naive / conv:.0f}x)', '< 3 ms')
+    cdr = bench_conversion(1000, 6, serialized=True)
+    ser = serialize_reference()
+    line('1000x6 trajectory -> serialized JointTrajectory (CDR, as published)',
+         f'{cdr:.2f} ms (median)',
+         f'{conv + ser:.2f} ms as above + serialize_message ({(conv + ser) / cdr:.0f}x)',
+         '< 3 ms')
 
     from trajectory_planner.ros.runtime import quiet_gc
     quiet_gc()                 # as in the planner process (and for the client's stored messages)

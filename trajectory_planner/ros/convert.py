@@ -26,6 +26,7 @@ from collections import namedtuple
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -419,8 +420,9 @@ def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, positio
 
 
 # -- benchmark -------------------------------------------------------------------------------
-def bench_conversion(n_points=1000, n_joints=6, repeat=50):
-    """Median wall time (ms) of :func:`trajectory_to_msg` for an n_points x n_joints trajectory.
+def bench_conversion(n_points=1000, n_joints=6, repeat=50, serialized=False):
+    """Median wall time (ms) of :func:`trajectory_to_msg` for an n_points x n_joints trajectory,
+    or with ``serialized`` of sampling it and :func:`samples_to_cdr` (what the planner publishes).
 
     The trajectory is a quintic per joint; the timing includes evaluating q, qd, qdd.
     """
@@ -437,9 +439,15 @@ def bench_conversion(n_points=1000, n_joints=6, repeat=50):
     samples = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        msg = trajectory_to_msg(traj, times=times)
+        if serialized:
+            smp = traj.sample_at(times)
+            out = samples_to_cdr(traj.joint_names, times - traj.t0, smp.q, smp.qd, smp.qdd)
+        else:
+            out = trajectory_to_msg(traj, times=times)
         samples.append(time.perf_counter() - t0)
-    assert len(msg.points) == n_points
+    if serialized:
+        out = deserialize_message(out, JointTrajectory)
+    assert len(out.points) == n_points
     return float(np.median(samples) * 1e3)
 
 
