@@ -437,6 +437,46 @@ def test_replayed_goal_reproduces_the_planned_trajectory(graph, tmp_path):
     assert graph.wait_settled(goal, NAMES, t2[-1] + 5.0, tol=1e-3)
 
 
+# -- parameters at run time, through the planner process's parameter services ---------------
+def _set_planner_parameter(client, name, value, timeout=5.0):
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    srv = client.node.create_client(SetParameters, '/planner/set_parameters')
+    try:
+        assert client.wait(lambda: srv.service_is_ready(), timeout)
+        req = SetParameters.Request(parameters=[ParameterMsg(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+        future = srv.call_async(req)
+        assert client.wait(future.done, timeout)
+        return future.result().results[0]
+    finally:
+        client.node.destroy_client(srv)
+
+
+def _command_rate(client, seconds=1.0):
+    """joint_command messages per second received over ``seconds`` (after 0.2 s to settle)."""
+    client.spin(0.2)
+    n0, t0 = len(client.msgs['joint_command']), client.recv['joint_command'][-1]
+    client.spin(seconds)
+    return (len(client.msgs['joint_command']) - n0) / (client.recv['joint_command'][-1] - t0)
+
+
+def test_command_rate_changes_at_run_time_and_bad_values_are_refused(graph):
+    _go(graph, [0.1, 0.2, -0.1])            # a plan exists: the setpoint streams while holding
+    try:
+        assert abs(_command_rate(graph) - 200.0) < 20.0
+        assert _set_planner_parameter(graph, 'command_rate', 50.0).successful
+        assert abs(_command_rate(graph) - 50.0) < 6.0
+        bad = _set_planner_parameter(graph, 'command_rate', 0.0)
+        assert not bad.successful
+        assert abs(_command_rate(graph) - 50.0) < 6.0
+    finally:
+        assert _set_planner_parameter(graph, 'command_rate', 200.0).successful
+    # the planner still plans after the timer was replaced
+    _go(graph, [0.0, 0.0, 0.0])
+
+
 # -- the commands: send (against this graph) and demo (a graph of its own) ---------------------
 def _cli(args, env, timeout):
     import subprocess
