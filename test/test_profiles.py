@@ -497,53 +497,51 @@ def _ppoly_reference(traj, t, order):
     return v
 
 
-@pytest.mark.parametrize('t0', [0.0, -3.0, 1.7e9])
-def test_sample_at_matches_scipy_ppoly_evaluation(t0):
+def _ppoly_trajectories(rng, t0):
+    """Polynomial trajectories of every kind the planners build, plus PPolys of random
+    coefficients of degree 3, 1 and 0 (no acceleration, no velocity terms)."""
     from scipy.interpolate import PPoly
 
     from trajectory_planner import multipoint
     from trajectory_planner.trajectory import Trajectory
-    rng = np.random.default_rng(4)
     q = np.cumsum(rng.uniform(-1, 1, (10, 6)), axis=0)
-    trajs = [multipoint.plan_via(q, method='spline', vmax=2.0, amax=4.0, t0=t0),
-             multipoint.plan_via(q, method='quintic', vmax=2.0, amax=4.0, t0=t0),
-             profiles.trapezoidal(q[0], q[1], 1.0, 2.0, t0=t0),
-             Trajectory(PPoly(rng.normal(size=(2, 3, 2)), t0 + np.array([0.0, 1, 2, 4]))),
-             Trajectory(PPoly(rng.normal(size=(1, 2, 2)), t0 + np.array([0.0, 1, 2])))]
-    for tr in trajs:
+    return [multipoint.plan_via(q, method='spline', vmax=2.0, amax=4.0, t0=t0),
+            multipoint.plan_via(q, method='cubic', vmax=2.0, amax=4.0, t0=t0),
+            multipoint.plan_via(q, method='quintic', vmax=2.0, amax=4.0, t0=t0),
+            profiles.trapezoidal(q[0], q[1], 1.0, 2.0, t0=t0),
+            Trajectory(PPoly(rng.normal(size=(4, 3, 2)), t0 + np.array([0.0, 1, 2, 4]))),
+            Trajectory(PPoly(rng.normal(size=(2, 3, 2)), t0 + np.array([0.0, 1, 2, 4]))),
+            Trajectory(PPoly(rng.normal(size=(1, 2, 2)), t0 + np.array([0.0, 1, 2])))]
+
+
+def _assert_matches_reference(tr, t, got):
+    for order in range(3):
+        ref = _ppoly_reference(tr, t, order)
+        assert got[order].shape == ref.shape
+        np.testing.assert_allclose(got[order], ref, rtol=0,
+                                   atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize('t0', [0.0, -3.0, 1.7e9])
+def test_sample_at_matches_scipy_ppoly_evaluation(t0):
+    rng = np.random.default_rng(4)
+    for tr in _ppoly_trajectories(rng, t0):
         dense = np.sort(np.concatenate([tr.times(1000.0), tr.breakpoints,
                                         [tr.t0 - 1.0, tr.tf + 0.5]]))
         for t in (dense, rng.permutation(dense)[:50]):
             smp = tr.sample_at(t)
-            for order, got in enumerate((smp.q, smp.qd, smp.qdd)):
-                ref = _ppoly_reference(tr, t, order)
-                assert got.shape == ref.shape
-                np.testing.assert_allclose(got, ref, rtol=0,
-                                           atol=1e-12 * max(1.0, np.abs(ref).max()))
+            _assert_matches_reference(tr, t, (smp.q, smp.qd, smp.qdd))
 
 
 @pytest.mark.parametrize('t0', [0.0, -3.0, 1.7e9])
 def test_state_at_one_time_matches_scipy_ppoly_evaluation(t0):
-    from scipy.interpolate import PPoly
-
-    from trajectory_planner import multipoint
-    from trajectory_planner.trajectory import Trajectory
     rng = np.random.default_rng(8)
-    q = np.cumsum(rng.uniform(-1, 1, (10, 6)), axis=0)
-    trajs = [multipoint.plan_via(q, method='cubic', vmax=2.0, amax=4.0, t0=t0),
-             multipoint.plan_via(q, method='quintic', vmax=2.0, amax=4.0, t0=t0),
-             profiles.trapezoidal(q[0], q[1], 1.0, 2.0, t0=t0),
-             Trajectory(PPoly(rng.normal(size=(1, 2, 2)), t0 + np.array([0.0, 1, 2])))]
-    for tr in trajs:
+    for tr in _ppoly_trajectories(rng, t0):
         times = np.concatenate([rng.uniform(tr.t0 - 1.0, tr.tf + 1.0, 200), tr.breakpoints,
                                 [tr.t0 - 1.0, tr.tf + 0.5]])
         for t in times:
             got = tr.state(t)
-            for order in range(3):
-                ref = _ppoly_reference(tr, np.array([t]), order)[0]
-                assert got[order].shape == ref.shape
-                np.testing.assert_allclose(got[order], ref, rtol=0,
-                                           atol=1e-12 * max(1.0, np.abs(ref).max()))
+            _assert_matches_reference(tr, np.array([t]), [g[None] for g in got])
 
 
 def test_state_of_a_non_polynomial_curve_is_its_evaluation():
