@@ -10,7 +10,8 @@
    depend on the size of the motion); then a quarter as many that each replace a
    running plan ("preempting": planned from the moving setpoint, one every 0.1 s). Reference:
    publish -> the planner's rejection on ``/diagnostics`` for a goal outside the limits (DDS both
-   ways plus validation, no planning), and the planning call alone in this process.
+   ways plus validation, no planning), and the planner's work per request alone in this
+   process (plan, position check, sampling, serialization, on the same small motions).
 2. sim_arm at 1 kHz: achieved loop rate and period jitter from its ``loop`` diagnostics while it
    tracks the planner's commands. Reference: a bare Python loop sleeping to 1 kHz deadlines in
    this process.
@@ -335,7 +336,7 @@ def main():
              f'reject p50 {pct(ref, 50):.2f} p99 {pct(ref, 99):.2f} ms', 'p99 < 10 ms')
         line(f'{kind} ({label}) -> first joint_command',
              f'p50 {pct(cmd_lat, 50):.2f} p99 {pct(cmd_lat, 99):.2f} ms',
-             f'plan call alone p50 {pct(call, 50):.2f} p99 {pct(call, 99):.2f} ms',
+             f'same work, no ROS p50 {pct(call, 50):.2f} p99 {pct(call, 99):.2f} ms',
              'p99 < 10 ms')
         print(f'    (receipt of the serialized message; decoding it in Python afterwards: '
               f'p50 {pct(decode, 50):.2f} p99 {pct(decode, 99):.2f} ms; inside the planner, '

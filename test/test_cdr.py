@@ -124,25 +124,66 @@ def test_command_encoder_equals_the_general_encoder(velocities, accelerations):
 
 
 def test_client_keeps_raw_streams_serialized_and_reads_their_stamps():
+    import time
+
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     from trajectory_planner.ros.graph import Client
     context = rclpy.Context()
     rclpy.init(context=context)
-    client = None
+    client = node = None
     try:
         with pytest.raises(ValueError, match='kept serialized'):
             Client(name='raw_probe_bad', context=context, raw=('ee_pose',))
         client = Client(name='raw_probe', context=context, raw=('joint_command',))
+        node = rclpy.create_node('raw_probe_pub', context=context)
+        pub = node.create_publisher(JointTrajectory, 'joint_command', 10)
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(node)
         enc = CommandEncoder(['a', 'b'])
-        client.msgs['joint_command'].append(enc.encode([1.0, 2.0], [0.0, 0.5], [0.0, 0.0],
-                                                       (17, 250_000_000)))
+        data = enc.encode([1.0, 2.0], [0.0, 0.5], [0.0, 0.0], (17, 250_000_000))
+        deadline = time.monotonic() + 10.0
+        while not client.msgs['joint_command'] and time.monotonic() < deadline:
+            pub.publish(data)
+            ex.spin_once(timeout_sec=0.01)
+            client.spin(0.05)
+        assert client.msgs['joint_command'], 'no joint_command received in 10 s'
+        assert isinstance(client.msgs['joint_command'][0], bytes)      # kept serialized
         assert client.stamp('joint_command', 0) == 17.25
         msg = client.message('joint_command', 0)
         assert list(msg.joint_names) == ['a', 'b']
         assert list(msg.points[0].positions) == [1.0, 2.0]
+        assert list(msg.points[0].velocities) == [0.0, 0.5]
         assert client.stamp('joint_command', 0) == 17.25        # now from the decoded message
+        ex.shutdown()
     finally:
+        if node is not None:
+            node.destroy_node()
         if client is not None:
             client.close()
         rclpy.try_shutdown(context=context)
+
+
+def test_negative_times_and_checked_ranges():
+    t = np.array([-2.25, -0.5, 0.0, 3.0])
+    q = np.arange(8.0).reshape(4, 2)
+    raw = convert.samples_to_cdr(['a', 'b'], t, q, stamp=(5, 7))
+    assert raw == reference(['a', 'b'], t, q, None, None, (5, 7), '')
+    msg = deserialize_message(raw, JointTrajectory)
+    assert [(p.time_from_start.sec, p.time_from_start.nanosec) for p in msg.points] == \
+        [(-3, 750_000_000), (-1, 500_000_000), (0, 0), (3, 0)]
+    with pytest.raises(PlanningError, match='int32 seconds'):
+        convert.samples_to_cdr(['a', 'b'], [0.0, 3e9], q[:2])
+    for stamp in ((1, 10 ** 9), (1, -1), (2 ** 31, 0), (1.5, 0)):
+        with pytest.raises(PlanningError, match='stamp'):
+            convert.samples_to_cdr(['a', 'b'], [0.0], q[:1], stamp=stamp)
+
+
+def test_command_to_cdr_is_the_one_point_message():
+    raw = convert.command_to_cdr(['a', 'b'], [1.0, 2.0], [0.5, 0.0], None, stamp=(3, 4))
+    assert raw == reference(['a', 'b'], [0.0], [[1.0, 2.0]], [[0.5, 0.0]], None, (3, 4), '')
+    assert raw == CommandEncoder(['a', 'b'], accelerations=False).encode(
+        [1.0, 2.0], [0.5, 0.0], stamp=(3, 4))
+    with pytest.raises(PlanningError, match=r'positions: expected shape \(1, 2\)'):
+        convert.command_to_cdr(['a', 'b'], [1.0, 2.0, 3.0])

@@ -465,14 +465,17 @@ def _command_rate(client, seconds=1.0):
 def test_command_rate_changes_at_run_time_and_bad_values_are_refused(graph):
     _go(graph, [0.1, 0.2, -0.1])            # a plan exists: the setpoint streams while holding
     try:
-        assert abs(_command_rate(graph) - 200.0) < 20.0
-        assert _set_planner_parameter(graph, 'command_rate', 50.0).successful
-        assert abs(_command_rate(graph) - 50.0) < 6.0
+        before = _command_rate(graph)
+        set_50 = _set_planner_parameter(graph, 'command_rate', 50.0)
+        at_50 = _command_rate(graph)
         bad = _set_planner_parameter(graph, 'command_rate', 0.0)
-        assert not bad.successful
-        assert abs(_command_rate(graph) - 50.0) < 6.0
+        after_bad = _command_rate(graph)
     finally:
-        assert _set_planner_parameter(graph, 'command_rate', 200.0).successful
+        restored = _set_planner_parameter(graph, 'command_rate', 200.0)
+    assert abs(before - 200.0) < 20.0
+    assert set_50.successful and abs(at_50 - 50.0) < 6.0
+    assert not bad.successful and abs(after_bad - 50.0) < 6.0
+    assert restored.successful and abs(_command_rate(graph) - 200.0) < 20.0
     # the planner still plans after the timer was replaced
     _go(graph, [0.0, 0.0, 0.0])
 

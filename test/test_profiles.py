@@ -544,6 +544,16 @@ def test_state_at_one_time_matches_scipy_ppoly_evaluation(t0):
             _assert_matches_reference(tr, np.array([t]), [g[None] for g in got])
 
 
+def test_state_at_nan_is_nan_like_evaluate():
+    from scipy.interpolate import PPoly
+
+    from trajectory_planner.trajectory import Trajectory
+    for tr in (profiles.cubic([0.0, 1.0], [1.0, 0.0], t0=0.0, tf=1.0),
+               Trajectory(PPoly(np.ones((1, 1, 2)), [0.0, 1.0]))):
+        for got in tr.state(math.nan):
+            assert np.isnan(got).all()
+
+
 def test_state_of_a_non_polynomial_curve_is_its_evaluation():
     tr = profiles.sinusoidal([0.0, 1.0], [2.0, -1.0], t0=1.0, tf=3.0)
     for t in (0.5, 1.0, 1.7, 3.0, 4.0):

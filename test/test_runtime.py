@@ -46,6 +46,7 @@ def test_executor_choice_follows_the_environment(monkeypatch):
             assert isinstance(ex, SingleThreadedExecutor)     # this rclpy has no EventsExecutor
         else:
             assert type(ex).__name__ == 'EventsExecutor'
+        ex.shutdown()
         monkeypatch.setenv(runtime.EXECUTOR_ENV, 'multi')
         with pytest.raises(ValueError, match='expected events or single'):
             runtime.make_executor(context)

@@ -176,10 +176,11 @@ class Trajectory:
         coefficients side by side in one (k+1, 3n) matrix, multiplied by the powers of the
         local time."""
         pp = self.curve
-        if not (isinstance(pp, PPoly) and pp.c.ndim == 3):
+        t = float(t)
+        if not (isinstance(pp, PPoly) and pp.c.ndim == 3) or t != t:       # t != t: NaN
             return self.evaluate(t, 0), self.evaluate(t, 1), self.evaluate(t, 2)
-        C = self.__dict__.get('_state_coeffs')
-        if C is None:
+        cached = self.__dict__.get('_state_cache')
+        if cached is None:
             c = pp.c
             k1, m, n = c.shape
             pw = np.arange(k1 - 1, -1, -1, dtype=float)
@@ -187,14 +188,13 @@ class Trajectory:
             C[:, :, :n] = c.transpose(1, 0, 2)
             C[:, 1:, n:2 * n] = (c[:-1] * pw[:-1, None, None]).transpose(1, 0, 2)
             C[:, 2:, 2 * n:] = (c[:-2] * (pw[:-2] * pw[1:-1])[:, None, None]).transpose(1, 0, 2)
-            self._state_coeffs = C
-            self._state_pows = pw
+            cached = self._state_cache = (C, pw)       # one attribute: set atomically
+        C, pw = cached
         x = pp.x
-        t = float(t)
         inside = x[0] <= t <= x[-1]
         tc = min(max(t, x[0]), x[-1])
         i = min(int(np.searchsorted(x, tc, side='right')) - 1, x.size - 2)
-        out = (tc - x[i]) ** self._state_pows @ C[i]
+        out = (tc - x[i]) ** pw @ C[i]
         n = out.size // 3
         if not inside:
             out[n:] = 0.0

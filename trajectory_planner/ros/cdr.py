@@ -2,9 +2,10 @@
 
 The planner publishes long plans; building a Python message object per point and letting rclpy
 convert and serialize it costs about 3 us per point (a 1600-point plan: 5 ms). This writes the
-bytes that ``rclpy.serialization.serialize_message`` would produce for the same message (tested
-byte for byte), with a few vectorized numpy assignments, and ``Publisher.publish`` accepts them
-as they are.
+serialized message with a few vectorized numpy assignments, and ``Publisher.publish`` accepts
+the bytes as they are. The bytes are those of the rosbags library's CDR serializer for the same
+message (tested byte for byte) and decode with rclpy to the same message; rclpy's own
+``serialize_message`` differs only in what it leaves in the padding and after the end.
 
 The format: XCDR1 little endian, as rmw_fastrtps_cpp writes it: a 4-byte encapsulation header
 (00 01 00 00), then the fields in declaration order, every primitive aligned to its size
@@ -101,7 +102,7 @@ def encode_joint_trajectory(joint_names, t, q, qd=None, qdd=None, stamp=(0, 0), 
     raw[4:8] = np.frombuffer(_HEADER, dtype=np.uint8)
     body = raw[8:]
     body[:o] = np.frombuffer(bytes(head), dtype=np.uint8)
-    u32, f64 = body.view(np.uint32), body.view(np.float64)
+    u32, f64 = body.view('<u4'), body.view('<f8')
     is0 = phase == 0
     for k, a in enumerate(fields):
         c0, d0 = lay[0][1][k]
@@ -117,8 +118,8 @@ def encode_joint_trajectory(joint_names, t, q, qd=None, qdd=None, stamp=(0, 0), 
         carry = ns >= 1_000_000_000
         ts = ts.astype(np.int64) + carry
         ns[carry] -= 1_000_000_000
-        u32[at] = ts.astype(np.int32).view(np.uint32)
-        u32[at + 1] = ns.astype(np.uint32)
+        u32[at] = ts.astype('<i4').view('<u4')
+        u32[at + 1] = ns.astype('<u4')
     return raw[4:8 + total].tobytes()
 
 

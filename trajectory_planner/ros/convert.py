@@ -15,7 +15,8 @@ limits, too many points).
 
 Times: ``time_from_start`` is a builtin_interfaces/Duration; :func:`duration_to_sec` and
 :func:`sec_to_duration` convert. A ``stamp`` argument may be None (zero stamp), a
-builtin_interfaces/Time, an ``rclpy.time.Time`` or float seconds.
+builtin_interfaces/Time, an ``rclpy.time.Time`` or float seconds (and, for the serialized
+messages, a (sec, nanosec) pair of ints).
 """
 
 import array
@@ -187,16 +188,26 @@ def trajectory_to_msg(traj, rate=None, times=None, stamp=None, frame_id='',
     return samples_to_msg(traj.joint_names, t - traj.t0, q, qd, qdd, stamp, frame_id)
 
 
+_INT32 = (-2 ** 31, 2 ** 31 - 1)
+
+
 def _stamp_pair(stamp):
-    """A ``stamp`` argument (see the module docstring) or a (sec, nanosec) pair -> the pair."""
+    """A ``stamp`` argument (see the module docstring) -> (sec, nanosec), checked to fit the
+    builtin_interfaces/Time fields (int32 sec, nanosec in [0, 1e9))."""
     if stamp is None:
         return 0, 0
     if isinstance(stamp, tuple):
-        return stamp
-    if hasattr(stamp, 'nanoseconds'):                       # rclpy.time.Time
-        return divmod(stamp.nanoseconds, 1_000_000_000)
-    m = to_time_msg(stamp)
-    return m.sec, m.nanosec
+        sec, nsec = stamp
+    elif hasattr(stamp, 'nanoseconds'):                     # rclpy.time.Time
+        sec, nsec = divmod(stamp.nanoseconds, 1_000_000_000)
+    else:
+        m = to_time_msg(stamp)
+        sec, nsec = m.sec, m.nanosec
+    if not (isinstance(sec, int) and isinstance(nsec, int) and _INT32[0] <= sec <= _INT32[1]
+            and 0 <= nsec < 1_000_000_000):
+        raise PlanningError(f'stamp: ({sec!r}, {nsec!r}) is not an int32 sec and a nanosec in '
+                            f'[0, 1e9)')
+    return sec, nsec
 
 
 def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''):
@@ -209,6 +220,9 @@ def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
     N, n = t.size, len(joint_names)
     if not np.all(np.isfinite(t)):
         raise PlanningError('times: not finite')
+    if N and not (_INT32[0] <= np.floor(t.min()) and np.floor(t.max()) < _INT32[1]):
+        raise PlanningError(f'times: [{t.min():g}, {t.max():g}] s do not fit the int32 seconds '
+                            f'of time_from_start')
     arrays = []
     for a, name in ((q, 'positions'), (qd, 'velocities'), (qdd, 'accelerations')):
         if a is not None:
@@ -221,11 +235,11 @@ def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
 
 
 def command_to_cdr(joint_names, q, qd=None, qdd=None, stamp=None):
-    """The serialized single-point ``joint_command`` of :func:`command_to_msg`, as bytes."""
-    return encode_joint_trajectory(joint_names, _ZERO_TIME, q, qd, qdd, _stamp_pair(stamp))
-
-
-_ZERO_TIME = np.zeros(1)
+    """The serialized single-point ``joint_command`` of :func:`command_to_msg`, as bytes
+    (checked like :func:`samples_to_cdr`; the planner's stream uses :class:`.cdr.CommandEncoder`,
+    which fills a template)."""
+    rows = [None if v is None else np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd)]
+    return samples_to_cdr(joint_names, [0.0], *rows, stamp=stamp)
 
 
 def command_to_msg(joint_names, q, qd=None, qdd=None, stamp=None):

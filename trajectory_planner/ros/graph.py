@@ -279,10 +279,11 @@ class Client:
 
     def stamp(self, key, i):
         """Header stamp (s) of the i-th message on ``key``; read from the bytes if raw (the
-        header comes first: int32 sec, uint32 nanosec after the 4-byte CDR encapsulation)."""
+        header comes first: int32 sec, uint32 nanosec after the 4-byte CDR encapsulation, whose
+        second byte is 1 for little-endian, 0 for big-endian data)."""
         m = self.msgs[key][i]
         if isinstance(m, (bytes, bytearray)):
-            sec, nsec = struct.unpack_from('<iI', m, 4)
+            sec, nsec = struct.unpack_from('<iI' if m[1] & 1 else '>iI', m, 4)
         else:
             sec, nsec = m.header.stamp.sec, m.header.stamp.nanosec
         return sec + nsec * 1e-9

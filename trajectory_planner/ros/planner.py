@@ -334,7 +334,6 @@ def check_plan_positions(traj, position_limits, tol=1e-9):
 # -- the node ---------------------------------------------------------------------------------
 def _make_node_class():
     """Build the node class (imports rclpy lazily so the planning functions need no ROS)."""
-    import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path
@@ -505,10 +504,6 @@ def _make_node_class():
         def _stamp_ns(self, t):
             """(sec, nanosec) of plan time t (the header stamp, without an rclpy Time)."""
             return divmod(self._epoch_ns + int(round(t * 1e9)), 1_000_000_000)
-
-        def _stamp(self, t):
-            return rclpy.time.Time(nanoseconds=self._epoch_ns + int(round(t * 1e9)),
-                                   clock_type=self.get_clock().clock_type)
 
         def moving(self, t=None):
             """True while the active plan has not reached its end."""
@@ -790,18 +785,20 @@ def main(args=None):
     from rclpy.executors import ExternalShutdownException
 
     from ..errors import KinematicsError
-    from .runtime import quiet_gc, spin
+    from .runtime import make_executor, quiet_gc, spin
 
     rclpy.init(args=args)
     node = None
     try:
         try:
+            executor = make_executor()
             node = _make_node_class()()
-        except (InvalidParameterValueException, KinematicsError, PlanningError, OSError) as exc:
+        except (InvalidParameterValueException, KinematicsError, PlanningError, OSError,
+                ValueError) as exc:
             print(f'planner: cannot start: {exc}', file=sys.stderr, flush=True)
             return 1
         quiet_gc()
-        spin(node)
+        spin(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -303,6 +303,7 @@ def main(args=None):
         node = Recorder()
         # raw (serialized) subscriptions fail in the Jazzy wheels' EventsExecutor
         # ("SystemError: null argument to internal routine"): the recorder keeps rclpy's
+        # SingleThreadedExecutor
         runtime.spin(node, SingleThreadedExecutor(),
                      until=lambda: node.stopped and node.exit_on_stop)
     except BagError as exc:
