@@ -7,7 +7,7 @@
    publish -> ``planned_trajectory`` received, and publish -> first ``joint_command`` of the new
    plan received (p50/p99). Each request starts from the arm at rest (tiny motions, so that
    the next one can follow as soon as the previous plan has ended; the planning work does not
-   depend on the size of the motion); then a quarter as many that each replace a
+   depend on the size of the motion); then as many that each replace a
    running plan ("preempting": planned from the moving setpoint, one every 0.1 s). Reference:
    publish -> the planner's rejection on ``/diagnostics`` for a goal outside the limits (DDS both
    ways plus validation, no planning), and the planner's work per request alone in this
@@ -312,7 +312,7 @@ def main():
             return 1
         client.spin(0.5)
         lat = bench_latency(client, names, lim, args.goals, rng, from_rest=True)
-        moving = bench_latency(client, names, lim, max(args.goals // 4, 10), rng,
+        moving = bench_latency(client, names, lim, args.goals, rng,
                                from_rest=False)
         client.spin(1.5)
         loop = sim_loop_stats(client)
@@ -341,8 +341,9 @@ def main():
         print(f'    (receipt of the serialized message; decoding it in Python afterwards: '
               f'p50 {pct(decode, 50):.2f} p99 {pct(decode, 99):.2f} ms; inside the planner, '
               f'callback -> plan published: '
-              + (f'p50 {pct(handling, 50):.2f} p99 {pct(handling, 99):.2f} ms)' if handling
-                 else 'not reported)'))
+              + (f'p50 {pct(handling, 50):.2f} p99 {pct(handling, 99):.2f} ms' if handling
+                 else 'not reported') + f'; slowest of {len(plan_lat)} requests to the plan: '
+              f'{pct(plan_lat, 100):.2f} ms)')
         if fails:
             print(f'    {len(fails)} {kind} requests not planned, e.g.: {fails[0]}')
     bare_rate, bare_p99 = bare_loop()
