@@ -149,6 +149,46 @@ def test_signal_finishes_complete_bag(node, procs, tmp_path, sig):
         assert conn.digest.startswith('RIHS01_')
 
 
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGINT])
+def test_signal_while_messages_stream_counts_every_message_once(node, procs, tmp_path, sig):
+    # The signal lands while 1 kHz joint_states are being recorded: the final stats must agree
+    # with the bag (a KeyboardInterrupt inside a message callback used to leave one message
+    # counted received but not written: a false "lost 1").
+    import threading
+    out = tmp_path / 'bag'
+    rec = start_recorder(procs, tmp_path, out, 'topics:=[joint_states]')
+    pub = node.create_publisher(JointState, 'joint_states', 1000)
+    wait_for(lambda: pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
+    stop = threading.Event()
+
+    def stream():
+        k = 0
+        t0 = time.perf_counter()
+        while not stop.is_set():
+            m = JointState(name=['joint1'], position=[0.001 * k])
+            pub.publish(m)
+            k += 1
+            delay = t0 + k * 1e-3 - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+
+    th = threading.Thread(target=stream)
+    th.start()
+    try:
+        time.sleep(0.4)
+        rec.send_signal(sig)
+        assert rec.wait(timeout=15) == 0
+    finally:
+        stop.set()
+        th.join(5.0)
+    info = bag.bag_info(out)
+    assert info['complete']
+    n_bag = sum(1 for _ in bag.read_messages(out, ['/joint_states']))
+    st = info['recorder']
+    assert n_bag > 100
+    assert (st['received'], st['written'], st['lost']) == (n_bag, n_bag, 0)
+
+
 def test_sigkill_leaves_readable_prefix(node, procs, tmp_path):
     out = tmp_path / 'killed'
     rec = start_recorder(procs, tmp_path, out, 'topics:=[joint_states]',

@@ -294,9 +294,17 @@ class Recorder(Node):
 
 def main(args=None):
     """Run the recorder until ~/stop, SIGINT or SIGTERM; the bag is finished in every case."""
-    # rclpy's handlers (installed for SIGINT and SIGTERM with ALL) shut the context down, which
-    # makes spin raise ExternalShutdownException; ``finally`` then finishes the bag.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
+    # SIGINT/SIGTERM only set a flag that the spin loop checks between callbacks (within 0.1 s):
+    # rclpy's handlers raise KeyboardInterrupt wherever the main thread is, which could land in a
+    # message callback between counting a message received and counting it written, and the
+    # bag's final stats then reported one message lost that was not (seen once in the demo).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signalled = []
+
+    def on_signal(signum, frame):
+        signalled.append(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     status = 0
     try:
@@ -305,7 +313,7 @@ def main(args=None):
         # ("SystemError: null argument to internal routine"): the recorder keeps rclpy's
         # SingleThreadedExecutor
         runtime.spin(node, SingleThreadedExecutor(),
-                     until=lambda: node.stopped and node.exit_on_stop)
+                     until=lambda: bool(signalled) or (node.stopped and node.exit_on_stop))
     except BagError as exc:
         print(f'recorder: error: {exc}', file=sys.stderr)
         status = 2
@@ -316,6 +324,8 @@ def main(args=None):
             node.finish()
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return status
 
 
