@@ -596,3 +596,36 @@ def test_plan_via_refuses_end_accelerations_a_cubic_cannot_impose(method):
         mp.plan_via(q, [0.0, 1.0, 2.0], method, af=[0.1])
     # zero end accelerations are what a cubic has anyway: accepted
     assert mp.plan_via(q, None, method, vmax=1.0, amax=2.0, a0=[0.0]).duration > 0
+
+
+@pytest.mark.parametrize('method,kw', [('cubic', {}), ('cubic', {'velocities': 'zero'}),
+                                       ('cubic', {'velocities': 'spline'}), ('spline', {})])
+def test_limit_ratio_function_matches_dense_sampling(method, kw):
+    # reference: each built segment's own polynomial sampled densely on its closed interval
+    # (the acceleration jumps at the via points, so a whole-trajectory evaluation at a shared
+    # end point would take the next segment's value)
+    rng = np.random.default_rng(11)
+    vmax, amax = np.array([1.0, 2.0, 0.5]), np.array([3.0, 1.0, 2.0])
+    for _ in range(20):
+        q = np.cumsum(rng.uniform(-1, 1, (6, 3)), axis=0)
+        times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, 5))]) + 7.0
+        v0 = rng.uniform(-0.5, 0.5, 3)
+        f = mp.limit_ratio_function(q, method, vmax, amax, v0=v0, **kw)
+        got = f(times)
+        tr = mp.plan_via(q, times, method, v0=v0, **kw)
+        ref = np.empty(times.size - 1)
+        c = tr.curve.c                                    # (4, segments, joints), descending
+        for k in range(times.size - 1):
+            u = np.linspace(0.0, times[k + 1] - times[k], 4001)
+            vel = np.array([np.polyval(np.polyder(c[:, k, j]), u) for j in range(3)])
+            acc = np.array([np.polyval(np.polyder(c[:, k, j], 2), u) for j in range(3)])
+            ref[k] = max((np.abs(vel).max(axis=1) / vmax).max(),
+                         np.sqrt((np.abs(acc).max(axis=1) / amax).max()))
+        np.testing.assert_allclose(got, ref, rtol=1e-6)
+
+
+def test_limit_ratio_function_is_none_without_a_closed_form():
+    q = np.array([[0.0], [1.0], [0.5]])
+    for method, kw in (('quintic', {}), ('polynomial', {}), ('lspb', {}),
+                       ('cubic', {'velocities': np.zeros((3, 1))})):
+        assert mp.limit_ratio_function(q, method, 1.0, 1.0, **kw) is None

@@ -845,6 +845,33 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     return traj
 
 
+def limit_ratio_function(q, method, vmax=None, amax=None, v0=0.0, vf=0.0, **method_kwargs):
+    """``f(times)``: per-segment limit ratios of ``plan_via(q, times, method, vmax, amax, v0,
+    vf, **method_kwargs)`` in closed form, or None where the method has none.
+
+    Ratio of segment k: max over joints of max(peak|qd|/vmax, sqrt(peak|qdd|/amax)); the plan
+    keeps the limits when every ratio is at most 1. Closed forms exist for 'cubic' (heuristic,
+    zero or spline via velocities) and 'spline' (rest or given end velocities); 'polynomial',
+    'quintic', 'lspb' and given via velocities return None. A screen for candidate times that
+    costs no trajectory; plan_via with the chosen times still verifies exactly.
+    """
+    qq = np.asarray(q, dtype=float)
+    qq = qq[:, None] if qq.ndim == 1 else qq
+    n = qq.shape[1]
+    v0, vf = (_as_vector(v, n, name, 'limit_ratio_function')
+              for v, name in ((v0, 'v0'), (vf, 'vf')))
+    vmax = None if vmax is None else as_limit(vmax, n, 'vmax')
+    amax = None if amax is None else as_limit(amax, n, 'amax')
+    if method not in ('cubic', 'spline'):
+        return None
+    kwargs = dict(method_kwargs)
+    zeros = np.zeros(n)
+    _, _, fast = _builder(method, qq, v0, vf, zeros, zeros, None, kwargs, amax)
+    if fast is None or kwargs:
+        return None
+    return lambda times: fast(np.asarray(times, dtype=float), vmax, amax)
+
+
 def _verify_scaled(build, traj, t0, vmax, amax):
     """check_limits on ``traj``; if rounding put a peak over (ratio R > 1 + 1e-9), stretch the
     segment durations by R**(1/order) plus a margin that grows (ulp(t0) errors in the times

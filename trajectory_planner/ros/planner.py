@@ -256,7 +256,7 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     the times then come from the cubic method.
     """
     from ..errors import LimitError
-    from ..multipoint import plan_via
+    from ..multipoint import limit_ratio_function, plan_via
 
     n = Q.shape[1]
     zeros = np.zeros(n)
@@ -278,16 +278,24 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     h[0] = max(h[0], float(_trapezoid_min_time(Q[1] - Q[0], np.asarray(v0, dtype=float),
                                                np.asarray(vmax, dtype=float),
                                                np.asarray(amax, dtype=float)).max()))
+    # closed-form peaks (cubic methods) screen out the candidates that are clearly over the
+    # limits without building them; plan_via still verifies the one it builds
+    screen = limit_ratio_function(Q, method, vmax, amax, v0, zeros, **method_kwargs)
     error = None
     for _ in range(tries):
-        try:
-            return plan_via(Q, t0 + np.concatenate([[0.0], np.cumsum(h)]), method, vmax, amax,
-                            v0=v0, vf=zeros, a0=a0, joint_names=joint_names, **method_kwargs)
-        except LimitError as exc:
-            error = exc
-            h[0] *= 1.2
-            h[1:] *= 1.05
+        tk = t0 + np.concatenate([[0.0], np.cumsum(h)])
+        if screen is None or screen(tk).max() <= 1.0 + 1e-6:
+            try:
+                return plan_via(Q, tk, method, vmax, amax, v0=v0, vf=zeros, a0=a0,
+                                joint_names=joint_names, **method_kwargs)
+            except LimitError as exc:
+                error = exc
+        h[0] *= 1.2
+        h[1:] *= 1.05
     if method_kwargs:
+        if error is None:          # every candidate was screened out: the last one says why
+            return plan_via(Q, tk, method, vmax, amax, v0=v0, vf=zeros, a0=a0,
+                            joint_names=joint_names, **method_kwargs)
         raise error
     return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
                     joint_names=joint_names)
