@@ -48,18 +48,6 @@ def node():
         rclpy.try_shutdown(context=context)
 
 
-@pytest.fixture
-def procs():
-    started = []
-    try:
-        yield started
-    finally:
-        for p in started:
-            if p.poll() is None:
-                p.kill()
-                p.wait(timeout=10)
-
-
 def start_recorder(procs, tmp_path, output, *params):
     cmd = [sys.executable, '-m', 'trajectory_planner.ros.recorder', '--ros-args',
            '-p', f'output:={output}', '-p', 'flush_interval:=0.2',

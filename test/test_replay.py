@@ -72,18 +72,6 @@ def ros():
         r.close()
 
 
-@pytest.fixture
-def procs():
-    started = []
-    try:
-        yield started
-    finally:
-        for p in started:
-            if p.poll() is None:
-                p.kill()
-                p.wait(timeout=10)
-
-
 def latched():
     return QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                       reliability=ReliabilityPolicy.RELIABLE)

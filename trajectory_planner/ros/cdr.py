@@ -21,6 +21,18 @@ import numpy as np
 _HEADER = b'\x00\x01\x00\x00'
 
 
+def split_seconds(t):
+    """(sec, nanosec) int64 arrays of the times t (s): nanoseconds rounded, carried into the
+    seconds (0.9999999999 s -> (1, 0)), negative times as builtin_interfaces counts them
+    (-0.25 s -> (-1, 750000000))."""
+    sec = np.floor(t)
+    ns = np.rint((t - sec) * 1e9).astype(np.int64)
+    carry = ns >= 1_000_000_000
+    sec = sec.astype(np.int64) + carry
+    ns[carry] -= 1_000_000_000
+    return sec, ns
+
+
 def _align(o, a):
     return (o + a - 1) // a * a
 
@@ -113,11 +125,7 @@ def encode_joint_trajectory(joint_names, t, q, qd=None, qdd=None, stamp=(0, 0), 
             f64[first[:, None] + np.arange(n)] = a
     if N:
         at = (start + np.where(is0, lay[0][2], lay[4][2])) // 4
-        ts = np.floor(t)
-        ns = np.rint((t - ts) * 1e9).astype(np.int64)
-        carry = ns >= 1_000_000_000
-        ts = ts.astype(np.int64) + carry
-        ns[carry] -= 1_000_000_000
+        ts, ns = split_seconds(t)
         u32[at] = ts.astype('<i4').view('<u4')
         u32[at + 1] = ns.astype('<u4')
     return raw[4:8 + total].tobytes()

@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..errors import PlanningError
-from .cdr import encode_joint_trajectory
+from .cdr import encode_joint_trajectory, split_seconds
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
 Waypoints.__doc__ = """Waypoints read from a JointTrajectory, columns in the robot's joint order.
@@ -98,11 +98,7 @@ def _split_seconds(t):
 
 
 def _split_seconds_array(t):
-    sec = np.floor(t)
-    ns = np.rint((t - sec) * 1e9).astype(np.int64)
-    carry = ns >= 1_000_000_000
-    sec = sec.astype(np.int64) + carry
-    ns[carry] -= 1_000_000_000
+    sec, ns = split_seconds(t)
     return sec.tolist(), ns.tolist()
 
 

@@ -18,17 +18,13 @@ For each ``joint_states`` message (joints in any order, names must be the robot'
   limits when ``check_limits``). The node keeps running.
 """
 
-import sys
 from collections import deque
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, PoseStamped
 from rcl_interfaces.msg import (
     SetParametersResult,
 )
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
@@ -249,24 +245,9 @@ class KinematicsNode(Node):
 
 
 def main(args=None):
-    """Run the kinematics node until Ctrl-C / SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = KinematicsNode()
-        runtime.quiet_gc()
-        runtime.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as exc:   # bad parameters or robot at start-up
-        print(f'kinematics: error: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Run the kinematics node until Ctrl-C / SIGTERM; 2 when it cannot start."""
+    return runtime.run_node(KinematicsNode, 'kinematics', args)
 
 
 if __name__ == '__main__':
-    main()
+    raise SystemExit(main())

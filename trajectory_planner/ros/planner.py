@@ -787,32 +787,9 @@ def __getattr__(name):
 
 
 def main(args=None):
-    """Run the planner node until Ctrl-C or shutdown."""
-    import rclpy
-    from rclpy.exceptions import InvalidParameterValueException
-    from rclpy.executors import ExternalShutdownException
-
-    from ..errors import KinematicsError
-    from .runtime import make_executor, quiet_gc, spin
-
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            executor = make_executor()
-            node = _make_node_class()()
-        except (InvalidParameterValueException, KinematicsError, PlanningError, OSError,
-                ValueError) as exc:
-            print(f'planner: cannot start: {exc}', file=sys.stderr, flush=True)
-            return 1
-        quiet_gc()
-        spin(node, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Run the planner node until Ctrl-C or shutdown; 2 when it cannot start."""
+    from .runtime import run_node
+    return run_node(lambda: _make_node_class()(), 'planner', args)
 
 
 if __name__ == '__main__':

@@ -60,6 +60,38 @@ def spin(node, executor=None, until=None):
         raise ExternalShutdownException()
 
 
+def run_node(make_node, name, args=None):
+    """The ``main()`` of a node: init rclpy, build the node with ``make_node()``, spin it until
+    Ctrl-C, SIGTERM or shutdown, and clean up. Returns the exit code: 0, or 2 with
+    ``<name>: cannot start: <reason>`` on stderr when the executor or the node cannot be made
+    (bad parameters, an unknown robot, an unreadable robot file). Errors while spinning are
+    bugs and propagate.
+    """
+    import sys
+
+    import rclpy
+    from rclpy.exceptions import ParameterException
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            executor = make_executor()
+            node = make_node()
+        except (ParameterException, ValueError, OSError) as exc:
+            print(f'{name}: cannot start: {exc}', file=sys.stderr, flush=True)
+            return 2
+        quiet_gc()
+        spin(node, executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 def spin_once(executor, context, timeout_sec):
     """``executor.spin_once(timeout_sec)`` with shutdown races reported the same way."""
     try:

@@ -33,8 +33,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -530,24 +529,9 @@ __all__ = ['SimArmNode', 'main', 'DECELERATE', 'REST', 'TRACK']
 
 
 def main(args=None):
-    """Run the sim_arm node until Ctrl-C / SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimArmNode()
-        runtime.quiet_gc()
-        runtime.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, ParameterException) as exc:   # bad parameters or robot at start-up
-        print(f'sim_arm: error: {exc}', file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Run the sim_arm node until Ctrl-C / SIGTERM; 2 when it cannot start."""
+    return runtime.run_node(SimArmNode, 'sim_arm', args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
