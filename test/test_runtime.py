@@ -69,3 +69,14 @@ def test_spin_returns_when_asked_and_raises_on_shutdown():
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize('node', ['planner', 'kinematics', 'sim_arm'])
+def test_a_node_that_cannot_start_says_why_and_exits_2(node):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, '-c', f'import sys; from trajectory_planner.ros.{node} '
+                        f'import main; sys.exit(main())', '--ros-args', '-p', 'robot:=no_such'],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert f"{node}: cannot start: unknown robot 'no_such'" in r.stderr
