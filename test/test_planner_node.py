@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from trajectory_planner import profiles
-from trajectory_planner.ros.planner import (
+from trajectory_planner.online import (
     brake_from_state,
     plan_goal,
     poly_from_state,
@@ -254,7 +254,7 @@ def test_node_refuses_with_stale_joint_states(ros):
 
 @pytest.mark.parametrize('method', ['cubic', 'spline', 'quintic'])
 def test_via_from_a_moving_state_keeps_the_state_the_points_and_the_limits(method):
-    from trajectory_planner.ros.planner import via_from_state
+    from trajectory_planner.online import via_from_state
     rng = np.random.default_rng(3)
     vmax, amax = np.array([2.0, 2.0, 3.0]), np.array([4.0, 4.0, 6.0])
     for _ in range(10):
@@ -271,7 +271,7 @@ def test_via_from_a_moving_state_keeps_the_state_the_points_and_the_limits(metho
 
 @pytest.mark.parametrize('method', ['cubic', 'spline', 'quintic'])
 def test_via_from_state_imposes_a0_only_with_methods_that_honour_it(method):
-    from trajectory_planner.ros.planner import A0_METHODS, via_from_state
+    from trajectory_planner.online import A0_METHODS, via_from_state
     vmax, amax = np.full(3, 2.0), np.full(3, 4.0)
     Q = np.array([[0.0, 0.0, 0.0], [0.5, -0.4, 0.3], [1.0, 0.2, -0.5]])
     v0, a0 = np.array([0.3, -0.2, 0.1]), np.array([1.0, -0.5, 0.8])
@@ -291,7 +291,7 @@ def test_plan_position_check_is_exact_between_samples():
     # q(t) = L + 1e-6 - 0.32 (t - 0.0025)^2 on [0, 0.005]: below the limit L at both ends (and
     # at any 200 Hz sample), over it by 1e-6 at t = 2.5 ms
     from trajectory_planner.errors import PlanningError
-    from trajectory_planner.ros.planner import check_plan_positions
+    from trajectory_planner.online import check_plan_positions
     from trajectory_planner.trajectory import Trajectory
     L = 1.0
     c0 = L + 1e-6 - 0.32 * 0.0025 ** 2

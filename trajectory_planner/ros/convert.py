@@ -307,6 +307,28 @@ def check_position_limits(q, joint_names, position_limits, where='positions'):
                             f'limits [{lim[j, 0]:g}, {lim[j, 1]:g}]')
 
 
+def convert_pose(pose, where):
+    """(position (3,), quaternion x y z w or None) of a geometry_msgs/Pose, validated.
+
+    The all-zero quaternion (not a rotation) means "no orientation given": the orientation is
+    then held (task_space decides; see plan_ee_goal). Raises PlanningError naming ``where``.
+    """
+    p, o = pose.position, pose.orientation
+    pos = np.array([p.x, p.y, p.z], dtype=float)
+    quat = np.array([o.x, o.y, o.z, o.w], dtype=float)
+    if not np.all(np.isfinite(pos)):
+        raise PlanningError(f'{where}.position: not finite ({pos.tolist()})')
+    if not np.all(np.isfinite(quat)):
+        raise PlanningError(f'{where}.orientation: not finite ({quat.tolist()})')
+    norm = float(np.linalg.norm(quat))
+    if norm == 0.0:
+        return pos, None
+    if abs(norm - 1.0) > 1e-3:
+        raise PlanningError(f'{where}.orientation: quaternion norm {norm:.6g}, expected 1 (or '
+                            f'all zero for "orientation not given")')
+    return pos, quat / norm
+
+
 def msg_to_waypoints(msg, joint_names=None, position_limits=None, max_points=None,
                      where='waypoints'):
     """Validated :data:`Waypoints` from a JointTrajectory (columns in ``joint_names`` order).
