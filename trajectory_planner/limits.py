@@ -1,0 +1,104 @@
+"""Limits and the validators of numbers and vectors that every input goes through.
+
+``number``/``vector`` accept numbers and arithmetic text over ``pi``/``tau`` (``"pi/4"``,
+``"-2*pi/3"``) and raise :class:`~trajectory_planner.errors.SpecError` naming the field; specs,
+robot files and the CLI all use them, so every input has one grammar.
+"""
+
+import ast
+import math
+import operator
+
+import numpy as np
+
+from .errors import SpecError
+
+
+def describe_value(value):
+    """A short description of a value for error messages ('a list of 3', 'the text \'x\'')."""
+    if value is None:
+        return 'nothing'
+    if isinstance(value, bool):
+        return f'a boolean ({value})'
+    if isinstance(value, (list, tuple)):
+        return f'a list of {len(value)}'
+    if isinstance(value, dict):
+        return 'a mapping'
+    if isinstance(value, str):
+        return f'the text {value!r}'
+    return f'{type(value).__name__} {value!r}'
+
+
+_BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+           ast.Div: operator.truediv, ast.Pow: operator.pow}
+_UNOPS = {ast.USub: operator.neg, ast.UAdd: operator.pos}
+_NAMES = {'pi': math.pi, 'tau': 2 * math.pi}
+
+
+def _eval_expr(node):
+    if isinstance(node, ast.Expression):
+        return _eval_expr(node.body)
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    if isinstance(node, ast.Name) and node.id in _NAMES:
+        return _NAMES[node.id]
+    if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
+        return _BINOPS[type(node.op)](_eval_expr(node.left), _eval_expr(node.right))
+    if isinstance(node, ast.UnaryOp) and type(node.op) in _UNOPS:
+        return _UNOPS[type(node.op)](_eval_expr(node.operand))
+    raise ValueError('unsupported expression')
+
+
+def number(value, field, positive=False, nonnegative=False):
+    """A finite float from a number or an arithmetic string over ``pi`` (``"pi/4"``).
+
+    Booleans, other text, NaN and inf raise :class:`SpecError` naming ``field``.
+    """
+    if isinstance(value, bool) or value is None or isinstance(value, (list, dict)):
+        raise SpecError(field, f'expected a number, got {describe_value(value)}')
+    if isinstance(value, str):
+        text = value.strip()
+        low = text.lower().lstrip('+-')
+        if low in ('nan', 'inf', 'infinity', '.nan', '.inf'):
+            raise SpecError(field, f'must be finite, got {value!r}')
+        try:
+            if len(text) > 200:
+                raise ValueError('too long')
+            x = _eval_expr(ast.parse(text, mode='eval'))
+        except (SyntaxError, ValueError, TypeError, ZeroDivisionError, OverflowError):
+            raise SpecError(field, f'expected a number (or an expression over pi such as '
+                                   f'"pi/4"), got {value!r}') from None
+    else:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            raise SpecError(field, f'expected a number, got {describe_value(value)}') from None
+    if not math.isfinite(x):
+        raise SpecError(field, f'must be finite, got {x}')
+    if positive and not x > 0:
+        raise SpecError(field, f'must be positive, got {x:g}')
+    if nonnegative and x < 0:
+        raise SpecError(field, f'must not be negative, got {x:g}')
+    return x
+
+
+def vector(value, field, n=None, positive=False, broadcast=False):
+    """A float array of ``n`` values (a scalar is broadcast when ``broadcast``); see :func:`number`.
+
+    The message for a wrong length reads ``<field>: expected 3 values, got 2``.
+    """
+    if broadcast and not isinstance(value, (list, tuple)):
+        x = number(value, field, positive=positive)
+        if n is None:
+            return np.array([x])
+        return np.full(n, x)
+    if not isinstance(value, (list, tuple)):
+        what = f'a list of {n} numbers' if n is not None else 'a list of numbers'
+        if broadcast:
+            what += ' or one number for all joints'
+        raise SpecError(field, f'expected {what}, got {describe_value(value)}')
+    if n is not None and len(value) != n:
+        raise SpecError(field, f'expected {n} values, got {len(value)}')
+    if not value:
+        raise SpecError(field, 'expected at least one value, got an empty list')
+    return np.array([number(v, f'{field}[{i}]', positive=positive) for i, v in enumerate(value)])
