@@ -11,7 +11,7 @@ import operator
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import LimitError, PlanningError, SpecError
 
 
 def describe_value(value):
@@ -102,3 +102,52 @@ def vector(value, field, n=None, positive=False, broadcast=False):
     if not value:
         raise SpecError(field, 'expected at least one value, got an empty list')
     return np.array([number(v, f'{field}[{i}]', positive=positive) for i, v in enumerate(value)])
+
+
+# -- numeric arrays (the core API) -------------------------------------------------------------
+
+def as_vector(value, n, name, error=PlanningError, who=''):
+    """A finite (n,) float array from one number (all joints) or n values.
+
+    ``error`` is the ValueError subclass raised; ``who`` prefixes the message ("via: ...").
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    pre = f'{who}: ' if who else ''
+    if arr.shape != (n,):
+        raise error(f'{pre}{name}: expected {n} values, got {arr.size}')
+    if not np.isfinite(arr).all():
+        j = int(np.argmax(~np.isfinite(arr)))
+        raise error(f'{pre}{name}[{j}]: must be finite, got {arr[j]}')
+    return arr
+
+
+def as_limit(value, n, name, allow_inf=False):
+    """A per-joint limit: one positive number (all joints) or n values, as an (n,) array.
+
+    ``allow_inf`` accepts +inf (no limit on that joint). Raises LimitError naming the joint.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise LimitError(f'{name}: expected {n} values, got {arr.size}')
+    ok = arr > 0 if allow_inf else np.isfinite(arr) & (arr > 0)
+    if not ok.all():
+        j = int(np.argmax(~ok))
+        raise LimitError(f'{name}[{j}]: limits must be positive and finite, got {arr[j]}')
+    return arr
+
+
+def as_array(value, shape, name, error=PlanningError, who=''):
+    """A finite float array of exactly ``shape`` (e.g. per-waypoint velocities (N, n))."""
+    arr = np.asarray(value, dtype=float)
+    pre = f'{who}: ' if who else ''
+    if arr.shape != tuple(shape):
+        raise error(f'{pre}{name}: expected shape {tuple(shape)}, got {arr.shape}')
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = ''.join(f'[{i}]' for i in np.argwhere(bad)[0])
+        raise error(f'{pre}{name}{idx}: must be finite, got {arr[bad][0]}')
+    return arr
