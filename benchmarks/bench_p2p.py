@@ -69,8 +69,8 @@ def ruckig_durations(q0, qf, vmax, amax):
 def run(n_plans=N_PLANS, repeats=7):
     """Measure and print benchmark (c); returns the figures as a dict."""
     q0, qf = moves(n_plans)
-    batch = timing.trapezoid_batch(q0, qf, VMAX, AMAX)      # warm-up
-    t_batch = _median_time(lambda: timing.trapezoid_batch(q0, qf, VMAX, AMAX), repeats)
+    batch = profiles.trapezoid_batch(q0, qf, VMAX, AMAX)      # warm-up
+    t_batch = _median_time(lambda: profiles.trapezoid_batch(q0, qf, VMAX, AMAX), repeats)
     ours_us = t_batch / n_plans * 1e6
     t_single = _median_time(lambda: profiles.trapezoidal(q0[0], qf[0], VMAX, AMAX), repeats)
     res = {'plans': n_plans, 'ours_us_per_plan': ours_us, 'single_trajectory_us': t_single * 1e6}

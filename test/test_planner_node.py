@@ -12,13 +12,9 @@ import numpy as np
 import pytest
 
 from trajectory_planner import profiles
-from trajectory_planner.online import (
-    brake_from_state,
-    plan_goal,
-    poly_from_state,
-    trapezoid_from_state,
-)
-from trajectory_planner.timing import check_limits
+from trajectory_planner.limits import check_limits, check_position_limits
+from trajectory_planner.online import brake_from_state, plan_goal, poly_from_state
+from trajectory_planner.profiles import trapezoid_from_state
 
 RNG = np.random.default_rng(7)
 
@@ -291,12 +287,11 @@ def test_plan_position_check_is_exact_between_samples():
     # q(t) = L + 1e-6 - 0.32 (t - 0.0025)^2 on [0, 0.005]: below the limit L at both ends (and
     # at any 200 Hz sample), over it by 1e-6 at t = 2.5 ms
     from trajectory_planner.errors import PlanningError
-    from trajectory_planner.online import check_plan_positions
     from trajectory_planner.trajectory import Trajectory
     L = 1.0
     c0 = L + 1e-6 - 0.32 * 0.0025 ** 2
     traj = Trajectory.from_power_coeffs([0.0, 0.005], [[c0], [0.32 * 2 * 0.0025], [-0.32]])
     assert traj.position([0.0, 0.005]).max() < L
     with pytest.raises(PlanningError, match=r'reaches 1\.* at 0\.00[23] s'):
-        check_plan_positions(traj, [[-L, L]])
-    check_plan_positions(traj, [[-L, L + 2e-6]])          # within a wider limit: accepted
+        check_position_limits(traj, [[-L, L]])
+    check_position_limits(traj, [[-L, L + 2e-6]])          # within a wider limit: accepted

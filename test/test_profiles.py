@@ -377,7 +377,7 @@ def test_bad_limits_rejected(bad):
     with pytest.raises(LimitError):
         timing.min_time_cubic([0.0], [1.0], bad, 1.0)
     with pytest.raises(LimitError):
-        timing.trapezoid_batch(np.zeros((2, 2)), np.ones((2, 2)), 1.0, [1.0, bad])
+        profiles.trapezoid_batch(np.zeros((2, 2)), np.ones((2, 2)), 1.0, [1.0, bad])
 
 
 @pytest.mark.parametrize('fn', [profiles.cubic, profiles.quintic, profiles.sinusoidal])

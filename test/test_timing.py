@@ -41,7 +41,7 @@ def test_min_time_cubic_lab_rule_per_joint_max():
 def test_trapezoid_min_times_branches():
     # d = 3, v = 1, a = 2: reaches vmax, T = 3 + 0.5; d = 0.1: triangular 2 sqrt(0.05);
     # d = v^2/a = 0.5 is the boundary where both formulas give 2 v/a = 1
-    T = timing.trapezoid_min_times([0, 0, 0, 0], [3.0, -0.1, 0.5, 0.0], 1.0, 2.0)
+    T = profiles.trapezoid_min_times([0, 0, 0, 0], [3.0, -0.1, 0.5, 0.0], 1.0, 2.0)
     np.testing.assert_allclose(T, [3.5, 2 * math.sqrt(0.05), 1.0, 0.0])
 
 
@@ -115,8 +115,8 @@ def test_batch_matches_single_plans():
     qf[5, 2] = q0[5, 2]                 # a joint that stays put
     vmax = np.array([1.0, 2.0, 0.5, 3.0, 1.5, 1.0])
     amax = np.array([2.0, 1.0, 4.0, 3.0, 0.5, 8.0])
-    b = timing.trapezoid_batch(q0, qf, vmax, amax, t0=5.0)
-    T_ref = np.array([timing.trapezoid_min_times(a, c, vmax, amax).max()
+    b = profiles.trapezoid_batch(q0, qf, vmax, amax, t0=5.0)
+    T_ref = np.array([profiles.trapezoid_min_times(a, c, vmax, amax).max()
                       for a, c in zip(q0, qf)])
     np.testing.assert_allclose(b.duration, T_ref, rtol=1e-14)
     assert b.duration[3] == 0.0
@@ -137,7 +137,7 @@ def test_batch_matches_single_plans():
 def test_batch_limits_dense_and_finite_differences():
     q0, qf = random_moves(50, 6, seed=7)
     vmax, amax = 1.3, 2.7
-    b = timing.trapezoid_batch(q0, qf, vmax, amax)
+    b = profiles.trapezoid_batch(q0, qf, vmax, amax)
     M = 20_001
     t = b.duration[:, None] * np.linspace(0, 1, M)[None, :]     # per-plan times (N, M)
     qd = b.evaluate(t, 1)
@@ -161,12 +161,12 @@ def test_batch_limits_dense_and_finite_differences():
 
 def test_batch_rejects_bad_input():
     with pytest.raises(PlanningError):
-        timing.trapezoid_batch(np.zeros((3, 2)), np.zeros((3, 3)), 1.0, 1.0)
+        profiles.trapezoid_batch(np.zeros((3, 2)), np.zeros((3, 3)), 1.0, 1.0)
     with pytest.raises(PlanningError):
-        timing.trapezoid_batch(np.full((3, 2), np.nan), np.zeros((3, 2)), 1.0, 1.0)
+        profiles.trapezoid_batch(np.full((3, 2), np.nan), np.zeros((3, 2)), 1.0, 1.0)
     with pytest.raises(LimitError):
-        timing.trapezoid_batch(np.zeros((3, 2)), np.ones((3, 2)), -1.0, 1.0)
-    b = timing.trapezoid_batch(np.zeros((3, 2)), np.ones((3, 2)), 1.0, 1.0)
+        profiles.trapezoid_batch(np.zeros((3, 2)), np.ones((3, 2)), -1.0, 1.0)
+    b = profiles.trapezoid_batch(np.zeros((3, 2)), np.ones((3, 2)), 1.0, 1.0)
     with pytest.raises(PlanningError):
         b.evaluate(np.zeros((2, 4)))
     with pytest.raises(PlanningError):
@@ -178,7 +178,7 @@ def test_batch_durations_equal_ruckig():
     q0, qf = random_moves(30, 6, seed=3)
     vmax = np.array([1.0, 2.0, 0.5, 3.0, 1.5, 1.0])
     amax = np.array([2.0, 1.0, 4.0, 3.0, 0.5, 8.0])
-    b = timing.trapezoid_batch(q0, qf, vmax, amax)
+    b = profiles.trapezoid_batch(q0, qf, vmax, amax)
     otg = ruckig.Ruckig(6)
     inp = ruckig.InputParameter(6)
     inp.max_velocity, inp.max_acceleration = list(vmax), list(amax)

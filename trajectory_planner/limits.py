@@ -8,10 +8,12 @@ robot files and the CLI all use them, so every input has one grammar.
 import ast
 import math
 import operator
+from collections import namedtuple
 
 import numpy as np
 
 from .errors import LimitError, PlanningError, SpecError
+from .peaks import peak_abs, position_extremes
 
 
 def describe_value(value):
@@ -151,3 +153,70 @@ def as_array(value, shape, name, error=PlanningError, who=''):
         idx = ''.join(f'[{i}]' for i in np.argwhere(bad)[0])
         raise error(f'{pre}{name}{idx}: must be finite, got {arr[bad][0]}')
     return arr
+
+
+def as_endpoints(q0, qf):
+    """Start and goal configurations: two finite float vectors of one length (scalar: 1 joint)."""
+    q0 = np.atleast_1d(np.asarray(q0, dtype=float))
+    if q0.ndim != 1 or q0.size == 0:
+        raise PlanningError(f'q0: expected a vector of joint positions, got shape {q0.shape}')
+    return as_vector(q0, q0.size, 'q0'), as_vector(qf, q0.size, 'qf')
+
+
+def as_time(value, name):
+    """A finite number of seconds."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise PlanningError(f'{name}: expected a number of seconds, got {value!r}') from None
+    if not math.isfinite(value):
+        raise PlanningError(f'{name}: must be finite, got {value}')
+    return value
+
+
+# -- checks of a trajectory against limits ----------------------------------------------------
+
+LimitReport = namedtuple('LimitReport', 'ok peak_velocity peak_acceleration ratio worst')
+LimitReport.__doc__ = ('Result of :func:`check_limits`: ok, per-joint peaks |qd| and |qdd|, the '
+                       'largest peak/limit ratio, and a text naming the worst joint.')
+
+
+def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):
+    """Check a trajectory against per-joint limits; returns a :data:`LimitReport`.
+
+    ``ok`` is True when every peak/limit ratio is at most ``1 + tol``. Limits left as None are not
+    checked.
+    """
+    n = traj.n_joints
+    pv = peak_abs(traj, 1)
+    pa = peak_abs(traj, 2)
+    ratio, worst = 0.0, ''
+    for name, lim, peak, order in (('velocity', vmax, pv, 1), ('acceleration', amax, pa, 2),
+                                   ('jerk', jmax, None, 3)):
+        if lim is None:
+            continue
+        lim = as_limit(lim, n, name)
+        if peak is None:
+            peak = peak_abs(traj, order)
+        r = peak / lim
+        j = int(np.argmax(r))
+        if r[j] > ratio:
+            ratio = float(r[j])
+            worst = (f'{traj.joint_names[j]} {name} peak {peak[j]:.9g} vs limit {lim[j]:.9g}')
+    return LimitReport(ratio <= 1.0 + tol, pv, pa, ratio, worst)
+
+
+def check_position_limits(traj, position_limits, tol=1e-9):
+    """Raise PlanningError when ``traj`` leaves the position limits (n, 2) anywhere.
+
+    Exact for polynomial trajectories: the extremes of every segment (peaks.position_extremes).
+    """
+    lim = np.asarray(position_limits, dtype=float)
+    lo, tlo, hi, thi = position_extremes(traj)
+    q, t = np.concatenate([lo, hi]), np.concatenate([tlo, thi])
+    bad = (q < lim[:, 0] - tol) | (q > lim[:, 1] + tol)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise PlanningError(f'the planned motion leaves the position limits: '
+                            f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at '
+                            f'{t[i, j] - traj.t0:.3f} s (limits [{lim[j, 0]:g}, {lim[j, 1]:g}])')

@@ -9,84 +9,14 @@ import numpy as np
 
 from .errors import LimitError, PlanningError
 from .multipoint import limit_ratio_function, plan_via
-from .timing import check_limits, position_extremes
+from .limits import check_limits
+from .limits import check_position_limits as check_plan_positions  # noqa: F401 (merge shim)
+from .profiles import brake, trapezoid_from_state, trapezoid_min_times
 from .trajectory import Trajectory
 
 PROFILES = ('trapezoidal', 'quintic', 'cubic')
 A0_METHODS = ('quintic', 'polynomial')   # via methods that impose the start acceleration a0
 MIN_DURATION = 1e-3          # s; a plan to where the arm already rests still lasts this long
-
-
-def _trapezoid_min_time(D, v0, vmax, amax):
-    """Per-joint minimum time to move D with initial velocity v0 and end at rest (bang-coast-bang).
-
-    Mirrors each joint so that it moves in the positive direction after the (possible) braking:
-    direction s = sign(D - d_stop), d_stop = v0 |v0| / (2 amax).
-    """
-    d_stop = v0 * np.abs(v0) / (2.0 * amax)
-    s = np.where(D - d_stop < 0.0, -1.0, 1.0)
-    Dm, vm = s * D, s * v0
-    vpeak = np.minimum(vmax, np.sqrt(np.maximum(amax * Dm + 0.5 * vm ** 2, 0.0)))
-    t1 = np.abs(vpeak - vm) / amax
-    t3 = vpeak / amax
-    area = 0.5 * (vm + vpeak) * t1 + 0.5 * vpeak * t3
-    with np.errstate(divide='ignore', invalid='ignore'):
-        t2 = np.where(vpeak > 0.0, (Dm - area) / vpeak, 0.0)
-    return t1 + np.maximum(t2, 0.0) + t3
-
-
-def _bcb_displacement(vc, T, v0, amax):
-    """Displacement of accelerate(v0 -> vc) / cruise(vc) / decelerate(vc -> 0) lasting T."""
-    d1 = vc - v0
-    return vc * T - np.sign(d1) * d1 ** 2 / (2.0 * amax) - np.sign(vc) * vc ** 2 / (2.0 * amax)
-
-
-def trapezoid_from_state(q0, v0, qf, vmax, amax, t0=0.0, joint_names=None,
-                         min_duration=MIN_DURATION):
-    """Time-optimal synchronized trapezoid from (q0, v0) to qf at rest, starting at t0.
-
-    Every joint accelerates at +-amax from v0 to a cruise velocity vc (|vc| <= vmax), cruises and
-    decelerates at amax to rest; the duration T is the largest per-joint minimum time and each
-    joint's vc solves displacement(vc; T) = qf - q0 (monotone in vc, solved by bisection for all
-    joints at once). Position and velocity are continuous; returns a piecewise-quadratic
-    :class:`~trajectory_planner.trajectory.Trajectory` on [t0, t0 + T].
-    """
-    q0, v0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, qf))
-    vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
-    D = qf - q0
-    T = max(float(_trapezoid_min_time(D, v0, vmax, amax).max()), min_duration)
-    # feasible cruise velocities: |vc - v0| + |vc| <= amax T and |vc| <= vmax
-    lo = np.maximum(-vmax, 0.5 * (v0 - amax * T))
-    hi = np.minimum(vmax, 0.5 * (v0 + amax * T))
-    lo = np.minimum(lo, hi)
-    for _ in range(80):
-        mid = 0.5 * (lo + hi)
-        up = _bcb_displacement(mid, T, v0, amax) < D
-        lo = np.where(up, mid, lo)
-        hi = np.where(up, hi, mid)
-    vc = 0.5 * (lo + hi)
-    t1 = np.abs(vc - v0) / amax
-    t3 = np.abs(vc) / amax
-    t2 = np.maximum(T - t1 - t3, 0.0)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        a1 = np.where(t1 > 0, (vc - v0) / t1, 0.0)
-        a3 = np.where(t3 > 0, -vc / t3, 0.0)
-    # union of every joint's switch times -> segments on which each joint's qdd is constant
-    x = np.unique(np.concatenate([[0.0, T], np.clip(t1, 0, T), np.clip(t1 + t2, 0, T)]))
-    x = x[np.concatenate([[True], np.diff(x) > 1e-12 * max(T, 1.0)])]
-    x[-1] = T
-    if x.size < 2:
-        x = np.array([0.0, T])
-    tk = x[:-1, None]
-    mid = 0.5 * (x[:-1] + x[1:])[:, None]
-    tau1 = np.clip(tk, 0.0, t1)
-    tau2 = np.clip(tk - t1, 0.0, t2)
-    tau3 = np.clip(tk - t1 - t2, 0.0, t3)
-    q = q0 + v0 * tau1 + 0.5 * a1 * tau1 ** 2 + vc * tau2 + vc * tau3 + 0.5 * a3 * tau3 ** 2
-    v = v0 + a1 * tau1 + a3 * tau3
-    acc = np.where(mid < t1, a1, np.where(mid > t1 + t2, a3, 0.0))
-    coeffs = np.stack([q, v, 0.5 * acc], axis=1)            # (m, 3, n)
-    return Trajectory.from_power_coeffs(x + t0, coeffs, joint_names)
 
 
 def _poly_coeffs(kind, T, q0, v0, a0, D):
@@ -132,10 +62,10 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     D = qf - q0
     if kind == 'cubic':
         a0 = np.zeros_like(q0)
-    T_lo = float(_trapezoid_min_time(D, v0, vmax, amax).max())
+    T_lo = float(trapezoid_min_times(q0, qf, vmax, amax, v0).max())
     if T_lo < MIN_DURATION:
         if not (np.any(v0) or np.any(a0)):
-            return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names)
+            return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names, MIN_DURATION)
         T_lo = MIN_DURATION
     margin = 1.0 - 1e-3
 
@@ -168,16 +98,8 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
 
 
 def brake_from_state(q0, v0, amax, t0=0.0, joint_names=None):
-    """Synchronized stop: all joints decelerate uniformly to rest at the same time T.
-
-    T = max_j |v0_j| / amax_j, qdd_j = -v0_j / T (within amax, the direction of motion is kept).
-    """
-    q0, v0 = np.asarray(q0, dtype=float), np.asarray(v0, dtype=float)
-    T = float((np.abs(v0) / np.asarray(amax, dtype=float)).max())
-    if T < MIN_DURATION:
-        T = MIN_DURATION
-    acc = -v0 / T
-    return Trajectory.from_power_coeffs([t0, t0 + T], np.stack([q0, v0, 0.5 * acc]), joint_names)
+    """The planner's stop: :func:`profiles.brake` lasting at least MIN_DURATION."""
+    return brake(q0, v0, amax, t0, joint_names, MIN_DURATION)
 
 
 def plan_goal(profile, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
@@ -194,8 +116,8 @@ def plan_goal(profile, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
             return traj, ''
         note = (f'{profile}: no duration keeps the limits from this state; used the time-optimal '
                 f'trapezoid')
-        return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names), note
-    return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names), ''
+        return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names, MIN_DURATION), note
+    return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names, MIN_DURATION), ''
 
 
 def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, tries=12,
@@ -228,9 +150,7 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
             return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
                             joint_names=joint_names)
     h = np.diff(times)
-    h[0] = max(h[0], float(_trapezoid_min_time(Q[1] - Q[0], np.asarray(v0, dtype=float),
-                                               np.asarray(vmax, dtype=float),
-                                               np.asarray(amax, dtype=float)).max()))
+    h[0] = max(h[0], float(trapezoid_min_times(Q[0], Q[1], vmax, amax, v0).max()))
     # closed-form peaks (cubic methods) screen out the candidates that are clearly over the
     # limits without building them; plan_via still verifies the one it builds
     screen = limit_ratio_function(Q, method, vmax, amax, v0, zeros, **method_kwargs)
@@ -252,19 +172,3 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
         raise error
     return plan_via(Q, None, method, vmax, amax, v0=v0, vf=zeros, a0=a0, t0=t0,
                     joint_names=joint_names)
-
-
-def check_plan_positions(traj, position_limits, tol=1e-9):
-    """Raise PlanningError when the plan leaves the position limits anywhere.
-
-    Exact for polynomial plans: the extremes of every segment (timing.position_extremes).
-    """
-    lim = np.asarray(position_limits, dtype=float)
-    lo, tlo, hi, thi = position_extremes(traj)
-    q, t = np.concatenate([lo, hi]), np.concatenate([tlo, thi])
-    bad = (q < lim[:, 0] - tol) | (q > lim[:, 1] + tol)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        raise PlanningError(f'the planned motion leaves the position limits: '
-                            f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at '
-                            f'{t[i, j] - traj.t0:.3f} s (limits [{lim[j, 0]:g}, {lim[j, 1]:g}])')

@@ -775,7 +775,7 @@ def _min_time_hint(req):
             T = float(np.max(timing.min_times_rest_to_rest(q0, qf, req.vmax, req.amax,
                                                            profile=req.profile)))
         elif req.profile in ('lspb', 'trapezoidal') and req.cruise is None:
-            T = float(np.max(timing.trapezoid_min_times(q0, qf, req.vmax, req.amax)))
+            T = float(np.max(profiles.trapezoid_min_times(q0, qf, req.vmax, req.amax)))
         else:
             return ''
     except (AttributeError, ValueError):

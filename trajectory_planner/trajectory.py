@@ -82,8 +82,11 @@ class Trajectory:
         x = np.asarray(curve.x, dtype=float)
         if x.size < 2 or not np.all(np.diff(x) > 0) or not np.all(np.isfinite(x)):
             raise PlanningError('trajectory breakpoints must be finite and strictly increasing')
-        self._q_end = curve(x[[0, -1]], 0)
-        n = self._q_end.shape[1]
+        c = getattr(curve, 'c', None)
+        if isinstance(curve, PPoly) and c.ndim == 3:
+            n = c.shape[2]
+        else:
+            n = np.asarray(curve(x[[0, -1]], 0)).shape[1]
         if joint_names is None:
             joint_names = [f'joint{i + 1}' for i in range(n)]
         joint_names = list(joint_names)
