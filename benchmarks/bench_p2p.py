@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from trajectory_planner import profiles, timing
+from trajectory_planner import profiles
 
 N_PLANS = 10_000
 N_JOINTS = 6

@@ -145,8 +145,8 @@ def bench_latency(client, names, lim, n_goals, rng, from_rest):
 def bench_plan_call(names, lim, vmax, amax, n, rng):
     """The planner's work per request from rest, without ROS: plan, check the position limits,
     sample at 100 Hz and serialize (s lists for 10 via points and for point to point)."""
-    from trajectory_planner.multipoint import plan_via
     from trajectory_planner.limits import check_position_limits as check_plan_positions
+    from trajectory_planner.multipoint import plan_via
     from trajectory_planner.profiles import trapezoid_from_state
     from trajectory_planner.ros.convert import samples_to_cdr
 

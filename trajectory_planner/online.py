@@ -8,9 +8,9 @@ laws. Inputs are numpy vectors in robot joint order; results are
 import numpy as np
 
 from .errors import LimitError, PlanningError
-from .multipoint import limit_ratio_function, plan_via
 from .limits import check_limits
 from .limits import check_position_limits as check_plan_positions  # noqa: F401 (merge shim)
+from .multipoint import limit_ratio_function, plan_via
 from .profiles import brake, trapezoid_from_state, trapezoid_min_times
 from .trajectory import Trajectory
 

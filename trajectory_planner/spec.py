@@ -768,7 +768,7 @@ def _min_time_hint(req):
         return ''
     if req.v0.any() or req.vf.any() or req.a0.any() or req.af.any():
         return ''
-    from . import timing
+    from . import profiles, timing
     q0, qf = req.wp.q
     try:
         if req.profile in ('cubic', 'quintic', 'sinusoidal'):
