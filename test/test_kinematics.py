@@ -16,8 +16,10 @@ from trajectory_planner.kinematics import (
     ROBOTS_DIR,
     Robot,
     builtin_robots,
+    expm_so3,
     load_robot,
     load_urdf,
+    matrix_from_quaternion,
     quaternion_from_matrix,
     robot_from_dict,
     rotation_vector,
@@ -301,6 +303,25 @@ def test_quaternion_matches_scipy():
                                    atol=1e-9)
     p, quat = load_robot('puma560').position_quaternion(np.zeros(6))
     np.testing.assert_allclose(quat, (0, 0, 0, 1), atol=1e-12)
+
+
+def test_rotation_vector_batch_expm_and_quaternion_matrix_are_inverses():
+    rng = np.random.default_rng(8)
+    u = rng.normal(size=(7, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    ang = np.array([0.0, 1e-9, 1e-5, 0.7, 2.5, PI - 1e-6, PI])
+    R = Rotation.from_rotvec(ang[:, None] * u).as_matrix()
+    np.testing.assert_allclose(expm_so3(ang[:, None] * u), R, atol=1e-12)
+    np.testing.assert_allclose(expm_so3(ang[3] * u[3]), R[3], atol=1e-12)
+    V = rotation_vector(R)
+    assert V.shape == (7, 3)
+    np.testing.assert_allclose(V, [rotation_vector(r) for r in R], atol=1e-12)
+    np.testing.assert_allclose(expm_so3(V), R, atol=1e-9)
+    for r in Rotation.random(50, random_state=9).as_matrix():
+        np.testing.assert_allclose(matrix_from_quaternion(quaternion_from_matrix(r)), r,
+                                   atol=1e-12)
+        np.testing.assert_allclose(matrix_from_quaternion(-2.0 * quaternion_from_matrix(r)), r,
+                                   atol=1e-12)
 
 
 @pytest.mark.parametrize('name', BUILTINS)
@@ -664,8 +685,8 @@ def test_load_robot_files(tmp_path):
     assert r.n == 4 and r.name == 'odd'
 
 
-def test_design_md_example_file_loads_and_matches_builtin(tmp_path):
-    # the robot file of DESIGN.md, verbatim: joints 2 and 3 give no limits (-> unlimited)
+def test_documented_example_robot_file_loads_and_matches_builtin(tmp_path):
+    # the documented example robot file, verbatim: joints 2 and 3 give no limits (-> unlimited)
     p = tmp_path / 'lab.yaml'
     p.write_text("""name: lab_3dof
 convention: modified        # modified (Craig: alpha_{i-1}, a_{i-1}, d_i, theta_i) | standard

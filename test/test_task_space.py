@@ -1,5 +1,6 @@
 """Task-space paths, time laws on the path parameter, and their mapping to joint space."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -310,7 +311,7 @@ def test_unreachable_path_rejected_with_its_location(robot, p_start):
 
 
 def test_design_example_circle_is_out_of_reach(robot):
-    # DESIGN.md's example centre [0.6, 0.2, 0] with this arm: the circle leaves the workspace
+    # the example centre [0.6, 0.2, 0] with this arm: the circle leaves the workspace
     circ = ts.CirclePath([0.6, 0.2, 0.0], [0, 0, 1], robot.fk(Q_START)[:3, 3], turns=3)
     with pytest.raises(PlanningError, match=r'leaves the workspace at path parameter s = '):
         ts.plan_path(robot, Q_START, circ, time_law='lspb', path_velocity=1.2566,
@@ -536,8 +537,7 @@ def test_position_limit_crossed_between_ik_samples_is_refused(robot, p_start, tm
     q_samples = tr.position(tr.breakpoints)[:, 1].max()
     assert q.max() - q_samples > 1e-5                     # the peak lies between samples
     lim = 0.5 * (q.max() + q_samples)
-    d = yaml.safe_load(open(kinematics.__file__.replace('kinematics.py',
-                                                        'robots/lab_3dof.yaml')))
+    d = yaml.safe_load(open(os.path.join(kinematics.ROBOTS_DIR, 'lab_3dof.yaml')))
     d['joints'][1]['limits']['position'] = [-3.0, float(lim)]
     f = tmp_path / 'lab_tight.yaml'
     f.write_text(yaml.safe_dump(d))

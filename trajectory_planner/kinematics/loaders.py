@@ -1,0 +1,107 @@
+"""Robots from files and names: robot YAML (a DH table or a URDF reference), URDF, and the
+builtin robots in ``trajectory_planner/robots``.
+"""
+
+import os
+
+import numpy as np
+import yaml
+
+from ..errors import KinematicsError
+from .dh import dh_elements
+from .robot import Robot
+
+__all__ = ['ROBOTS_DIR', 'robot_from_dict', 'load_urdf', 'builtin_robots', 'load_robot']
+
+ROBOTS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'robots')
+
+
+def robot_from_dict(data, where='robot', base_dir=None):
+    """Robot from a parsed robot file: a DH table or a URDF reference.
+
+    DH files: ``{name, convention: modified|standard, joints: [...], tool, base}``, see
+    :func:`~.dh.dh_elements` for the joint fields. URDF-backed files: ``{name, urdf: path,
+    base_link, tip_link, limits: {acceleration: [..], velocity: [..]}}`` (lists override the
+    URDF's values per joint; a relative path is taken from ``base_dir``).
+    """
+    if not isinstance(data, dict):
+        raise KinematicsError(f'{where}: robot file must be a mapping, got {type(data).__name__}')
+    name = data.get('name', 'robot')
+    if 'urdf' in data:
+        path = data['urdf']
+        if base_dir and not os.path.isabs(path):
+            path = os.path.join(base_dir, path)
+        robot = load_urdf(path, data.get('base_link'), data.get('tip_link'), name=name)
+        over = data.get('limits') or {}
+        for key in ('velocity', 'acceleration'):
+            if key in over:
+                vals = np.asarray(over[key], dtype=float).reshape(-1)
+                if vals.shape != (robot.n,) or not np.all(vals > 0):
+                    raise KinematicsError(f'{where}.limits.{key}: expected {robot.n} positive '
+                                          f'values, got {over[key]!r}')
+                setattr(robot.limits, key, vals)
+        return robot
+    return Robot(str(name), dh_elements(data, where), source=where)
+
+
+def load_urdf(source, base_link=None, tip_link=None, name=None):
+    """Robot from a URDF (path or XML string): the serial chain from ``base_link`` to ``tip_link``.
+
+    Joint types revolute, continuous, prismatic and fixed; ``<origin xyz rpy>`` (rpy = fixed-axis
+    roll, pitch, yaw), ``<axis xyz>`` (default 1 0 0), ``<limit lower upper velocity>``
+    (required for revolute and prismatic). URDF has no acceleration limits: they are ``inf``
+    unless a robot YAML wrapping the URDF gives them. ``base_link`` defaults to the root of the
+    tree, ``tip_link`` to its only leaf. The tool frame is the tip link frame; link frames are
+    the child links of the movable joints.
+    """
+    return Robot.from_urdf(source, base_link, tip_link, name=name)
+
+
+def builtin_robots():
+    """Names of the builtin robot files in ``trajectory_planner/robots``."""
+    if not os.path.isdir(ROBOTS_DIR):
+        return []
+    return sorted(os.path.splitext(f)[0] for f in os.listdir(ROBOTS_DIR)
+                  if f.endswith(('.yaml', '.yml')))
+
+
+_CACHE = {}
+
+
+def load_robot(name_or_path):
+    """Robot from a builtin name (``lab_3dof``, ``puma560``, ``ur5e``) or a file path.
+
+    Files: robot YAML (see :func:`robot_from_dict`) or ``.urdf``. Builtin robots are cached (the
+    returned object is shared; treat it as read-only).
+    """
+    if isinstance(name_or_path, Robot):
+        return name_or_path
+    key = str(name_or_path)
+    if key in builtin_robots():
+        if key not in _CACHE:
+            _CACHE[key] = _load_file(os.path.join(ROBOTS_DIR, key + '.yaml'))
+        return _CACHE[key]
+    if os.path.isfile(key):
+        return _load_file(key)
+    raise KinematicsError(f'unknown robot {key!r}: not a builtin ({", ".join(builtin_robots())}) '
+                          'and no such file')
+
+
+def _load_file(path):
+    if path.endswith('.urdf') or path.endswith('.xml'):
+        return load_urdf(path)
+    where = os.path.basename(path)
+    try:
+        with open(path, encoding='utf-8') as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise KinematicsError(f'{where}: cannot read ({exc.strerror})') from None
+    if text.lstrip().startswith('<'):
+        return load_urdf(path)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, 'problem_mark', None), 'line', None)
+        at = f' at line {line + 1}' if line is not None else ''
+        raise KinematicsError(f'{where}: not valid YAML{at}') from None
+    return robot_from_dict(data, where=where, base_dir=os.path.dirname(os.path.abspath(path)))

@@ -1,0 +1,141 @@
+"""URDF serial chains to chain elements: the joints from a base link to a tip link.
+
+Joint types revolute, continuous, prismatic and fixed; ``<origin xyz rpy>``, ``<axis xyz>`` and
+``<limit>`` are read, everything else (inertia, geometry, ...) is ignored.
+"""
+
+import math
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from ..errors import KinematicsError
+from .dh import joint_limits
+from .rotations import xyz_rpy
+
+__all__ = ['urdf_elements']
+
+
+def _floats(text, count, where):
+    try:
+        vals = [float(x) for x in text.split()]
+    except ValueError:
+        raise KinematicsError(f'{where}: expected {count} numbers, got {text!r}') from None
+    if len(vals) != count or not all(math.isfinite(v) for v in vals):
+        raise KinematicsError(f'{where}: expected {count} finite numbers, got {text!r}')
+    return vals
+
+
+def urdf_elements(source, base_link=None, tip_link=None, name=None):
+    """Robot name, chain elements and source label of the serial chain of a URDF (path or XML
+    string) from ``base_link`` to ``tip_link`` (defaults: the root of the tree, its only leaf).
+
+    The tool frame is the tip link frame; link frames are the child links of the movable joints.
+    What is read and required is listed at :func:`~.loaders.load_urdf`.
+    """
+    try:
+        if isinstance(source, str) and source.lstrip().startswith('<'):
+            root = ET.fromstring(source)
+            where = name or 'urdf'
+        else:
+            root = ET.parse(source).getroot()
+            where = os.path.basename(str(source))
+    except ET.ParseError as exc:
+        raise KinematicsError(f'URDF {source if len(str(source)) < 80 else ""}: not valid XML '
+                              f'({exc})') from None
+    except OSError as exc:
+        raise KinematicsError(f'URDF {source}: cannot read ({exc.strerror})') from None
+    if root.tag != 'robot':
+        raise KinematicsError(f'{where}: root element must be <robot>, got <{root.tag}>')
+    links = {el.get('name') for el in root.findall('link')}
+    parent_of = {}
+    for el in root.findall('joint'):
+        jn = el.get('name')
+        jt = el.get('type')
+        p, c = el.find('parent'), el.find('child')
+        if jn is None or jt is None or p is None or c is None:
+            raise KinematicsError(f'{where}: joint {jn!r} needs name, type, <parent> and <child>')
+        pl, cl = p.get('link'), c.get('link')
+        for lk in (pl, cl):
+            if lk not in links:
+                raise KinematicsError(f'{where}: joint {jn!r} refers to unknown link {lk!r}')
+        if cl in parent_of:
+            raise KinematicsError(f'{where}: link {cl!r} has two parent joints '
+                                  f'({parent_of[cl][0].get("name")!r} and {jn!r}): '
+                                  'the URDF has a loop or is not a tree')
+        parent_of[cl] = (el, pl)
+    for start in sorted(parent_of):  # a URDF is a tree: following parents must end at a root
+        link, seen = start, {start}
+        while link in parent_of:
+            link = parent_of[link][1]
+            if link in seen:
+                raise KinematicsError(f'{where}: the URDF has a loop through link {link!r} '
+                                      f'(joint {parent_of[link][0].get("name")!r})')
+            seen.add(link)
+    roots = sorted(links - set(parent_of))
+    children = {pl for _, pl in parent_of.values()}
+    leaves = sorted(links - children)
+    if base_link is None:
+        if len(roots) != 1:
+            raise KinematicsError(f'{where}: cannot pick a base link, roots are {roots} '
+                                  '(a loop leaves no root); give base_link')
+        base_link = roots[0]
+    if base_link not in links:
+        raise KinematicsError(f'{where}: base link {base_link!r} not found')
+    if tip_link is None:
+        if len(leaves) != 1:
+            raise KinematicsError(f'{where}: tip link not given and the tree has leaves '
+                                  f'{leaves}; give tip_link (fk: --tip)')
+        tip_link = leaves[0]
+    if tip_link not in links:
+        raise KinematicsError(f'{where}: tip link {tip_link!r} not found')
+    chain = []
+    link = tip_link
+    seen = {link}
+    while link != base_link:
+        if link not in parent_of:
+            raise KinematicsError(f'{where}: tip link {tip_link!r} is not below base link '
+                                  f'{base_link!r}')
+        el, link = parent_of[link]
+        if link in seen:
+            raise KinematicsError(f'{where}: the URDF has a loop through link {link!r}')
+        seen.add(link)
+        chain.append(el)
+    chain.reverse()
+    elements = []
+    for el in chain:
+        jn, jt = el.get('name'), el.get('type')
+        w = f'{where}: joint {jn!r}'
+        org = el.find('origin')
+        xyz = _floats(org.get('xyz', '0 0 0'), 3, f'{w} origin xyz') if org is not None else [0] * 3
+        rpy = _floats(org.get('rpy', '0 0 0'), 3, f'{w} origin rpy') if org is not None else [0] * 3
+        elements.append(('fixed', xyz_rpy(xyz, rpy)))
+        if jt == 'fixed':
+            continue
+        if jt not in ('revolute', 'continuous', 'prismatic'):
+            raise KinematicsError(f'{w}: joint type {jt!r} not supported '
+                                  '(revolute, continuous, prismatic, fixed)')
+        ax = el.find('axis')
+        axis = np.array(_floats(ax.get('xyz', '1 0 0'), 3, f'{w} axis')
+                        if ax is not None else [1.0, 0.0, 0.0])
+        norm = np.linalg.norm(axis)
+        if norm < 1e-12:
+            raise KinematicsError(f'{w}: axis is zero')
+        axis = axis / norm
+        lim = el.find('limit')
+        if lim is None and jt != 'continuous':
+            raise KinematicsError(f'{w}: {jt} joint without <limit>')
+        lims = {}
+        if lim is not None:
+            try:
+                if jt != 'continuous':
+                    lims['position'] = [float(lim.get('lower', 0.0)), float(lim.get('upper', 0.0))]
+                if lim.get('velocity') is not None:
+                    lims['velocity'] = float(lim.get('velocity'))
+            except ValueError:
+                raise KinematicsError(f'{w}: <limit> values must be numbers') from None
+        lo_hi, vel, accel = joint_limits({'limits': lims}, w, jt)
+        elements += [('joint', jn, jt, tuple(axis), lo_hi, vel, accel), ('frame',)]
+    rname = name or root.get('name') or 'robot'
+    return rname, elements, where
