@@ -29,7 +29,8 @@ import numpy as np
 
 from .control import Controller, JointPD, JointSetpoint, SimArm
 from .errors import LimitError, PlanningError
-from .task_space import _rotvec
+from .kinematics.rotations import planar_angle, rotation_vector
+from .task_space import controlled_rows
 
 __all__ = ['TaskSetpoint', 'OperationalSpacePD', 'make_controller', 'CONTROL_MODES',
            'simulate_task_tracking', 'TrackingResult']
@@ -55,7 +56,7 @@ class OperationalSpacePD(Controller):
         Task gains (1/s^2, 1/s), m = number of task rows (3 for the planar lab arm).
     orientation : 'auto' | 'hold' | 'free'
         Whether orientation is a task coordinate ('auto': when the arm has the joints for it;
-        see :func:`trajectory_planner.task_space.task_rows`).
+        see :func:`trajectory_planner.task_space.controlled_rows`).
     eps, lambda_max : float
         Singular-value threshold and maximum damping of the DLS inverse.
     kn : float, optional
@@ -64,10 +65,9 @@ class OperationalSpacePD(Controller):
 
     def __init__(self, robot, kp=400.0, kv=40.0, orientation='auto', eps=0.02,
                  lambda_max=0.05, kn=None):
-        from .task_space import task_rows
         self.robot = robot
-        self.rows, self.orientation = task_rows(robot, 'hold' if orientation == 'slerp'
-                                                else orientation)
+        self.rows, self.orientation = controlled_rows(robot, 'hold' if orientation == 'slerp'
+                                                      else orientation)
         self.m = len(self.rows)
         self.planar = bool(getattr(robot, 'planar', False))
         self.kp, self.kv = kp, kv
@@ -117,7 +117,7 @@ class OperationalSpacePD(Controller):
         if self.planar:
             x = [T[0, 3], T[1, 3]]
             if self.m == 3:
-                x.append(np.arctan2(T[1, 0], T[0, 0]))
+                x.append(planar_angle(T))
             return np.array(x)
         return T[:3, 3].copy()
 
@@ -180,7 +180,7 @@ class OperationalSpacePD(Controller):
             e[2] = np.remainder(e[2] + np.pi, 2 * np.pi) - np.pi
         if self.m == 6:
             Rd = setpoint.R if setpoint.R is not None else T[:3, :3]
-            e = np.concatenate([e[:3], _rotvec(Rd @ T[:3, :3].T)])
+            e = np.concatenate([e[:3], rotation_vector(Rd @ T[:3, :3].T)])
         ed = np.asarray(setpoint.xd, dtype=float) - xd
         xdd_cmd = np.asarray(setpoint.xdd, dtype=float) + self.kv * ed + self.kp * e
         Jinv = self.dls_inverse(Jt)
