@@ -352,7 +352,7 @@ def test_bad_input_names_the_index(fn):
     bad[2, 1] = np.inf
     with pytest.raises(PlanningError, match=r'q\[2\]\[1\]'):
         fn([0.0, 1.0, 2.0, 3.0], bad)
-    with pytest.raises(PlanningError, match='4 values'):
+    with pytest.raises(PlanningError, match=r'times: expected shape \(4,\)'):
         fn([0.0, 1.0, 2.0], q)
     with pytest.raises(PlanningError, match='at least 2'):
         fn([0.0], q[:1])
@@ -360,10 +360,19 @@ def test_bad_input_names_the_index(fn):
         fn([0.0, 1.0], np.zeros((2, 2, 2)))
 
 
+def test_bad_waypoint_shape_names_the_dimensions():
+    with pytest.raises(PlanningError, match=r'cubic_spline: q: expected shape \(N, n_joints\), '
+                                            r'got \(2, 2, 2\)'):
+        mp.cubic_spline([0.0, 1.0], np.zeros((2, 2, 2)))
+    with pytest.raises(PlanningError, match=r'plan_via: times: expected shape \(3,\), '
+                                            r'got \(3, 1\)'):
+        mp.plan_via(TASK_B_Q, np.zeros((3, 1)))
+
+
 def test_bad_end_conditions_and_velocities():
-    with pytest.raises(PlanningError, match=r'v0 must be a scalar or 3 values'):
+    with pytest.raises(PlanningError, match=r'v0: expected 3 values, got 2'):
         mp.cubic_spline(TASK_B_T, TASK_B_Q, v0=[0, 0])
-    with pytest.raises(PlanningError, match=r'af\[1\] is not finite'):
+    with pytest.raises(PlanningError, match=r'af\[1\]: must be finite'):
         mp.piecewise_quintic(TASK_B_T, TASK_B_Q, af=[0, np.nan, 0])
     with pytest.raises(PlanningError, match="velocities must be"):
         mp.piecewise_cubic(TASK_B_T, TASK_B_Q, velocities='mean')

@@ -141,11 +141,18 @@ def as_limit(value, n, name, allow_inf=False):
 
 
 def as_array(value, shape, name, error=PlanningError, who=''):
-    """A finite float array of exactly ``shape`` (e.g. per-waypoint velocities (N, n))."""
+    """A finite float array of exactly ``shape`` (e.g. per-waypoint velocities (N, n)).
+
+    An entry of ``shape`` may be a name instead of a size (``('N', 'n_joints')``): any size is
+    accepted along that axis, and the message shows the name.
+    """
     arr = np.asarray(value, dtype=float)
     pre = f'{who}: ' if who else ''
-    if arr.shape != tuple(shape):
-        raise error(f'{pre}{name}: expected shape {tuple(shape)}, got {arr.shape}')
+    want = tuple(shape)
+    if arr.ndim != len(want) or any(not isinstance(w, str) and w != s
+                                    for w, s in zip(want, arr.shape)):
+        text = ', '.join(str(w) for w in want) + (',' if len(want) == 1 else '')
+        raise error(f'{pre}{name}: expected shape ({text}), got {arr.shape}')
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = ''.join(f'[{i}]' for i in np.argwhere(bad)[0])

@@ -12,6 +12,7 @@ from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly, make_inter
 from scipy.linalg.lapack import dgtsv
 
 from ..errors import PlanningError
+from ..limits import as_array, as_vector
 from ..trajectory import Trajectory
 
 #: Condition number (2-norm, of the row/column-equilibrated system in normalized time) above
@@ -31,29 +32,17 @@ def _traj(curve, joint_names, times):
 
 # -- input validation ------------------------------------------------------------------------
 def _as_waypoints(times, q, min_points=2, who='via'):
-    """Validate times (N,) and q (N, n); returns float arrays (times, q2d)."""
+    """Waypoints as float arrays (times, q2d): q (N, n) finite (a 1-D q is one joint) with
+    N >= min_points, times (N,) finite and strictly increasing (or None, returned as None)."""
     q = np.asarray(q, dtype=float)
     if q.ndim == 1:
         q = q[:, None]
-    if q.ndim != 2:
-        raise PlanningError(f'{who}: q must have shape (N, n_joints), got {q.shape}')
+    q = as_array(q, ('N', 'n_joints'), 'q', who=who)
     if q.shape[0] < min_points:
         raise PlanningError(f'{who}: need at least {min_points} waypoints, got {q.shape[0]}')
-    bad = ~np.isfinite(q)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        raise PlanningError(f'{who}: q[{i}][{j}] (waypoint {i}, joint {j}) is not finite: '
-                            f'{q[i, j]}')
     if times is None:
         return None, q
-    t = np.asarray(times, dtype=float)
-    if t.ndim != 1 or t.size != q.shape[0]:
-        raise PlanningError(f'{who}: times must have {q.shape[0]} values (one per waypoint), '
-                            f'got shape {t.shape}')
-    bad = ~np.isfinite(t)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise PlanningError(f'{who}: times[{i}] is not finite: {t[i]}')
+    t = as_array(times, (q.shape[0],), 'times', who=who)
     dt = np.diff(t)
     if (dt <= 0).any():
         i = int(np.argmax(dt <= 0)) + 1
@@ -61,32 +50,6 @@ def _as_waypoints(times, q, min_points=2, who='via'):
                             f'is not after times[{i - 1}] = {t[i - 1]:g}')
     return t, q
 
-
-def _as_vector(value, n, name, who='via'):
-    """A finite end condition: scalar for all joints or (n,) values."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise PlanningError(f'{who}: {name} must be a scalar or {n} values, got shape {arr.shape}')
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        j = int(np.argmax(bad))
-        raise PlanningError(f'{who}: {name}[{j}] is not finite: {arr[j]}')
-    return arr
-
-
-def _as_point_array(value, shape, name, who):
-    """A given (N, n) array of per-waypoint values (velocities/accelerations)."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise PlanningError(f'{who}: {name} must have shape {shape} (one row per waypoint), '
-                            f'got {arr.shape}')
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        raise PlanningError(f'{who}: {name}[{i}][{j}] is not finite: {arr[i, j]}')
-    return arr
 
 # -- 1. one polynomial through all points ----------------------------------------------------
 def polynomial(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, joint_names=None):
@@ -101,7 +64,7 @@ def polynomial(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, joint_names=None):
     """
     t, q = _as_waypoints(times, q, who='polynomial')
     N, n = q.shape
-    v0, vf, a0, af = (_as_vector(v, n, name, 'polynomial')
+    v0, vf, a0, af = (as_vector(v, n, name, who='polynomial')
                       for v, name in ((v0, 'v0'), (vf, 'vf'), (a0, 'a0'), (af, 'af')))
     T = t[-1] - t[0]
     u = (t - t[0]) / T
@@ -149,8 +112,8 @@ def heuristic_velocities(times, q, v0=0.0, vf=0.0):
     s = np.diff(q, axis=0) / np.diff(t)[:, None]
     v = np.zeros_like(q)
     v[1:-1] = np.where(s[:-1] * s[1:] > 0, 0.5 * (s[:-1] + s[1:]), 0.0)
-    v[0] = _as_vector(v0, n, 'v0', 'heuristic_velocities')
-    v[-1] = _as_vector(vf, n, 'vf', 'heuristic_velocities')
+    v[0] = as_vector(v0, n, 'v0', who='heuristic_velocities')
+    v[-1] = as_vector(vf, n, 'vf', who='heuristic_velocities')
     return v
 
 
@@ -161,14 +124,15 @@ def _via_velocities(velocities, t, q, v0, vf, who):
             return heuristic_velocities(t, q, v0, vf)
         if velocities == 'zero':
             v = np.zeros_like(q)
-            v[0], v[-1] = _as_vector(v0, n, 'v0', who), _as_vector(vf, n, 'vf', who)
+            v[0], v[-1] = as_vector(v0, n, 'v0', who=who), as_vector(vf, n, 'vf', who=who)
             return v
         if velocities in ('spline', 'continuous'):
-            sp = _clamped_spline(t, q, _as_vector(v0, n, 'v0', who), _as_vector(vf, n, 'vf', who))
+            sp = _clamped_spline(t, q, as_vector(v0, n, 'v0', who=who),
+                                 as_vector(vf, n, 'vf', who=who))
             return sp(t, 1)
         raise PlanningError(f"{who}: velocities must be 'heuristic', 'zero', 'spline' or an "
                             f"({N}, {n}) array, got {velocities!r}")
-    v = _as_point_array(velocities, (N, n), 'velocities', who)
+    v = as_array(velocities, (N, n), 'velocities', who=who)
     return v
 
 
@@ -195,8 +159,8 @@ def cubic_spline(times, q, v0=0.0, vf=0.0, joint_names=None):
     """C2 cubic spline through all points (continuous acceleration), clamped end velocities."""
     t, q = _as_waypoints(times, q, who='cubic_spline')
     n = q.shape[1]
-    return _traj(_clamped_spline(t, q, _as_vector(v0, n, 'v0', 'cubic_spline'),
-                                 _as_vector(vf, n, 'vf', 'cubic_spline')), joint_names, t)
+    return _traj(_clamped_spline(t, q, as_vector(v0, n, 'v0', who='cubic_spline'),
+                                 as_vector(vf, n, 'vf', who='cubic_spline')), joint_names, t)
 
 
 # -- 4. piecewise quintic --------------------------------------------------------------------
@@ -231,7 +195,7 @@ def piecewise_quintic(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, velocities='spli
     who = 'piecewise_quintic'
     t, q = _as_waypoints(times, q, who=who)
     N, n = q.shape
-    v0, vf, a0, af = (_as_vector(v, n, name, who)
+    v0, vf, a0, af = (as_vector(v, n, name, who=who)
                       for v, name in ((v0, 'v0'), (vf, 'vf'), (a0, 'a0'), (af, 'af')))
     if isinstance(velocities, str) and velocities == 'c4':
         if accelerations is not None:
@@ -251,14 +215,14 @@ def piecewise_quintic(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, velocities='spli
         v, a = sp(t, 1), sp(t, 2)
         a[0], a[-1] = a0, af
         if accelerations is not None:
-            a = _as_point_array(accelerations, (N, n), 'accelerations', who)
+            a = as_array(accelerations, (N, n), 'accelerations', who=who)
     else:
         v = _via_velocities(velocities, t, q, v0, vf, who)
         if accelerations is None:
             a = np.zeros_like(q)
             a[0], a[-1] = a0, af
         else:
-            a = _as_point_array(accelerations, (N, n), 'accelerations', who)
+            a = as_array(accelerations, (N, n), 'accelerations', who=who)
     h = np.diff(t)[:, None]
     c = quintic_hermite_coeffs(h, q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:])  # (6, m, n)
     return _traj(PPoly(c[::-1].copy(), t), joint_names, t)

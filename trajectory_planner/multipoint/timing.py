@@ -10,10 +10,10 @@ import warnings
 import numpy as np
 
 from ..errors import InfeasibleError, LimitError, PlanningError
-from ..timing import as_limit, check_duration, check_limits
+from ..limits import as_limit, as_vector
+from ..timing import check_duration, check_limits
 from .lspb import lspb_via
 from .methods import (
-    _as_vector,
     _as_waypoints,
     _hermite_traj,
     _spline_velocities,
@@ -159,7 +159,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     who = 'plan_via'
     given, qq = _as_waypoints(times, q, who=who)
     N, n = qq.shape
-    v0, vf, a0, af = (_as_vector(v, n, name, who)
+    v0, vf, a0, af = (as_vector(v, n, name, who=who)
                       for v, name in ((v0, 'v0'), (vf, 'vf'), (a0, 'a0'), (af, 'af')))
     vmax = None if vmax is None else as_limit(vmax, n, 'vmax')
     amax = None if amax is None else as_limit(amax, n, 'amax')
@@ -275,7 +275,7 @@ def limit_ratio_function(q, method, vmax=None, amax=None, v0=0.0, vf=0.0, **meth
     qq = np.asarray(q, dtype=float)
     qq = qq[:, None] if qq.ndim == 1 else qq
     n = qq.shape[1]
-    v0, vf = (_as_vector(v, n, name, 'limit_ratio_function')
+    v0, vf = (as_vector(v, n, name, who='limit_ratio_function')
               for v, name in ((v0, 'v0'), (vf, 'vf')))
     vmax = None if vmax is None else as_limit(vmax, n, 'vmax')
     amax = None if amax is None else as_limit(amax, n, 'amax')
