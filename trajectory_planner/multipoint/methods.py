@@ -18,8 +18,7 @@ from ..trajectory import Trajectory
 #: Condition number (2-norm, of the row/column-equilibrated system in normalized time) above
 #: which :func:`polynomial` warns.
 POLY_COND_WARN = 1e8
-#: Condition number above which :func:`polynomial` refuses (PlanningError). With equally spaced
-#: points it is passed at about 14 points (degree 17).
+#: Condition number above which :func:`polynomial` refuses (PlanningError).
 POLY_COND_MAX = 1e12
 
 

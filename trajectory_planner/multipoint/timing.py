@@ -153,8 +153,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     trajectory for every method, any t0). The stretching stops when
     an iteration shortens the total duration by less than ``rtol`` (relative) or after
     ``max_iter`` iterations; the result approximates a local optimum of the segment durations
-    (with the default rtol=1e-3, C2 splines through 10 random points come out a median 0.14 %,
-    at most 0.4 %, longer than the fully converged iteration; pass rtol=1e-6 to converge).
+    (a smaller ``rtol``, e.g. 1e-6, iterates closer to it).
     """
     who = 'plan_via'
     given, qq = _as_waypoints(times, q, who=who)
