@@ -108,12 +108,16 @@ def heuristic_velocities(times, q, v0=0.0, vf=0.0):
     """
     t, q = _as_waypoints(times, q, who='heuristic_velocities')
     n = q.shape[1]
-    s = np.diff(q, axis=0) / np.diff(t)[:, None]
     v = np.zeros_like(q)
-    v[1:-1] = np.where(s[:-1] * s[1:] > 0, 0.5 * (s[:-1] + s[1:]), 0.0)
+    v[1:-1] = _heuristic_interior(np.diff(q, axis=0) / np.diff(t)[:, None])
     v[0] = as_vector(v0, n, 'v0', who='heuristic_velocities')
     v[-1] = as_vector(vf, n, 'vf', who='heuristic_velocities')
     return v
+
+
+def _heuristic_interior(s):
+    """Interior via velocities (N-2, n) of :func:`heuristic_velocities` from the slopes s."""
+    return np.where(s[:-1] * s[1:] > 0, 0.5 * (s[:-1] + s[1:]), 0.0)
 
 
 def _via_velocities(velocities, t, q, v0, vf, who):

@@ -16,6 +16,7 @@ from .lspb import lspb_via
 from .methods import (
     _as_waypoints,
     _hermite_traj,
+    _heuristic_interior,
     _spline_velocities,
     _via_velocities,
     piecewise_cubic,
@@ -48,7 +49,7 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
         fast = None
         if isinstance(vel, str) and vel in ('heuristic', 'zero'):
             # the timing loop's hot path (the planner's default): the knot velocities of
-            # heuristic_velocities (same arithmetic, without re-validating q at every candidate)
+            # heuristic_velocities (shared arithmetic, without re-validating q at every candidate)
             dq = np.diff(q, axis=0)
             heuristic = vel == 'heuristic'
 
@@ -56,8 +57,7 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
                 v = np.empty_like(q)
                 v[0], v[-1] = v0, vf
                 if heuristic:
-                    s = dq / h[:, None]
-                    v[1:-1] = np.where(s[:-1] * s[1:] > 0, 0.5 * (s[:-1] + s[1:]), 0.0)
+                    v[1:-1] = _heuristic_interior(dq / h[:, None])
                 else:
                     v[1:-1] = 0.0
                 return v
