@@ -12,6 +12,7 @@ import yaml
 
 from trajectory_planner import cli, spec
 from trajectory_planner.errors import SpecError
+from trajectory_planner.kinematics import load_robot
 
 PI = math.pi
 QA = np.array([0.0, 0.0, 0.0])
@@ -142,8 +143,7 @@ def test_design_example_parses_and_plans(capsys, tmp_path):
 
 
 def test_design_circle_example(capsys, tmp_path):
-    if 'circle' not in spec.known_profiles():
-        pytest.skip('task-space profiles not registered yet')
+    assert 'circle' in spec.known_profiles()
     rc, out, err = run(capsys, tmp_path, DESIGN_CIRCLE, '--rate', '10')
     if rc == 0:
         doc = json.loads(out)
@@ -432,8 +432,8 @@ def test_load_spec_sources(tmp_path, monkeypatch):
     assert spec.load_spec(path) == TASK_B
 
 
-def test_plugin_profiles_register_and_add_point_fields(capsys, tmp_path):
-    """The hook task-space profiles use: a handler, its own fields, extra per-point data."""
+def test_a_profile_handler_adds_point_fields(capsys, tmp_path, monkeypatch):
+    """A row of the profile table: a handler, its own fields, extra per-point data."""
     def handler(data, ctx):
         n = ctx.n_joints(default=2)
         ctx.joint_names(n)
@@ -443,23 +443,66 @@ def test_plugin_profiles_register_and_add_point_fields(capsys, tmp_path):
         return spec.PlanResult(tr, extra={'ee_position': lambda t: np.stack(
             [t, 2 * t, np.zeros_like(t)], axis=1)})
 
-    spec.register_profile('test_path', handler, fields=('duration',))
-    try:
-        doc, _ = plan_json(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
-                           '--at', '0.5,1')
-        assert doc['points'][1]['ee_position'] == [1.0, 2.0, 0.0]
-        rc, out, _ = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
-                         '--at', '0.5', '--format', 'csv')
-        header, row = out.strip().splitlines()
-        assert header.endswith('ee_position_x,ee_position_y,ee_position_z')
-        assert row.endswith('0.5,1.0,0.0')
-        rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2,
-                                            'waypoints': []})
-        assert rc == 2 and 'error: waypoints: unknown field' in err
-        rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': -1})
-        assert rc == 2 and 'error: duration: must be positive' in err
-    finally:
-        del spec.PROFILES['test_path']
+    monkeypatch.setitem(spec.PROFILES, 'test_path', spec.ProfileEntry(handler, ('duration',)))
+    doc, _ = plan_json(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
+                       '--at', '0.5,1')
+    assert doc['points'][1]['ee_position'] == [1.0, 2.0, 0.0]
+    rc, out, _ = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
+                     '--at', '0.5', '--format', 'csv')
+    header, row = out.strip().splitlines()
+    assert header.endswith('ee_position_x,ee_position_y,ee_position_z')
+    assert row.endswith('0.5,1.0,0.0')
+    rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2,
+                                        'waypoints': []})
+    assert rc == 2 and 'error: waypoints: unknown field' in err
+    rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': -1})
+    assert rc == 2 and 'error: duration: must be positive' in err
+
+
+def _profile_examples(tmp_path):
+    """One small spec per profile of the table (the fourier one reads a CSV written here)."""
+    t = np.arange(0.0, 6.0, 0.01)
+    data = tmp_path / 'motion.csv'
+    data.write_text('t,joint1\n' + ''.join(f'{a:.6f},{0.3 * np.sin(2 * PI * a / 2):.12f}\n'
+                                           for a in t))
+    two = [{'time': 0.0, 'positions': [0, 0]}, {'time': 2.0, 'positions': [1, -0.5]}]
+    three = two + [{'time': 3.0, 'positions': [0.5, 0]}]
+    lim = {'velocity': 2.0, 'acceleration': 4.0}
+    lab = {'robot': 'lab_3dof', 'start': {'positions': [0.0, 1.2, 0.3]}, 'duration': 3.0}
+    p0 = load_robot('lab_3dof').fk([0.0, 1.2, 0.3])[:3, 3]
+    return {
+        'cubic': {'waypoints': three},
+        'quintic': {'waypoints': three},
+        'sinusoidal': {'waypoints': two},
+        'lspb': {'waypoints': three, 'limits': lim},
+        'trapezoidal': {'waypoints': two, 'limits': lim},
+        'spline': {'waypoints': three},
+        'polynomial': {'waypoints': three},
+        'line': dict(lab, goal={'positions': [0.2, 1.0, 0.4]}),
+        'circle': dict(lab, center=[0.55, -0.48, 0.0], turns=0.25),
+        'sinusoid_path': dict(lab, amplitude=[-0.05, 0.05, 0]),
+        'cubic_path': dict(lab, xf=float(p0[0]) - 0.1, yf=float(p0[1]) + 0.05, slope0=0.5,
+                           slopef=-1.0),
+        'fourier': {'data': str(data), 'harmonics': 1, 'cycles': 1},
+    }
+
+
+def test_every_profile_in_the_table_plans_its_example(tmp_path):
+    examples = _profile_examples(tmp_path)
+    assert sorted(examples) == spec.known_profiles() == sorted(spec.PROFILES)
+    for name, data in examples.items():
+        res = spec.plan_spec(dict(data, profile=name))
+        doc = spec.result_to_dict(res, spec.sample_times(res.trajectory, rate=10.0))
+        assert doc['duration'] > 0 and len(doc['points']) >= 2, name
+        assert np.isfinite(arrays(doc)[1]).all(), name
+
+
+def test_unknown_profile_lists_every_profile_of_the_table():
+    with pytest.raises(SpecError) as err:
+        spec.plan_spec({'profile': 'circel'})
+    text = str(err.value)
+    assert text.startswith("profile: unknown profile 'circel' (did you mean 'circle'?)")
+    assert text.endswith('known profiles: ' + ', '.join(sorted(spec.PROFILES)))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -632,6 +675,7 @@ def test_numbers_accept_pi_expressions_only():
     for bad in ('__import__("os")', 'pi.real', 'e', '1/0', '[1]'):
         with pytest.raises(SpecError):
             spec.number(bad, 'x')
+
 
 
 # ------------------------------------------------------------------------------------------------
