@@ -259,8 +259,11 @@ def _common_length(waypoints, ctx):
                and isinstance(w.get('positions'), (list, tuple)) and w['positions']]
     if not lengths:
         return ctx.n_joints()
-    counts = {k: lengths.count(k) for k in lengths}
-    return max(counts, key=lambda k: (counts[k], -lengths.index(k)))
+    counts, first = {}, {}
+    for i, k in enumerate(lengths):
+        counts[k] = counts.get(k, 0) + 1
+        first.setdefault(k, i)
+    return max(counts, key=lambda k: (counts[k], -first[k]))
 
 
 def _zeros_if_none(value, n):

@@ -231,9 +231,11 @@ class SpecContext:
             if not isinstance(nm, str) or not nm.strip():
                 raise SpecError(f'joint_names[{i}]', f'expected a non-empty name, got '
                                                      f'{_kind(nm)}')
-        dup = [nm for i, nm in enumerate(names) if nm in names[:i]]
-        if dup:
-            raise SpecError('joint_names', f'duplicate name {dup[0]!r}')
+        seen = set()
+        for nm in names:
+            if nm in seen:
+                raise SpecError('joint_names', f'duplicate name {nm!r}')
+            seen.add(nm)
         if robot is not None and len(robot.joint_names) != n:
             raise SpecError('joint_names', f'{robot_name(robot)} has '
                                            f'{len(robot.joint_names)} joints, got {n} names')
