@@ -110,3 +110,20 @@ def test_negative_at_times_without_equals():
                                [-1.0, -PI / 4, 2.5], atol=1e-12)
     np.testing.assert_allclose(doc['points'][0]['positions'], [0, 0, 0], atol=0)
     np.testing.assert_allclose(doc['points'][2]['positions'], [-PI / 4, PI / 2, 0], atol=1e-12)
+
+
+def test_parser_imports_no_ros_for_offline_commands():
+    code = ('import sys; from trajectory_planner import cli; cli.build_parser(["plan"]); '
+            'cli.build_parser(["fk"]); print("rclpy" in sys.modules)')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, cwd=ROOT,
+                       timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == 'False'
+
+
+def test_a_broken_command_module_fails_loudly(monkeypatch):
+    from trajectory_planner import cli
+    monkeypatch.setitem(sys.modules, 'trajectory_planner.commands.info', None)  # import fails
+    with pytest.raises(ImportError, match='trajectory_planner.commands.info'):
+        cli.build_parser()
+    assert cli.build_parser(['plan']).parse_args(['plan', 'x.yaml']).spec == 'x.yaml'

@@ -2,7 +2,8 @@
 
 Each subcommand lives in ``trajectory_planner/commands/<name>.py`` with ``add_arguments(parser)``
 and ``run(args) -> int``. Command modules import rclpy inside ``run`` only, so that the offline
-commands (``plan``, ``fk``, ``info``, ``plot``) work without ROS.
+commands (``plan``, ``fk``, ``info``, ``plot``) work without ROS. A command module that fails to
+import is a bug and fails loudly.
 """
 
 import argparse
@@ -22,10 +23,6 @@ COMMANDS = {
 }
 
 
-def _load(name):
-    return importlib.import_module(f'trajectory_planner.commands.{name}')
-
-
 def build_parser(names=None):
     """The argument parser; ``names`` restricts it to those subcommands."""
     parser = argparse.ArgumentParser(
@@ -36,10 +33,7 @@ def build_parser(names=None):
     for name, help_text in COMMANDS.items():
         if names is not None and name not in names:
             continue
-        try:
-            mod = _load(name)
-        except ImportError:
-            continue
+        mod = importlib.import_module(f'trajectory_planner.commands.{name}')
         p = sub.add_parser(name, help=help_text, description=help_text)
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
