@@ -30,8 +30,8 @@ TASK_B = {
     ],
 }
 
-# The DESIGN.md example, verbatim.
-DESIGN_EXAMPLE = """
+# An annotated spec that lists every joint-space field (cruise_velocity beside cubic included).
+ANNOTATED_EXAMPLE = """
 joint_names: [joint1, joint2, joint3]   # optional: from the robot when omitted
 robot: lab_3dof                          # optional: builtin name or robot file path (limits)
 profile: cubic        # cubic | quintic | sinusoidal | lspb | trapezoidal | spline | polynomial \
@@ -45,7 +45,8 @@ limits: {velocity: [1, 1, 1], acceleration: [2, 2, 2]}   # per joint; used when 
 cruise_velocity: [0.6, 0.6, 0.6]                          # lspb: the lecture's V, when given
 """
 
-DESIGN_CIRCLE = """
+# every circle field; about a centre 0.63 m from the base, lab_3dof cannot follow it all
+FAR_CIRCLE = """
 robot: lab_3dof
 profile: circle
 center: [0.6, 0.2, 0.0]
@@ -132,19 +133,19 @@ def test_task_b_example_file(capsys):
         np.testing.assert_allclose(qd[i], task_b_closed_form(ti)[1], atol=1e-12)
 
 
-def test_design_example_parses_and_plans(capsys, tmp_path):
-    # DESIGN.md's catalogue example carries cruise_velocity (lspb-only) beside a cubic profile:
+def test_annotated_example_parses_and_plans(capsys, tmp_path):
+    # the annotated example carries cruise_velocity (lspb-only) beside a cubic profile:
     # it plans, and the unused field is reported on stderr rather than silently dropped
-    doc, err = plan_json(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
+    doc, err = plan_json(capsys, tmp_path, ANNOTATED_EXAMPLE, '--at', '1.25')
     assert err.count('\n') == 1
     assert 'warning: cruise_velocity: applies to the lspb profile only' in err
     _, q, _, _ = arrays(doc)
     np.testing.assert_allclose(q[0], task_b_closed_form(1.25)[0], atol=1e-5)
 
 
-def test_design_circle_example(capsys, tmp_path):
+def test_far_circle_example(capsys, tmp_path):
     assert 'circle' in spec.known_profiles()
-    rc, out, err = run(capsys, tmp_path, DESIGN_CIRCLE, '--rate', '10')
+    rc, out, err = run(capsys, tmp_path, FAR_CIRCLE, '--rate', '10')
     if rc == 0:
         doc = json.loads(out)
         assert len(doc['points'][0]['ee_position']) == 3
