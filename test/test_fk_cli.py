@@ -52,6 +52,15 @@ def test_json_singular_and_negative_first_value():
     assert d['q'] == [-1.0, 0.0, 0.3]
 
 
+def test_q_uses_the_spec_number_grammar():
+    r = fk('--robot', 'lab_3dof', '--q', '-2*pi/3,pi*pi/8,2pi', '--format', 'json')
+    assert r.returncode == 0, r.stderr
+    np.testing.assert_allclose(json.loads(r.stdout)['q'],
+                               [-2 * math.pi / 3, math.pi ** 2 / 8, 2 * math.pi], rtol=1e-15)
+    line = _err(fk('--robot', 'lab_3dof', '--q', '0,pi/0,1'))
+    assert line.startswith('trajectory-planner fk: error: --q: value 2') and 'pi/0' in line
+
+
 def test_text_output_puma_and_urdf():
     r = fk('--robot', 'puma560', '--q', '0,0,0,0,0.5,0')
     assert r.returncode == 0, r.stderr

@@ -678,6 +678,17 @@ def test_numbers_accept_pi_expressions_only():
             spec.number(bad, 'x')
 
 
+def test_a_number_right_before_pi_multiplies_it():
+    assert spec.number('2pi', 'x') == 2 * PI
+    assert spec.number('-0.5pi', 'x') == -0.5 * PI
+    assert spec.number('3 pi/4', 'x') == pytest.approx(3 * PI / 4)
+    assert spec.number('1e-1tau', 'x') == pytest.approx(0.2 * PI)
+    assert spec.number('.5pi*pi', 'x') == pytest.approx(0.5 * PI * PI)
+    assert spec.vector(['2pi', 'pi/2', 1], 'q').tolist() == [2 * PI, PI / 2, 1.0]
+    for bad in ('pi2', 'x2pi', '2pix', '2pi pi', 'pi 2'):
+        with pytest.raises(SpecError):
+            spec.number(bad, 'x')
+
 
 # ------------------------------------------------------------------------------------------------
 # properties: any mutation of a valid spec either plans or fails with a SpecError (never a crash)

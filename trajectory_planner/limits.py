@@ -1,13 +1,15 @@
 """Limits and the validators of numbers and vectors that every input goes through.
 
 ``number``/``vector`` accept numbers and arithmetic text over ``pi``/``tau`` (``"pi/4"``,
-``"-2*pi/3"``) and raise :class:`~trajectory_planner.errors.SpecError` naming the field; specs,
-robot files and the CLI all use them, so every input has one grammar.
+``"-2*pi/3"``; a number right before ``pi`` multiplies it, ``"2pi"``) and raise
+:class:`~trajectory_planner.errors.SpecError` naming the field; specs, robot files and the CLI
+all use them, so every input has one grammar.
 """
 
 import ast
 import math
 import operator
+import re
 
 import numpy as np
 
@@ -33,6 +35,8 @@ _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
            ast.Div: operator.truediv, ast.Pow: operator.pow}
 _UNOPS = {ast.USub: operator.neg, ast.UAdd: operator.pos}
 _NAMES = {'pi': math.pi, 'tau': 2 * math.pi}
+# a number written right before a name is their product: 2pi, 0.5 pi, 1e-3tau
+_IMPLICIT_PRODUCT = re.compile(r'(?<![\w.])((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(pi|tau)\b')
 
 
 def _eval_expr(node):
@@ -50,7 +54,7 @@ def _eval_expr(node):
 
 
 def number(value, field, positive=False, nonnegative=False):
-    """A finite float from a number or an arithmetic string over ``pi`` (``"pi/4"``).
+    """A finite float from a number or an arithmetic string over ``pi`` (``"pi/4"``, ``"2pi"``).
 
     Booleans, other text, NaN and inf raise :class:`SpecError` naming ``field``.
     """
@@ -64,7 +68,7 @@ def number(value, field, positive=False, nonnegative=False):
         try:
             if len(text) > 200:
                 raise ValueError('too long')
-            x = _eval_expr(ast.parse(text, mode='eval'))
+            x = _eval_expr(ast.parse(_IMPLICIT_PRODUCT.sub(r'\1*\2', text), mode='eval'))
         except (SyntaxError, ValueError, TypeError, ZeroDivisionError, OverflowError):
             raise SpecError(field, f'expected a number (or an expression over pi such as '
                                    f'"pi/4"), got {value!r}') from None

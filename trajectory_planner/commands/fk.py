@@ -1,13 +1,14 @@
 """``trajectory-planner fk --robot NAME|FILE --q Q1,Q2,...``: FK, Jacobian and singularity at q.
 
 No ROS needed. ``--robot`` is a builtin name (``lab_3dof``, ``puma560``, ``ur5e``) or a robot
-file (YAML as in DESIGN.md, or URDF; ``--base``/``--tip`` pick the chain in a URDF file).
-``--q`` takes comma-separated joint values in rad (or m); ``pi`` forms such as ``-pi/2`` or
-``0.5pi`` are accepted, and negative first values work without ``=`` (``--q -1,0,0``). Output:
-a readable summary, or with ``--format json`` one object with ``pose`` (4x4), ``position``,
-``quaternion`` (x, y, z, w), ``jacobian`` (6 x n, rows vx vy vz wx wy wz, base frame),
-``manipulability``, ``condition_number``, ``sigma_min``, ``lost_direction``, ``singular`` and,
-for planar arms, ``task`` (x, y, phi) and ``task_jacobian``.
+file (robot YAML or URDF; ``--base``/``--tip`` pick the chain in a URDF file). ``--q`` takes
+comma-separated joint values in rad (or m), each a number or an expression over ``pi`` as in
+specs (``-pi/2``, ``-2*pi/3``, ``0.5pi``); negative first values work without ``=``
+(``--q -1,0,0``). Output: a readable summary, or with ``--format json`` one object with
+``pose`` (4x4), ``position``, ``quaternion`` (x, y, z, w), ``jacobian`` (6 x n, rows vx vy vz
+wx wy wz, base frame), ``manipulability``, ``condition_number``, ``sigma_min``,
+``lost_direction``, ``singular`` and, for planar arms, ``task`` (x, y, phi) and
+``task_jacobian``.
 """
 
 import json
@@ -15,29 +16,23 @@ import math
 import re
 import sys
 
-_PI = re.compile(r'^([+-]?(?:\d+\.?\d*|\.\d+)?)\*?pi(?:/(\d+\.?\d*))?$')
+from ..errors import KinematicsError, SpecError
+from ..kinematics import load_robot, load_urdf, quaternion_from_matrix
+from ..limits import number
 
 
 def parse_q(text):
-    """Parse ``'0,-pi/2,0.3'`` into floats; raises KinematicsError on a bad value."""
-    from ..errors import KinematicsError
+    """Parse ``'0,-pi/2,0.3'`` into floats (see :func:`~trajectory_planner.limits.number`).
 
-    parts = [p.strip() for p in text.split(',')]
+    Raises KinematicsError naming the value (1-based) that is not a finite number.
+    """
     out = []
-    for i, p in enumerate(parts):
-        m = _PI.match(p.replace(' ', ''))
+    for i, p in enumerate(text.split(',')):
         try:
-            if m:
-                k = m.group(1)
-                k = 1.0 if k in ('', '+') else -1.0 if k == '-' else float(k)
-                v = k * math.pi / (float(m.group(2)) if m.group(2) else 1.0)
-            else:
-                v = float(p)
-        except (ValueError, ZeroDivisionError):
-            v = None
-        if v is None or not math.isfinite(v):
-            raise KinematicsError(f'--q: value {i + 1} ({p!r}) is not a finite number')
-        out.append(v)
+            out.append(number(p, '--q'))
+        except SpecError:
+            raise KinematicsError(f'--q: value {i + 1} ({p.strip()!r}) is not a finite number '
+                                  f'(or an expression over pi such as -pi/2)') from None
     return out
 
 
@@ -63,8 +58,6 @@ def _fmt(v):
 
 def result_dict(robot, q):
     """The ``fk`` result for ``robot`` at ``q`` as a JSON-ready dict."""
-    from ..kinematics import quaternion_from_matrix
-
     T, J = robot.fk_jacobian(q)
     T, J = T + 0.0, J + 0.0  # no -0.0 in the output
     s = robot.singularity(q)
@@ -113,9 +106,6 @@ def _text(d):
 
 def run(args):
     """Load the robot, evaluate at q and print; returns the exit code."""
-    from ..errors import KinematicsError
-    from ..kinematics import load_robot, load_urdf
-
     if args.base or args.tip:
         if not args.robot.endswith(('.urdf', '.xml')):
             raise KinematicsError('--base/--tip apply to URDF files only (robot YAML files '
