@@ -12,6 +12,7 @@ import yaml
 
 from trajectory_planner import cli, spec
 from trajectory_planner.errors import SpecError
+from trajectory_planner.kinematics import load_robot
 
 PI = math.pi
 QA = np.array([0.0, 0.0, 0.0])
@@ -29,8 +30,8 @@ TASK_B = {
     ],
 }
 
-# The DESIGN.md example, verbatim.
-DESIGN_EXAMPLE = """
+# An annotated spec that lists every joint-space field (cruise_velocity beside cubic included).
+ANNOTATED_EXAMPLE = """
 joint_names: [joint1, joint2, joint3]   # optional: from the robot when omitted
 robot: lab_3dof                          # optional: builtin name or robot file path (limits)
 profile: cubic        # cubic | quintic | sinusoidal | lspb | trapezoidal | spline | polynomial \
@@ -44,7 +45,8 @@ limits: {velocity: [1, 1, 1], acceleration: [2, 2, 2]}   # per joint; used when 
 cruise_velocity: [0.6, 0.6, 0.6]                          # lspb: the lecture's V, when given
 """
 
-DESIGN_CIRCLE = """
+# every circle field; about a centre 0.63 m from the base, lab_3dof cannot follow it all
+FAR_CIRCLE = """
 robot: lab_3dof
 profile: circle
 center: [0.6, 0.2, 0.0]
@@ -131,20 +133,19 @@ def test_task_b_example_file(capsys):
         np.testing.assert_allclose(qd[i], task_b_closed_form(ti)[1], atol=1e-12)
 
 
-def test_design_example_parses_and_plans(capsys, tmp_path):
-    # DESIGN.md's catalogue example carries cruise_velocity (lspb-only) beside a cubic profile:
+def test_annotated_example_parses_and_plans(capsys, tmp_path):
+    # the annotated example carries cruise_velocity (lspb-only) beside a cubic profile:
     # it plans, and the unused field is reported on stderr rather than silently dropped
-    doc, err = plan_json(capsys, tmp_path, DESIGN_EXAMPLE, '--at', '1.25')
+    doc, err = plan_json(capsys, tmp_path, ANNOTATED_EXAMPLE, '--at', '1.25')
     assert err.count('\n') == 1
     assert 'warning: cruise_velocity: applies to the lspb profile only' in err
     _, q, _, _ = arrays(doc)
     np.testing.assert_allclose(q[0], task_b_closed_form(1.25)[0], atol=1e-5)
 
 
-def test_design_circle_example(capsys, tmp_path):
-    if 'circle' not in spec.known_profiles():
-        pytest.skip('task-space profiles not registered yet')
-    rc, out, err = run(capsys, tmp_path, DESIGN_CIRCLE, '--rate', '10')
+def test_far_circle_example(capsys, tmp_path):
+    assert 'circle' in spec.known_profiles()
+    rc, out, err = run(capsys, tmp_path, FAR_CIRCLE, '--rate', '10')
     if rc == 0:
         doc = json.loads(out)
         assert len(doc['points'][0]['ee_position']) == 3
@@ -432,8 +433,8 @@ def test_load_spec_sources(tmp_path, monkeypatch):
     assert spec.load_spec(path) == TASK_B
 
 
-def test_plugin_profiles_register_and_add_point_fields(capsys, tmp_path):
-    """The hook task-space profiles use: a handler, its own fields, extra per-point data."""
+def test_a_profile_handler_adds_point_fields(capsys, tmp_path, monkeypatch):
+    """A row of the profile table: a handler, its own fields, extra per-point data."""
     def handler(data, ctx):
         n = ctx.n_joints(default=2)
         ctx.joint_names(n)
@@ -443,23 +444,66 @@ def test_plugin_profiles_register_and_add_point_fields(capsys, tmp_path):
         return spec.PlanResult(tr, extra={'ee_position': lambda t: np.stack(
             [t, 2 * t, np.zeros_like(t)], axis=1)})
 
-    spec.register_profile('test_path', handler, fields=('duration',))
-    try:
-        doc, _ = plan_json(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
-                           '--at', '0.5,1')
-        assert doc['points'][1]['ee_position'] == [1.0, 2.0, 0.0]
-        rc, out, _ = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
-                         '--at', '0.5', '--format', 'csv')
-        header, row = out.strip().splitlines()
-        assert header.endswith('ee_position_x,ee_position_y,ee_position_z')
-        assert row.endswith('0.5,1.0,0.0')
-        rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2,
-                                            'waypoints': []})
-        assert rc == 2 and 'error: waypoints: unknown field' in err
-        rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': -1})
-        assert rc == 2 and 'error: duration: must be positive' in err
-    finally:
-        del spec.PROFILES['test_path']
+    monkeypatch.setitem(spec.PROFILES, 'test_path', spec.ProfileEntry(handler, ('duration',)))
+    doc, _ = plan_json(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
+                       '--at', '0.5,1')
+    assert doc['points'][1]['ee_position'] == [1.0, 2.0, 0.0]
+    rc, out, _ = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2},
+                     '--at', '0.5', '--format', 'csv')
+    header, row = out.strip().splitlines()
+    assert header.endswith('ee_position_x,ee_position_y,ee_position_z')
+    assert row.endswith('0.5,1.0,0.0')
+    rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': 2,
+                                        'waypoints': []})
+    assert rc == 2 and 'error: waypoints: unknown field' in err
+    rc, _, err = run(capsys, tmp_path, {'profile': 'test_path', 'duration': -1})
+    assert rc == 2 and 'error: duration: must be positive' in err
+
+
+def _profile_examples(tmp_path):
+    """One small spec per profile of the table (the fourier one reads a CSV written here)."""
+    t = np.arange(0.0, 6.0, 0.01)
+    data = tmp_path / 'motion.csv'
+    data.write_text('t,joint1\n' + ''.join(f'{a:.6f},{0.3 * np.sin(2 * PI * a / 2):.12f}\n'
+                                           for a in t))
+    two = [{'time': 0.0, 'positions': [0, 0]}, {'time': 2.0, 'positions': [1, -0.5]}]
+    three = two + [{'time': 3.0, 'positions': [0.5, 0]}]
+    lim = {'velocity': 2.0, 'acceleration': 4.0}
+    lab = {'robot': 'lab_3dof', 'start': {'positions': [0.0, 1.2, 0.3]}, 'duration': 3.0}
+    p0 = load_robot('lab_3dof').fk([0.0, 1.2, 0.3])[:3, 3]
+    return {
+        'cubic': {'waypoints': three},
+        'quintic': {'waypoints': three},
+        'sinusoidal': {'waypoints': two},
+        'lspb': {'waypoints': three, 'limits': lim},
+        'trapezoidal': {'waypoints': two, 'limits': lim},
+        'spline': {'waypoints': three},
+        'polynomial': {'waypoints': three},
+        'line': dict(lab, goal={'positions': [0.2, 1.0, 0.4]}),
+        'circle': dict(lab, center=[0.55, -0.48, 0.0], turns=0.25),
+        'sinusoid_path': dict(lab, amplitude=[-0.05, 0.05, 0]),
+        'cubic_path': dict(lab, xf=float(p0[0]) - 0.1, yf=float(p0[1]) + 0.05, slope0=0.5,
+                           slopef=-1.0),
+        'fourier': {'data': str(data), 'harmonics': 1, 'cycles': 1},
+    }
+
+
+def test_every_profile_in_the_table_plans_its_example(tmp_path):
+    examples = _profile_examples(tmp_path)
+    assert sorted(examples) == spec.known_profiles() == sorted(spec.PROFILES)
+    for name, data in examples.items():
+        res = spec.plan_spec(dict(data, profile=name))
+        doc = spec.result_to_dict(res, spec.sample_times(res.trajectory, rate=10.0))
+        assert doc['duration'] > 0 and len(doc['points']) >= 2, name
+        assert np.isfinite(arrays(doc)[1]).all(), name
+
+
+def test_unknown_profile_lists_every_profile_of_the_table():
+    with pytest.raises(SpecError) as err:
+        spec.plan_spec({'profile': 'circel'})
+    text = str(err.value)
+    assert text.startswith("profile: unknown profile 'circel' (did you mean 'circle'?)")
+    assert text.endswith('known profiles: ' + ', '.join(sorted(spec.PROFILES)))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -630,6 +674,18 @@ def test_numbers_accept_pi_expressions_only():
     assert spec.number('-pi/4', 'x') == -PI / 4
     assert spec.number('2*(pi - 1)**2', 'x') == pytest.approx(2 * (PI - 1) ** 2)
     for bad in ('__import__("os")', 'pi.real', 'e', '1/0', '[1]'):
+        with pytest.raises(SpecError):
+            spec.number(bad, 'x')
+
+
+def test_a_number_right_before_pi_multiplies_it():
+    assert spec.number('2pi', 'x') == 2 * PI
+    assert spec.number('-0.5pi', 'x') == -0.5 * PI
+    assert spec.number('3 pi/4', 'x') == pytest.approx(3 * PI / 4)
+    assert spec.number('1e-1tau', 'x') == pytest.approx(0.2 * PI)
+    assert spec.number('.5pi*pi', 'x') == pytest.approx(0.5 * PI * PI)
+    assert spec.vector(['2pi', 'pi/2', 1], 'q').tolist() == [2 * PI, PI / 2, 1.0]
+    for bad in ('pi2', 'x2pi', '2pix', '2pi pi', 'pi 2'):
         with pytest.raises(SpecError):
             spec.number(bad, 'x')
 

@@ -8,7 +8,8 @@ import pytest
 from trajectory_planner import task_space as ts
 from trajectory_planner.errors import InfeasibleError, PlanningError, SpecError
 from trajectory_planner.kinematics import load_robot
-from trajectory_planner.timing import check_limits
+from trajectory_planner.limits import check_limits
+from trajectory_planner.peaks import position_extremes
 
 Q_START = np.array([0.0, 1.2, 0.3])
 CENTER = [0.55, -0.48, 0.0]          # reachable circle through FK(Q_START) for lab_3dof
@@ -546,7 +547,7 @@ def test_position_limit_crossed_between_ik_samples_is_refused(robot, p_start, tm
                                          r'.* rad, t = .* s, position \['):
         ts.plan_path(tight, Q_START, circ, time_law='quintic', duration=8.0, rate=10)
     # the exact extremes bracket the dense samples and are reached at the reported times
-    lo, tlo, hi, thi = ts.position_extremes(tr)
+    lo, tlo, hi, thi = position_extremes(tr)
     assert hi[:, 1].max() >= q.max() - 1e-15 and hi[:, 1].max() - q.max() < 1e-9
     i = int(np.argmax(hi[:, 1]))
     assert tr.position(thi[i, 1])[1] == pytest.approx(hi[i, 1], abs=1e-15)
