@@ -1,12 +1,16 @@
 """Test-wide setup: an isolated, localhost-only ROS domain for this run; the procs fixture."""
 import os
-import random
 
 import pytest
 
+from trajectory_planner.ros.graph import reserve_domain_id
+
 # Set before any rclpy import so that every node of this run (and every child process, which
-# inherits the environment) talks only to its peers on this machine in this domain.
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(1, 100)))
+# inherits the environment) talks only to its peers on this machine in this domain. The id is
+# reserved machine-wide for the life of this process (0..101: higher ids collide with the
+# ephemeral port range under Fast DDS' default port mapping), so concurrent runs, demos and
+# benchmarks get different domains; an id set by the caller is kept.
+os.environ['ROS_DOMAIN_ID'] = str(reserve_domain_id(os.environ.get('ROS_DOMAIN_ID') or None))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 

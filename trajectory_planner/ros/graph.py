@@ -2,10 +2,11 @@
 
 Each node runs as ``python -c 'from trajectory_planner.ros.<node> import main; main()' --ros-args
 --params-file FILE -p k:=v ...`` in its own process group, with the environment of
-:func:`private_env`: a ROS_DOMAIN_ID of its own (random unless one is set) and localhost-only
-discovery, so that runs on one machine do not see each other. :meth:`Graph.stop` ends every process
-with SIGINT (the nodes finish cleanly, the recorder closes its bag), then SIGTERM, then SIGKILL,
-each step bounded in time. Nothing here waits without a timeout.
+:func:`private_env`: a ROS_DOMAIN_ID of its own (reserved with :func:`reserve_domain_id` unless
+one is set) and localhost-only discovery, so that runs on one machine do not see each other.
+:meth:`Graph.stop` ends every process with SIGINT (the nodes finish cleanly, the recorder closes
+its bag), then SIGTERM, then SIGKILL, each step bounded in time.
+Nothing here waits without a timeout.
 
 Example::
 
@@ -15,7 +16,6 @@ Example::
 """
 
 import os
-import random
 import signal
 import struct
 import subprocess
@@ -35,16 +35,76 @@ def default_params_file():
     return str(installed) if installed.exists() else None
 
 
+DOMAIN_IDS = range(0, 102)
+"""ROS_DOMAIN_IDs handed out here. Under Fast DDS' default port mapping (7400 + 250 * id + ...)
+ids above 101 put a participant's ports into the Linux ephemeral range (32768-60999), where they
+collide with ports the kernel hands out to other sockets."""
+
+_reserved = {}          # domain id -> open lock file descriptor, held until this process exits
+
+
+def _lock_dir():
+    import tempfile
+    path = Path(tempfile.gettempdir()) / f'trajectory_planner-domains-{os.getuid()}'
+    path.mkdir(mode=0o700, exist_ok=True)
+    return path
+
+
+def _try_lock(domain_id):
+    """Take the machine-wide lock of ``domain_id`` for this process; False when another has it."""
+    import fcntl
+    fd = os.open(_lock_dir() / f'{domain_id}.lock', os.O_CREAT | os.O_RDWR, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return False
+    _reserved[domain_id] = fd       # not inherited by children (Python fds are non-inheritable)
+    return True
+
+
+def reserve_domain_id(preferred=None):
+    """A ROS_DOMAIN_ID in 0..101 that no process on this machine (this one included) has
+    reserved yet.
+
+    The reservation is an ``flock`` on a file in the temp directory, held until this process
+    exits, so concurrent test runs, demos and benchmarks each get their own domain. The probe
+    starts at an offset derived from the pid and prefers 1..101 (0 is every other ROS user's
+    default). ``preferred`` (e.g. a ROS_DOMAIN_ID the user set) is returned as is, and reserved
+    when it is free so that later calls in other processes avoid it. Without a usable temp
+    directory the pid-derived id is returned unreserved.
+    """
+    if preferred is not None:
+        preferred = int(preferred)
+        try:
+            if preferred in DOMAIN_IDS and preferred not in _reserved:
+                _try_lock(preferred)
+        except OSError:
+            pass
+        return preferred
+    ids = [d for d in DOMAIN_IDS if d != 0]
+    start = os.getpid() % len(ids)
+    candidates = ids[start:] + ids[:start] + [0]
+    try:
+        for domain_id in candidates:
+            if domain_id not in _reserved and _try_lock(domain_id):
+                return domain_id
+    except OSError:
+        return candidates[0]
+    raise RuntimeError(f'every ROS_DOMAIN_ID in {DOMAIN_IDS.start}..{DOMAIN_IDS.stop - 1} is '
+                       f'reserved by another process (locks in {_lock_dir()})')
+
+
 def private_env(domain_id=None, base=None):
     """Environment for an isolated graph: own ROS_DOMAIN_ID and localhost-only discovery.
 
-    ``domain_id`` None keeps ROS_DOMAIN_ID when the environment sets one, else picks one at
-    random in 102..232 (Fast DDS' default ports allow 0..232; the test suite's conftest picks
-    1..100, so the two do not collide).
+    ``domain_id`` None keeps ROS_DOMAIN_ID when the environment sets one, else reserves a free
+    one in 0..101 with :func:`reserve_domain_id` (held while this process lives; the test
+    suite's conftest reserves its session's id the same way, so the two do not collide).
     """
     env = dict(os.environ if base is None else base)
     if domain_id is None:
-        domain_id = env.get('ROS_DOMAIN_ID') or random.SystemRandom().randint(102, 232)
+        domain_id = env.get('ROS_DOMAIN_ID') or reserve_domain_id()
     env['ROS_DOMAIN_ID'] = str(int(domain_id))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env.pop('ROS_LOCALHOST_ONLY', None)
@@ -304,6 +364,37 @@ class Client:
     def wait(self, condition, timeout):
         """Spin until ``condition()`` is true or ``timeout`` s pass; returns its last value."""
         return wait_for(condition, timeout, self.spin)
+
+    def first_stamped(self, key, t, since=0):
+        """Index of the first message on ``key`` (from message ``since`` on) whose header stamp is
+        at or after ``t`` (s, ROS time), or None. The topics' stamps increase, so the search
+        runs backwards from the newest message and stops at the first one stamped before t."""
+        n = len(self.msgs[key])
+        first = None
+        for i in range(n - 1, since - 1, -1):
+            if self.stamp(key, i) < t:
+                break
+            first = i
+        return first
+
+    def wait_stamped(self, key, t, timeout):
+        """Spin until a message on ``key`` stamped at or after ``t`` (s) has arrived; returns
+        the index of the first such message, or None after ``timeout`` s."""
+        def found():
+            i = self.first_stamped(key, t)
+            return None if i is None else (i,)         # index 0 is an answer too
+        result = self.wait(found, timeout)
+        return result[0] if result else None
+
+    def wait_command_after(self, t, timeout=5.0):
+        """Spin until a ``joint_command`` stamped at or after ``t`` (s, the planner's clock: a
+        plan's header stamp plus its duration is the plan's end) has arrived; returns its index,
+        or None after ``timeout`` s."""
+        return self.wait_stamped('joint_command', t, timeout)
+
+    def now(self):
+        """This node's ROS clock (s), comparable to the stamps of the graph's messages."""
+        return self.node.get_clock().now().nanoseconds * 1e-9
 
     def statuses(self, since=0, what=None):
         """(index, DiagnosticStatus) of the planner's reports after message ``since``."""
