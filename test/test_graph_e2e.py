@@ -32,6 +32,9 @@ def _planning_limits():
 
 
 VMAX, AMAX = _planning_limits()
+# bound of every wait for something the graph does "soon" (a plan, a rejection, a command): the
+# waits return as soon as it happens, the bound only has to hold on a machine loaded by others
+WAIT = 20.0
 HAVE_KIN = importlib.util.find_spec('trajectory_planner.ros.kinematics') is not None
 
 
@@ -85,16 +88,28 @@ def graph(tmp_path_factory):
         assert all(c is not None for c in codes.values())
 
 
-def _go(client, q, timeout=6.0):
+def _end(plan):
+    """The plan's end on the planner's clock (s): header stamp plus the last sample's time."""
+    return _sec(plan.header.stamp) + _sec(plan.points[-1].time_from_start)
+
+
+def _command_after(client, t, timeout=WAIT):
+    """The first joint_command stamped at or after t (s); fails if none arrives in time."""
+    i = client.wait_command_after(t, timeout)
+    assert i is not None, f'no joint_command stamped at or after {t:.3f} within {timeout:g} s'
+    return i
+
+
+def _go(client, q, timeout=WAIT):
     """Move the arm to q with a goal and wait until it rests there."""
-    plan, reason, _ = client.send_goal(NAMES, q)
+    plan, reason, _ = client.send_goal(NAMES, q, timeout=WAIT)
     assert plan is not None, reason
     assert client.wait_settled(q, NAMES, _sec(plan.points[-1].time_from_start) + timeout,
                                tol=1e-3, vel_tol=1e-2)
     return plan
 
 
-def _rejection(client, what, since, timeout=3.0):
+def _rejection(client, what, since, timeout=WAIT):
     def found():
         for _, st in client.statuses(since, what):
             if st.message.startswith('rejected'):
@@ -122,15 +137,23 @@ def test_goal_flows_through_the_graph(graph):
     # the velocity samples are the derivative of the position samples
     fd = np.gradient(q, t, axis=0)
     assert np.abs(fd - qd)[1:-1].max() < 0.05
+    # the planner's terminal setpoint: a command stamped at or after the plan's end (the arm can
+    # look settled a period earlier: sim_arm extrapolates the last command)
+    _command_after(graph, _end(plan))
     cmds = graph.msgs['joint_command'][n_cmd:]
     assert len(cmds) > 100                                      # 1.1 s at 200 Hz plus holding
     np.testing.assert_allclose(cmds[-1].points[0].positions, goal, atol=1e-9)
     js = graph.msgs['joint_states'][-1]
     np.testing.assert_allclose(js.position, goal, atol=1e-3)
+    js_stamp = _sec(js.header.stamp)
     if not HAVE_KIN:
         pytest.skip('trajectory_planner/ros/kinematics.py not present: ee_pose not checked')
     from trajectory_planner.kinematics import load_robot
-    assert graph.wait(lambda: len(graph.msgs['ee_pose']) > n_ee + 5, 3.0)
+    assert graph.wait(lambda: len(graph.msgs['ee_pose']) > n_ee + 5, WAIT)
+    # ee_pose carries the stamp of the joint_states it was computed from: wait for the pose of
+    # the settled state (or a later one)
+    assert graph.wait_stamped('ee_pose', js_stamp, WAIT) is not None, \
+        'no ee_pose of the rest state'
     pose = graph.msgs['ee_pose'][-1].pose.position
     expected = load_robot('lab_3dof').fk(np.array(goal))[:3, 3]
     np.testing.assert_allclose([pose.x, pose.y, pose.z], expected, atol=3e-3)
@@ -145,7 +168,7 @@ def test_task_b_waypoints_pass_the_via_point_on_time(graph):
     for t, q in ((0.0, [0.0, 0.0, 0.0]), (2.5, q_b), (5.0, q_c)):
         msg.points.append(JointTrajectoryPoint(
             positions=q, time_from_start=Duration(sec=int(t), nanosec=int((t % 1) * 1e9))))
-    plan, reason, _ = graph.send_waypoints(msg)
+    plan, reason, _ = graph.send_waypoints(msg, timeout=WAIT)
     assert plan is not None, reason
     t, q, qd, _ = _arrays(plan)
     k = int(np.argmin(np.abs(t - 2.5)))
@@ -161,12 +184,13 @@ def test_task_b_waypoints_pass_the_via_point_on_time(graph):
 # -- preemption ------------------------------------------------------------------------------
 def test_new_goal_during_motion_keeps_position_and_velocity_continuous(graph):
     _go(graph, [-2.0, 1.0, 0.0])
-    plan_a, reason, _ = graph.send_goal(NAMES, [2.0, -1.0, 0.5])
+    plan_a, reason, _ = graph.send_goal(NAMES, [2.0, -1.0, 0.5], timeout=WAIT)
     assert plan_a is not None, reason
-    graph.spin(0.9)                         # mid-motion: joint1 near its velocity limit
-    plan_b, reason, _ = graph.send_goal(NAMES, [-1.0, -0.5, 1.0])
+    # mid-motion: 0.9 s into plan A on the planner's clock, joint1 at its velocity limit
+    _command_after(graph, _sec(plan_a.header.stamp) + 0.9)
+    plan_b, reason, _ = graph.send_goal(NAMES, [-1.0, -0.5, 1.0], timeout=WAIT)
     assert plan_b is not None, reason
-    graph.spin(0.5)
+    _command_after(graph, _sec(plan_b.header.stamp) + 0.5)      # 0.5 s of plan B streamed
     ta, qa, qda, _ = _arrays(plan_a)
     tb, qb, qdb, _ = _arrays(plan_b)
     switch = _sec(plan_b.header.stamp) - _sec(plan_a.header.stamp)
@@ -188,19 +212,19 @@ def test_new_goal_during_motion_keeps_position_and_velocity_continuous(graph):
     assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
     before, after = t < _sec(plan_b.header.stamp), t >= _sec(plan_b.header.stamp)
     assert before.sum() > 50 and after.sum() > 20
-    assert graph.wait_settled([-1.0, -0.5, 1.0], NAMES, tb[-1] + 5.0, tol=1e-3)
+    assert graph.wait_settled([-1.0, -0.5, 1.0], NAMES, tb[-1] + WAIT, tol=1e-3)
 
 
 # -- cancel ----------------------------------------------------------------------------------
 def test_cancel_decelerates_to_rest_within_the_limits(graph):
     _go(graph, [-2.0, 0.0, 0.0])
-    plan, reason, _ = graph.send_goal(NAMES, [2.0, 0.0, 0.0])
+    plan, reason, _ = graph.send_goal(NAMES, [2.0, 0.0, 0.0], timeout=WAIT)
     assert plan is not None, reason
-    graph.spin(0.9)
+    _command_after(graph, _sec(plan.header.stamp) + 0.9)        # moving at the velocity limit
     n_plan = len(graph.msgs['planned_trajectory'])
-    resp = graph.call_trigger('/planner/cancel')
+    resp = graph.call_trigger('/planner/cancel', timeout=WAIT)
     assert resp is not None and resp.success, resp
-    assert graph.wait(lambda: len(graph.msgs['planned_trajectory']) > n_plan, 3.0)
+    assert graph.wait(lambda: len(graph.msgs['planned_trajectory']) > n_plan, WAIT)
     stop = graph.msgs['planned_trajectory'][-1]
     t, q, qd, qdd = _arrays(stop)
     v0 = qd[0, 0]
@@ -209,14 +233,14 @@ def test_cancel_decelerates_to_rest_within_the_limits(graph):
     assert np.all(np.abs(qdd) <= AMAX + 1e-9)
     np.testing.assert_allclose(qd[-1], 0.0, atol=1e-9)
     assert q[-1, 0] < 2.0 - 0.1                                 # stopped short of the goal
-    graph.spin(t[-1] + 0.3)
+    _command_after(graph, _end(stop), t[-1] + WAIT)              # the braking plan has ended
     tc, qc, qdc, _ = _commands(graph, _sec(plan.header.stamp))
     dt = np.diff(tc)
     ok = dt > 0
     assert np.all(np.abs(np.diff(qdc, axis=0))[ok] <= AMAX * dt[ok, None] + 1e-6)
     np.testing.assert_allclose(qdc[-1], 0.0, atol=1e-12)
-    assert graph.wait_settled(q[-1], NAMES, 3.0, tol=2e-3)
-    resp = graph.call_trigger('/planner/cancel')
+    assert graph.wait_settled(q[-1], NAMES, WAIT, tol=2e-3)
+    resp = graph.call_trigger('/planner/cancel', timeout=WAIT)
     assert resp.success and 'not moving' in resp.message
 
 
@@ -226,9 +250,9 @@ def _fk(q):
     return load_robot('lab_3dof').fk_batch(np.atleast_2d(q))[:, :3, 3]
 
 
-def _ee_settled(client, target, plan, timeout=5.0, tol=2e-3):
+def _ee_settled(client, target, plan, timeout=WAIT, tol=2e-3):
     """Wait for the motion to end and ee_pose to come within tol of target; returns the error."""
-    client.spin(_sec(plan.points[-1].time_from_start))
+    _command_after(client, _end(plan), _sec(plan.points[-1].time_from_start) + timeout)
 
     def close():
         if not client.msgs['ee_pose']:
@@ -247,7 +271,7 @@ def test_ee_goal_moves_the_end_effector_on_a_straight_line_to_the_goal(graph):
     _go(graph, start)
     p0 = _fk(start)[0]
     target = p0 + np.array([0.08, -0.06, 0.0])
-    plan, reason, _ = graph.send_ee_goal(target)
+    plan, reason, _ = graph.send_ee_goal(target, timeout=WAIT)
     assert plan is not None, reason
     t, q, qd, qdd = _arrays(plan)
     np.testing.assert_allclose(q[0], start, atol=2e-3)
@@ -268,28 +292,30 @@ def test_ee_goal_moves_the_end_effector_on_a_straight_line_to_the_goal(graph):
 def test_ee_goal_out_of_reach_is_rejected_with_the_reason_and_the_node_keeps_answering(graph):
     since = len(graph.msgs['diagnostics'])
     n_plan = len(graph.msgs['planned_trajectory'])
-    plan, reason, _ = graph.send_ee_goal([3.0, 0.0, 0.0])     # links sum to 1 m
+    plan, reason, _ = graph.send_ee_goal([3.0, 0.0, 0.0], timeout=WAIT)     # links sum to 1 m
     assert plan is None
     assert reason.startswith('rejected') and 'workspace' in reason, reason
     assert 'position' in reason                                # says where
     assert _rejection(graph, 'ee_goal', since)
-    graph.spin(0.2)
     assert len(graph.msgs['planned_trajectory']) == n_plan       # nothing was planned
-    plan, reason, _ = graph.send_goal(NAMES, [0.0, 1.0, 0.5])    # still answering
+    plan, reason, _ = graph.send_goal(NAMES, [0.0, 1.0, 0.5], timeout=WAIT)    # still answering
     assert plan is not None, reason
+    # plans arrive in the order they were published: had the ee_goal been planned, its plan
+    # would have come before this one
+    assert len(graph.msgs['planned_trajectory']) == n_plan + 1
     assert graph.wait_settled([0.0, 1.0, 0.5], NAMES, _sec(plan.points[-1].time_from_start)
-                              + 5.0, tol=1e-3)
+                              + WAIT, tol=1e-3)
 
 
 def test_ee_goal_while_moving_is_refused_with_the_reason(graph):
     _go(graph, [0.0, 1.0, 0.5])
-    plan, reason, _ = graph.send_goal(NAMES, [1.0, 0.0, 0.0])
+    plan, reason, _ = graph.send_goal(NAMES, [1.0, 0.0, 0.0], timeout=WAIT)
     assert plan is not None, reason
     target = _fk([0.0, 1.0, 0.5])[0] + [0.05, 0.0, 0.0]
-    ee, reason, _ = graph.send_ee_goal(target)
+    ee, reason, _ = graph.send_ee_goal(target, timeout=WAIT)
     assert ee is None and 'at rest' in reason and 'moving' in reason, reason
     assert graph.wait_settled([1.0, 0.0, 0.0], NAMES, _sec(plan.points[-1].time_from_start)
-                              + 5.0, tol=1e-3)                  # the running plan went on
+                              + WAIT, tol=1e-3)                  # the running plan went on
 
 
 @pytest.mark.skipif(not HAVE_KIN, reason='needs the kinematics node (ee_pose)')
@@ -298,7 +324,7 @@ def test_ee_path_passes_through_its_three_poses(graph):
     _go(graph, start)
     p0 = _fk(start)[0]
     poses = [p0 + d for d in ([0.06, 0.0, 0.0], [0.06, 0.06, 0.0], [0.0, 0.06, 0.0])]
-    plan, reason, _ = graph.send_ee_path(poses)
+    plan, reason, _ = graph.send_ee_path(poses, timeout=WAIT)
     assert plan is not None, reason
     t, q, qd, qdd = _arrays(plan)
     assert np.abs(qd).max() <= VMAX + 1e-9 and np.abs(qdd).max() <= AMAX + 1e-9
@@ -318,9 +344,9 @@ def test_ee_path_passes_through_its_three_poses(graph):
 
 def test_bad_ee_path_is_rejected(graph):
     since = len(graph.msgs['diagnostics'])
-    plan, reason, _ = graph.send_ee_path([])
+    plan, reason, _ = graph.send_ee_path([], timeout=WAIT)
     assert plan is None and 'empty' in reason, reason
-    plan, reason, _ = graph.send_ee_path([[0.6, float('nan'), 0.0]])
+    plan, reason, _ = graph.send_ee_path([[0.6, float('nan'), 0.0]], timeout=WAIT)
     assert plan is None and 'ee_path.poses[0].pose.position' in reason, reason
     assert _rejection(graph, 'ee_path', since)
 
@@ -375,8 +401,8 @@ BAD = [
 def test_bad_input_is_rejected_with_reason_and_the_arm_holds(graph, topic, make, reason):
     if not graph.msgs['planned_trajectory']:
         _go(graph, [0.0, 0.0, 0.0])
-    assert graph.wait_settled(graph.last_state()[0], NAMES, 5.0, tol=1e-3)
-    graph.spin(0.1)                           # the previous (tiny) plan has ended
+    assert graph.wait_settled(graph.last_state()[0], NAMES, WAIT, tol=1e-3)
+    _command_after(graph, _end(graph.msgs['planned_trajectory'][-1]))  # the last plan has ended
     held = np.array(graph.msgs['joint_command'][-1].points[0].positions)
     n_plan, n_diag = len(graph.msgs['planned_trajectory']), len(graph.msgs['diagnostics'])
     pub = graph.goal_pub if topic == 'goal' else graph.waypoints_pub
@@ -384,12 +410,14 @@ def test_bad_input_is_rejected_with_reason_and_the_arm_holds(graph, topic, make,
     message = _rejection(graph, topic, n_diag)
     assert message is not None, f'no rejection on /diagnostics for {topic}'
     assert reason in message
-    graph.spin(0.1)
     assert len(graph.msgs['planned_trajectory']) == n_plan          # nothing planned
+    # a command the planner sent after it had rejected the input still holds the setpoint
+    _command_after(graph, graph.now())
     np.testing.assert_allclose(graph.msgs['joint_command'][-1].points[0].positions, held)
     # still answering: a goal to where the arm holds is planned
-    plan, why, _ = graph.send_goal(NAMES, held.tolist())
+    plan, why, _ = graph.send_goal(NAMES, held.tolist(), timeout=WAIT)
     assert plan is not None, why
+    assert len(graph.msgs['planned_trajectory']) == n_plan + 1      # (plans arrive in order)
 
 
 # -- replay of a recorded goal ---------------------------------------------------------------
@@ -434,11 +462,11 @@ def test_replayed_goal_reproduces_the_planned_trajectory(graph, tmp_path):
     np.testing.assert_allclose(q2[:k], q1[:k], atol=2e-3)
     np.testing.assert_allclose(qd2[:k], qd1[:k], atol=2e-2)
     np.testing.assert_allclose(q2[-1], goal, atol=1e-9)
-    assert graph.wait_settled(goal, NAMES, t2[-1] + 5.0, tol=1e-3)
+    assert graph.wait_settled(goal, NAMES, t2[-1] + WAIT, tol=1e-3)
 
 
 # -- parameters at run time, through the planner process's parameter services ---------------
-def _set_planner_parameter(client, name, value, timeout=5.0):
+def _set_planner_parameter(client, name, value, timeout=WAIT):
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rcl_interfaces.msg import ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
@@ -454,12 +482,16 @@ def _set_planner_parameter(client, name, value, timeout=5.0):
         client.node.destroy_client(srv)
 
 
-def _command_rate(client, seconds=1.0):
-    """joint_command messages per second received over ``seconds`` (after 0.2 s to settle)."""
-    client.spin(0.2)
-    n0, t0 = len(client.msgs['joint_command']), client.recv['joint_command'][-1]
-    client.spin(seconds)
-    return (len(client.msgs['joint_command']) - n0) / (client.recv['joint_command'][-1] - t0)
+def _command_rate(client, n=100, timeout=WAIT):
+    """The planner's command rate (Hz): 1 / the median stamp interval of ``n`` joint_commands
+    sent after now. The planner stamps each command with the time its setpoint was evaluated:
+    the rate is read on the planner's clock, not from when this process got to receive them
+    (the median: a callback the loaded machine delayed does not move it)."""
+    i = _command_after(client, client.now(), timeout)
+    assert client.wait(lambda: len(client.msgs['joint_command']) >= i + n, timeout), \
+        f'fewer than {n} joint_commands within {timeout:g} s'
+    stamps = [client.stamp('joint_command', k) for k in range(i, i + n)]
+    return 1.0 / float(np.median(np.diff(stamps)))
 
 
 def test_command_rate_changes_at_run_time_and_bad_values_are_refused(graph):
@@ -494,7 +526,8 @@ def test_send_goal_and_rejection(graph):
     ok = _cli(['send', '--goal', '0.4,-0.2,0.3', '--timeout', '20'], env, 60)
     assert ok.returncode == 0, ok.stderr
     assert 'planned: ' in ok.stdout and 'settled' in ok.stdout
-    graph.spin(0.2)
+    # a joint_states sent after the command returned (the arm had settled by then)
+    assert graph.wait_stamped('joint_states', graph.now(), WAIT) is not None, 'no joint_states'
     np.testing.assert_allclose(graph.last_state()[0], [0.4, -0.2, 0.3], atol=2e-3)
     bad = _cli(['send', '--goal', '0.4,-0.2,9.0', '--timeout', '20'], env, 60)
     assert bad.returncode == 1
@@ -502,8 +535,10 @@ def test_send_goal_and_rejection(graph):
 
 
 def _demo_env():
+    # without ROS_DOMAIN_ID the demo reserves a free domain of its own (not this graph's, which
+    # this process holds)
     env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(int(os.environ['ROS_DOMAIN_ID']) + 110)   # not this graph's
+    env.pop('ROS_DOMAIN_ID')
     return env
 
 
