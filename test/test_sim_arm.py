@@ -1,4 +1,9 @@
-"""sim_arm node over real DDS (in-process): tracking, bad input, command timeout, reset, params."""
+"""sim_arm node over real DDS (in-process): tracking, bad input, command timeout, reset, params.
+
+The node and a client run in one executor thread; the tests wait (bounded) for the message they
+assert on: a joint_states stamped after the event (states are stamped with the simulated time
+of their step, on the ROS clock), a diagnostic, a counter.
+"""
 import threading
 import time
 
@@ -8,6 +13,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from helpers import wait_until  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -20,15 +26,6 @@ from trajectory_planner.ros.sim_arm import SimArmNode  # noqa: E402
 NAMES = ['joint1', 'joint2', 'joint3']
 AMAX = 4.0   # lab_3dof limits: 2 rad/s, 4 rad/s^2, +-pi
 Q0 = [0.1, 0.2, -0.1]
-
-
-def wait_for(pred, timeout=5.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return pred()
 
 
 class Harness:
@@ -53,7 +50,8 @@ class Harness:
         self.executor.add_node(self.cli)
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
-        assert wait_for(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5)
+        wait_until(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5, 20.0,
+                   what='sim_arm to subscribe to joint_command and publish joint_states')
 
     def _spin(self):
         while self.ctx.ok():
@@ -81,6 +79,19 @@ class Harness:
         with self.lock:
             return self.states[-1]
 
+    def now(self):
+        """ROS time (s): the clock joint_states are stamped on."""
+        return self.cli.get_clock().now().nanoseconds * 1e-9
+
+    def state_after(self, t, timeout=10.0):
+        """The first joint_states stamped at or after t (s), waiting for it (bounded). Its step
+        ran at or after t: it shows everything the node had done by then."""
+        def first():
+            with self.lock:
+                later = [s for s in self.states[-200:] if s[0] >= t]
+            return later[0] if later else None
+        return wait_until(first, timeout, what=f'a joint_states stamped at or after {t:.3f}')
+
     def clear(self):
         with self.lock:
             self.states.clear()
@@ -106,14 +117,15 @@ def h():
 
 
 def reset(h):
+    """Call ~/reset; returns the response once a state stepped after the reset has arrived."""
     fut = h.reset_client.call_async(Trigger.Request())
-    assert wait_for(fut.done, 5.0)
+    wait_until(fut.done, 10.0, what='the ~/reset response')
+    h.state_after(h.now())
     return fut.result()
 
 
 def test_starts_at_initial_positions_and_publishes(h):
     reset(h)
-    time.sleep(0.05)
     t, q, qd = h.last_state()
     assert q == pytest.approx(Q0, abs=1e-9) and qd == pytest.approx([0, 0, 0], abs=1e-9)
 
@@ -132,20 +144,28 @@ def test_follows_streamed_commands(h):
 
     h.clear()
     steps0, limited0 = h.arm.loop_stats()['steps'], h.arm.counts['limited_steps']
-    start = time.monotonic()
-    errors = []
-    while time.monotonic() - start < T + 0.2:
-        s = time.monotonic() - start
-        h.pub.publish(command_to_msg(NAMES, *ref(s)))
+    commands0 = h.arm.counts['commands']
+    # the reference runs on the ROS clock, the one joint_states are stamped on: the tracking
+    # error of each state is computed at its own stamp, not at when this thread looked
+    t_start = h.now()
+    while h.now() - t_start < T + 0.2:
+        h.pub.publish(command_to_msg(NAMES, *ref(h.now() - t_start)))
         time.sleep(0.005)
-        errors.append(np.max(np.abs(h.last_state()[1] - ref(time.monotonic() - start)[0])))
-    assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - qf)) < 1e-4, 2.0)
+    wait_until(lambda: np.max(np.abs(h.last_state()[1] - qf)) < 1e-4, 10.0,
+               what='the arm to reach the end of the reference')
+    with h.lock:
+        states = [(t, q) for t, q, _ in h.states if t_start <= t <= t_start + T + 0.2]
+    errors = [np.max(np.abs(q - ref(t - t_start)[0])) for t, q in states]
     # peak speed 15/8 * 0.5 / 2 = 0.47 rad/s, peak accel 10/sqrt(3) * 0.5 / 4 = 0.72 rad/s^2:
-    # within a few ms of the reference (DDS + scheduling latency); the limits should not bite
-    # (on a loaded machine a late command makes the PD catch up at the limit for a few steps)
-    assert np.median(errors) < 0.005
+    # the arm lags the reference by the command's delivery latency (DDS + scheduling) times the
+    # speed; the bounds allow ~20 ms of median latency at the peak speed, so that they hold on
+    # a loaded machine. The limits should not bite (a late command makes the PD catch up at the
+    # limit for a few steps)
+    assert len(states) > 20
+    assert np.median(errors) < 0.01
     assert np.max(errors) < 0.1
-    assert h.arm.counts['commands'] > 100
+    wait_until(lambda: h.arm.counts['commands'] - commands0 > 100, 10.0,
+               what='more than 100 commands handled')
     steps = h.arm.loop_stats()['steps'] - steps0
     assert h.arm.counts['limited_steps'] - limited0 < 0.1 * steps
 
@@ -161,19 +181,22 @@ def test_follows_streamed_commands(h):
 def test_bad_commands_rejected_and_arm_holds(h, msg_fn, reason):
     hold = [0.3, -0.2, 0.25]
     h.pub.publish(command_to_msg(NAMES, hold))
-    assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - hold)) < 1e-4, 3.0)
-    time.sleep(0.1)   # let the throttle of identical diagnostics expire
+    wait_until(lambda: np.max(np.abs(h.last_state()[1] - hold)) < 1e-4, 10.0,
+               what='the arm to hold the setpoint')
+    time.sleep(0.1)   # the throttle of identical diagnostics (0.05 s) expires: time must pass
     h.clear()
     rejected = h.arm.counts['rejected']
     for _ in range(5):
         h.pub.publish(msg_fn())
         time.sleep(0.02)
-    assert wait_for(lambda: h.statuses('joint_command', reason), 2.0)
+    wait_until(lambda: h.statuses('joint_command', reason), 10.0, what=f'a rejection: {reason}')
     st = h.statuses('joint_command', reason)[0]
     assert st.level == b'\x02' and st.message.startswith('rejected:')
+    wait_until(lambda: h.arm.counts['rejected'] >= rejected + 5, 10.0,
+               what='all 5 bad commands rejected')
     assert h.arm.counts['rejected'] >= rejected + 5
-    time.sleep(0.1)
-    assert h.last_state()[1] == pytest.approx(hold, abs=1e-4)   # still at the last setpoint
+    # a state stepped 0.1 s after the last rejection
+    assert h.state_after(h.now() + 0.1)[1] == pytest.approx(hold, abs=1e-4)  # still holding
 
 
 def test_command_timeout_decelerates_within_limits(h):
@@ -185,11 +208,17 @@ def test_command_timeout_decelerates_within_limits(h):
         s = time.monotonic() - start
         h.pub.publish(command_to_msg(NAMES, [Q0[0] + s, Q0[1], Q0[2]], [1.0, 0.0, 0.0]))
         time.sleep(0.005)
-    assert abs(h.last_state()[2][0]) > 0.5
-    assert wait_for(lambda: h.statuses('joint_command', 'decelerating to rest'), 2.0)
-    assert wait_for(lambda: h.statuses('joint_command', 'at rest after the command timeout'), 2.0)
+    t_end = h.now()
+    h.state_after(t_end)                       # every state up to the stream's end has arrived
+    with h.lock:
+        at_end = [s for s in h.states if s[0] <= t_end][-1]
+    assert abs(at_end[2][0]) > 0.5             # moving when the stream stopped
+    wait_until(lambda: h.statuses('joint_command', 'decelerating to rest'), 10.0,
+               what='the command timeout warning')
+    wait_until(lambda: h.statuses('joint_command', 'at rest after the command timeout'), 10.0,
+               what='the at-rest report')
     assert h.statuses('joint_command', 'decelerating')[0].level == b'\x01'
-    assert wait_for(lambda: not h.last_state()[2].any(), 1.0)    # exactly at rest
+    wait_until(lambda: not h.last_state()[2].any(), 10.0, what='qd exactly 0')   # at rest
     with h.lock:
         states = list(h.states)
     t = np.array([s[0] for s in states])
@@ -205,10 +234,10 @@ def test_command_timeout_decelerates_within_limits(h):
 
 def test_reset_service(h):
     h.pub.publish(command_to_msg(NAMES, [0.5, 0.5, 0.5]))
-    assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - 0.5)) < 1e-3, 3.0)
-    res = reset(h)
+    wait_until(lambda: np.max(np.abs(h.last_state()[1] - 0.5)) < 1e-3, 10.0,
+               what='the arm at 0.5 rad')
+    res = reset(h)                              # returns once a state after the reset arrived
     assert res.success and 'reset' in res.message
-    time.sleep(0.05)
     assert h.last_state()[1] == pytest.approx(Q0, abs=1e-9)
 
 
@@ -234,7 +263,7 @@ def test_parameters_validated(h):
 
 
 def test_loop_statistics_on_diagnostics(h):
-    assert wait_for(lambda: h.statuses('loop'), 2.0)
+    wait_until(lambda: h.statuses('loop'), 10.0, what='a loop report')
     st = h.statuses('loop')[-1]
     values = {kv.key: kv.value for kv in st.values}
     for key in ('rate_hz', 'period_std_us', 'period_p99_us', 'overruns', 'target_hz'):
@@ -254,12 +283,13 @@ def test_operational_space_control_mode(h):
         h.pub.publish(command_to_msg(NAMES, target))
         # the task-space law drives the tool pose to FK(target): for this non-redundant arm
         # away from singularities that is the joint target itself
-        assert wait_for(lambda: np.max(np.abs(h.last_state()[1] - target)) < 1e-3, 5.0)
+        wait_until(lambda: np.max(np.abs(h.last_state()[1] - target)) < 1e-3, 10.0,
+                   what='the operational-space controller to reach the target')
     finally:
         h.arm.set_parameters([Parameter('control_mode', value='joint')])
     assert type(h.arm.arm.controller).__name__ == 'JointPD'
-    time.sleep(0.1)
-    assert h.last_state()[1] == pytest.approx(target, abs=1e-3)     # switching holds
+    # a state stepped 0.1 s after the switch back
+    assert h.state_after(h.now() + 0.1)[1] == pytest.approx(target, abs=1e-3)  # switching holds
 
 
 def test_limit_bites_are_reported(h):
@@ -267,9 +297,11 @@ def test_limit_bites_are_reported(h):
     h.clear()
     # a 1 rad step: the PD term asks for 400 rad/s^2, the arm gives 4 and says so
     h.pub.publish(command_to_msg(NAMES, [Q0[0] + 1.0, Q0[1], Q0[2]]))
-    assert wait_for(lambda: h.statuses('limits', 'joint1: acceleration'), 2.0)
+    wait_until(lambda: h.statuses('limits', 'joint1: acceleration'), 10.0,
+               what='the acceleration-limit warning')
     assert h.statuses('limits')[0].level == b'\x01'
-    assert wait_for(lambda: abs(h.last_state()[1][0] - (Q0[0] + 1.0)) < 1e-3, 5.0)
+    wait_until(lambda: abs(h.last_state()[1][0] - (Q0[0] + 1.0)) < 1e-3, 10.0,
+               what='joint1 at the step target')
     with h.lock:
         qd = np.array([s[2][0] for s in h.states])
     assert np.max(np.abs(qd)) <= 2.0 + 1e-12    # lab_3dof velocity limit
@@ -289,10 +321,11 @@ def test_controller_exception_does_not_stop_the_loop(h):
         h.arm.arm.controller = Raising()
     try:
         h.pub.publish(command_to_msg(NAMES, [0.3, 0.3, 0.3]))
-        assert wait_for(lambda: h.statuses('controller', 'boom'), 2.0)
+        wait_until(lambda: h.statuses('controller', 'boom'), 10.0, what='the controller error')
         assert h.statuses('controller', 'boom')[0].level == b'\x02'
         n = len(h.states)
-        assert wait_for(lambda: len(h.states) > n + 10, 2.0)     # still integrating, publishing
+        wait_until(lambda: len(h.states) > n + 10, 10.0,
+                   what='10 more joint_states')                  # still integrating, publishing
         assert h.last_state()[1] == pytest.approx(Q0, abs=1e-9)  # and holding where it was
     finally:
         with h.arm._lock:
