@@ -12,6 +12,7 @@ import time
 
 import pytest
 import rclpy
+from helpers import wait_until
 from mcap.reader import make_reader
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -25,15 +26,28 @@ from trajectory_msgs.msg import JointTrajectory
 from trajectory_planner import bag
 
 STARTUP = 25.0      # bounded wait for a recorder process to subscribe (discovery ~2 s)
+RECORDED = 20.0     # bounded wait for the recorder to report messages written (flushes 0.2 s)
 
 
 def wait_for(cond, timeout, what):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return
-        time.sleep(0.02)
-    raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+    wait_until(cond, timeout, what=what)
+
+
+def recorder_count(out, key='written'):
+    """The recorder's running count (``received``, ``written``) from the stats it writes into
+    the bag at every flush, read while it records; -1 before the first flush or while the file
+    is mid-write."""
+    try:
+        stats = bag.bag_info(out)['recorder']
+    except Exception:           # noqa: BLE001 - not there yet, or a record half written
+        return -1
+    return -1 if stats is None else stats[key]
+
+
+def wait_recorded(out, n, key='written'):
+    """Wait until the recorder has counted at least n messages in the bag at ``out``."""
+    wait_until(lambda: recorder_count(out, key) >= n, RECORDED,
+               what=f'the recorder to report {n} messages {key} in {out}')
 
 
 @pytest.fixture
@@ -104,7 +118,7 @@ def test_signal_finishes_complete_bag(node, procs, tmp_path, sig):
     wait_for(lambda: js_pub.get_subscription_count() > 0 and
              plan_pub.get_subscription_count() > 0, STARTUP, 'recorder subscriptions')
     sent = publish_all(js_pub, joint_states(200), 0.002)
-    time.sleep(0.5)
+    wait_recorded(out, 201)                              # 200 joint_states and the plan
     rec.send_signal(sig)
     assert rec.wait(timeout=15) == 0
 
@@ -163,7 +177,7 @@ def test_signal_while_messages_stream_counts_every_message_once(node, procs, tmp
     th = threading.Thread(target=stream)
     th.start()
     try:
-        time.sleep(0.4)
+        wait_recorded(out, 101, 'received')                 # the signal lands mid-stream
         rec.send_signal(sig)
         assert rec.wait(timeout=15) == 0
     finally:
@@ -184,7 +198,7 @@ def test_sigkill_leaves_readable_prefix(node, procs, tmp_path):
     js_pub = node.create_publisher(JointState, 'joint_states', 1000)
     wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
     sent = publish_all(js_pub, joint_states(300), 0.003)
-    time.sleep(0.8)                                      # several flush intervals of quiet
+    wait_recorded(out, 300)                              # flushed, with its stats record
     rec.kill()
     rec.wait(timeout=10)
 
@@ -205,7 +219,7 @@ def test_stop_service_finishes_and_exits(node, procs, tmp_path):
     client = node.create_client(Trigger, '/recorder/stop')
     wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
     sent = publish_all(js_pub, joint_states(20), 0.005)
-    time.sleep(0.3)
+    wait_recorded(out, 20)
     assert client.wait_for_service(timeout_sec=10)
     future = client.call_async(Trigger.Request())
     executor = SingleThreadedExecutor(context=node.context)

@@ -11,8 +11,10 @@ import sys
 import threading
 import time
 
+import numpy as np
 import pytest
 import rclpy
+from helpers import wait_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -31,15 +33,17 @@ T0 = 1_800_000_000_000_000_000
 
 
 def wait_for(cond, timeout, what, spin=None):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return
-        if spin is not None:
-            spin.spin_once(timeout_sec=0.02)
-        else:
-            time.sleep(0.02)
-    raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+    wait_until(cond, timeout, spin=spin, what=what)
+
+
+def recorded(out):
+    """Messages the recorder process reports written (its stats record in the bag, refreshed at
+    every flush); -1 before the first flush or while a record is half written."""
+    try:
+        stats = bag.bag_info(out)['recorder']
+    except Exception:           # noqa: BLE001 - not there yet
+        return -1
+    return -1 if stats is None else stats['written']
 
 
 class Ros:
@@ -116,7 +120,7 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
     for k in range(60):
         time.sleep(max(0.0, t0 + k * period - time.perf_counter()))
         js_pub.publish(joint_state(k))
-    time.sleep(0.4)
+    wait_for(lambda: recorded(out) >= 61, 20, 'the recorder to write 60 joint_states + the plan')
     rec.send_signal(signal.SIGINT)
     assert rec.wait(timeout=15) == 0
     # The publishers go away so that only the replay publishes on these topics.
@@ -148,10 +152,12 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
     assert [d for d, _ in got_js] == recorded['/joint_states']       # byte-identical, in order
     assert [d for d, _ in got_plan] == recorded['/planned_trajectory']
     assert deserialize_message(got_js[-1][0], JointState).position[0] == pytest.approx(0.59)
-    # recorded timing at twice the speed (loose bounds: scheduling noise only)
-    recorded_span = (js_times[-1] - js_times[0]) / 1e9
-    replayed_span = got_js[-1][1] - got_js[0][1]
-    assert recorded_span / rate * 0.8 < replayed_span < recorded_span / rate * 1.25 + 0.05
+    # recorded timing at twice the speed: the median interval between publications (a message
+    # that a loaded machine delayed, and the ones sent right after to catch up, do not move it;
+    # the end-to-end span did)
+    recorded_step = float(np.median(np.diff(js_times))) / 1e9
+    replayed_step = float(np.median(np.diff([t for _, t in got_js])))
+    assert recorded_step / rate * 0.8 < replayed_step < recorded_step / rate * 1.25
     err = play.stderr.read()
     assert '100.0%' in err and '61/61 msgs' in err
 
