@@ -10,6 +10,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
+from helpers import wait_until  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -38,13 +39,10 @@ def quat_to_matrix(x, y, z, w):
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def wait_for(pred, timeout=5.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return pred()
+def wait_for(pred, timeout=10.0, what=None):
+    """Wait (bounded) until pred() is true; raises saying what was awaited, else returns True."""
+    wait_until(pred, timeout, what=what)
+    return True
 
 
 class Harness:
@@ -70,7 +68,8 @@ class Harness:
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
         assert wait_for(lambda: self.pub.get_subscription_count() > 0
-                        and self.node.marker_pub.get_subscription_count() > 0)
+                        and self.node.marker_pub.get_subscription_count() > 0, 20.0,
+                        'the node and the client to match')
 
     def _cb(self, key):
         def cb(msg):
@@ -126,7 +125,8 @@ def h():
 
 def send_and_wait(h, names, q, stamp):
     n = h.send(names, q, stamp)
-    assert wait_for(lambda: all(h.count(k) > n[k] for k in n), 3.0)
+    assert wait_for(lambda: all(h.count(k) > n[k] for k in n), 10.0,
+                    f'ee_pose, jacobian and robot_markers for the joint_states stamped {stamp}')
 
 
 def test_pose_and_jacobian_values_and_stamps(h):
@@ -180,12 +180,14 @@ def test_markers_links_joints_and_bounded_trail(h):
 
 def test_singularity_warning_and_recovery(h):
     send_and_wait(h, NAMES, [0.0, 0.0, 0.0], stamp=200.0)   # stretched out: singular
-    assert wait_for(lambda: h.statuses('singularity', 'below threshold'), 2.0)
+    assert wait_for(lambda: h.statuses('singularity', 'below threshold'), 10.0,
+                    'the singularity warning')
     st = h.statuses('singularity', 'below threshold')[-1]
     values = {kv.key: kv.value for kv in st.values}
     assert st.level == b'\x01' and float(values['manipulability']) < 1e-9
     send_and_wait(h, NAMES, [0.0, 1.0, 0.5], stamp=201.0)
-    assert wait_for(lambda: h.statuses('singularity', 'back above'), 2.0)
+    assert wait_for(lambda: h.statuses('singularity', 'back above'), 10.0,
+                    'the singularity recovery report')
 
 
 @pytest.mark.parametrize('names, q, reason', [
@@ -201,11 +203,14 @@ def test_bad_joint_states_rejected_node_keeps_running(h, names, q, reason):
     for _ in range(3):
         h.pub.publish(joint_state_msg(names, q, stamp=300.0))
         time.sleep(0.02)
-    assert wait_for(lambda: h.statuses('joint_states', reason), 2.0)
+    assert wait_for(lambda: h.statuses('joint_states', reason), 10.0, f'the rejection: {reason}')
     assert h.statuses('joint_states', reason)[-1].level == b'\x02'
     assert h.count('pose') == n            # nothing published for bad input
     send_and_wait(h, NAMES, [0.2, 0.3, 0.4], stamp=301.0)    # still serving
     assert time_to_sec(h.last('pose').header.stamp) == 301.0
+    # the node handles joint_states in order: a pose for a bad message would have come before
+    # this one
+    assert h.count('pose') == n + 1
 
 
 def test_marker_rate_decimates_by_input_stamps(h):
@@ -216,9 +221,14 @@ def test_marker_rate_decimates_by_input_stamps(h):
         for k in range(30):      # 0.3 s of 100 Hz stamps
             h.pub.publish(joint_state_msg(NAMES, [0.2, 0.3, 0.001 * k], stamp=500.0 + 0.01 * k))
             time.sleep(0.005)
-        assert wait_for(lambda: h.count('pose') == n_pose + 30, 3.0)
-        time.sleep(0.1)
+        assert wait_for(lambda: h.count('pose') >= n_pose + 30, 10.0, '30 ee_poses')
+        assert h.count('pose') == n_pose + 30
+        # one more message, stamped 500.40 (due): its markers come after any of the 30 before,
+        # so once they are here every marker of the 30 has arrived
+        h.pub.publish(joint_state_msg(NAMES, [0.2, 0.3, 0.0], stamp=500.4))
+        assert wait_for(lambda: h.count('markers') > n_markers and time_to_sec(
+            h.last('markers').markers[0].header.stamp) == 500.4, 10.0, 'the markers of 500.40')
         # stamps 500.00, 500.10, 500.20 are due at 10 Hz; every message still gets its ee_pose
-        assert h.count('markers') - n_markers == 3
+        assert h.count('markers') - n_markers - 1 == 3
     finally:
         h.node.set_parameters([Parameter('marker_rate', value=0.0)])

@@ -55,18 +55,34 @@ def test_executor_choice_follows_the_environment(monkeypatch):
 
 
 def test_spin_returns_when_asked_and_raises_on_shutdown():
+    import threading
+    import time
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node('runtime_spin_probe', context=context)
+    # bounds: spin() returns by itself after 30 s; a watchdog shuts the context down after 30 s
+    # (the test then fails: the shutdown did not come from the node's timer)
+    watchdog = threading.Timer(30.0, lambda: rclpy.try_shutdown(context=context))
+    watchdog.daemon = True
+    watchdog.start()
     try:
         ticks = []
         node.create_timer(0.01, lambda: ticks.append(1))
-        runtime.spin(node, runtime.make_executor(context), until=lambda: len(ticks) >= 3)
+        deadline = time.monotonic() + 30.0
+        runtime.spin(node, runtime.make_executor(context),
+                     until=lambda: len(ticks) >= 3 or time.monotonic() > deadline)
         assert len(ticks) >= 3
-        node.create_timer(0.05, lambda: rclpy.try_shutdown(context=context))
+        by_timer = []
+
+        def shut_down():
+            by_timer.append(True)
+            rclpy.try_shutdown(context=context)
+        node.create_timer(0.05, shut_down)
         with pytest.raises(ExternalShutdownException):
             runtime.spin(node, runtime.make_executor(context))
+        assert by_timer, 'the context was shut down by the watchdog, not by the node\'s timer'
     finally:
+        watchdog.cancel()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
 
