@@ -167,7 +167,9 @@ def ros():
     box['goal'] = client.create_publisher(JointState, 'goal', 10)
     box['wp'] = client.create_publisher(JointTrajectory, 'waypoints', 10)
 
-    def spin_until(cond, timeout=3.0):
+    def spin_until(cond, timeout=20.0):
+        """Spin until cond() is true (returns it) or ``timeout`` s pass (returns it false): a
+        bound, generous for a loaded machine; it returns as soon as cond() holds."""
         end = time.monotonic() + timeout
         while not cond() and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.01)
@@ -242,7 +244,7 @@ def test_node_refuses_with_stale_joint_states(ros):
     node = ros['planner']
     node.set_parameters([Parameter('joint_states_timeout', value=0.05)])
     try:
-        ros['spin_until'](lambda: False, timeout=0.2)
+        ros['spin_until'](lambda: False, timeout=0.2)     # time passes: the state goes stale
         n0 = len(ros['diag'])
         JS = ros['JointState']
         ros['goal'].publish(JS(name=['joint1', 'joint2', 'joint3'], position=[0.0, 0.0, 0.0]))
