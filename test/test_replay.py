@@ -11,7 +11,6 @@ import sys
 import threading
 import time
 
-import numpy as np
 import pytest
 import rclpy
 from helpers import wait_until
@@ -36,7 +35,7 @@ def wait_for(cond, timeout, what, spin=None):
     wait_until(cond, timeout, spin=spin, what=what)
 
 
-def recorded(out):
+def written_count(out):
     """Messages the recorder process reports written (its stats record in the bag, refreshed at
     every flush); -1 before the first flush or while a record is half written."""
     try:
@@ -120,7 +119,7 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
     for k in range(60):
         time.sleep(max(0.0, t0 + k * period - time.perf_counter()))
         js_pub.publish(joint_state(k))
-    wait_for(lambda: recorded(out) >= 61, 20, 'the recorder to write 60 joint_states + the plan')
+    wait_for(lambda: written_count(out) >= 61, 20, 'the recorder to write 60 states + the plan')
     rec.send_signal(signal.SIGINT)
     assert rec.wait(timeout=15) == 0
     # The publishers go away so that only the replay publishes on these topics.
@@ -152,12 +151,16 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
     assert [d for d, _ in got_js] == recorded['/joint_states']       # byte-identical, in order
     assert [d for d, _ in got_plan] == recorded['/planned_trajectory']
     assert deserialize_message(got_js[-1][0], JointState).position[0] == pytest.approx(0.59)
-    # recorded timing at twice the speed: the median interval between publications (a message
-    # that a loaded machine delayed, and the ones sent right after to catch up, do not move it;
-    # the end-to-end span did)
-    recorded_step = float(np.median(np.diff(js_times))) / 1e9
-    replayed_step = float(np.median(np.diff([t for _, t in got_js])))
-    assert recorded_step / rate * 0.8 < replayed_step < recorded_step / rate * 1.25
+    # recorded timing at twice the speed. The replay publishes each message at or after its due
+    # time, start + (log time - first) / rate, so r = publish time - log time / rate is a
+    # constant plus the message's lateness (>= 0): its minimum over the first and over the last
+    # ten messages agree when the rate is right (one message on time at each end suffices; a
+    # loaded machine only makes messages late). A rate of 1 or 4 would move the end by
+    # recorded_span / 2 = 0.3 s or -0.15 s
+    recorded_span = (js_times[-1] - js_times[0]) / 1e9
+    r = [t_pub - t_log / 1e9 / rate for (_, t_pub), t_log in zip(got_js, js_times)]
+    assert recorded_span > 0.5
+    assert abs(min(r[-10:]) - min(r[:10])) < 0.1
     err = play.stderr.read()
     assert '100.0%' in err and '61/61 msgs' in err
 
