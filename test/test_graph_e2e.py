@@ -35,6 +35,7 @@ VMAX, AMAX = _planning_limits()
 # bound of every wait for something the graph does "soon" (a plan, a rejection, a command): the
 # waits return as soon as it happens, the bound only has to hold on a machine loaded by others
 WAIT = 20.0
+STARTUP = 120.0
 HAVE_KIN = importlib.util.find_spec('trajectory_planner.ros.kinematics') is not None
 
 
@@ -75,8 +76,10 @@ def graph(tmp_path_factory):
     try:
         g.start()
         client = Client(name='e2e_client', context=ctx)
-        if not client.wait_ready(timeout=30.0):
-            pytest.fail(f'graph not ready in 30 s; dead: {g.dead()}; planner log:\n'
+        # three processes importing numpy/scipy/rclpy: on a loaded machine that alone can
+        # take longer than 30 s
+        if not client.wait_ready(timeout=STARTUP):
+            pytest.fail(f'graph not ready in {STARTUP:g} s; dead: {g.dead()}; planner log:\n'
                         f'{g.log_tail("planner")}')
         client.graph = g
         yield client
