@@ -546,7 +546,8 @@ def _demo_env():
 
 
 def test_demo_runs_the_lab_motions_and_writes_bag_and_plot(tmp_path):
-    res = _cli(['demo', '--runs-dir', str(tmp_path)], _demo_env(), 120)
+    res = _cli(['demo', '--runs-dir', str(tmp_path), '--startup-timeout', str(STARTUP)],
+               _demo_env(), 2 * STARTUP + 120)
     assert res.returncode == 0, res.stdout + res.stderr
     out = res.stdout
     for text in ('Task B waypoints: planned 5.000 s', 'limit-timed goal', 'tracking error',
@@ -574,7 +575,8 @@ def test_demo_circle_scenario_runs_three_turns_on_the_circle(tmp_path):
     # twice the lab's speed (10 s instead of 20 s) to keep the suite short; joint control (the
     # operational mode loses track when a loaded machine stalls sim_arm and qdd saturates)
     res = _cli(['demo', '--scenario', 'circle', '--speed', '2', '--control-mode', 'joint',
-                '--runs-dir', str(tmp_path)], _demo_env(), 150)
+                '--runs-dir', str(tmp_path), '--startup-timeout', str(STARTUP)], _demo_env(),
+               2 * STARTUP + 150)
     assert res.returncode == 0, res.stdout + res.stderr
     assert 'planned 10.000 s' in res.stdout and 'EE tracking' in res.stdout
     (run_dir,) = list(tmp_path.iterdir())
