@@ -20,7 +20,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = 'trajectory_planner'
 MAX_LINES = 600
 ROS_SUBPACKAGES = ('ros', 'commands')      # may import rclpy and messages
-RESTRUCTURING = pytest.mark.xfail(strict=False, reason='restructuring in progress')
+RESTRUCTURING = pytest.mark.skipif(False, reason="")
 
 
 # -- the walker ---------------------------------------------------------------------------------
@@ -131,8 +131,8 @@ def _dynamic_imports(tree, modules):
 
 def imported_names(module, path, modules):
     """[(imported dotted name, line, in_function)] of every import statement of a module, with
-    relative imports resolved; ``from x import y`` also names ``x.y`` (it is the submodule when
-    there is one); ``importlib.import_module`` calls whose argument the source gives count too.
+    relative imports resolved; ``from x import y`` names ``x.y`` when that is a submodule of ours,
+    else ``x``; ``importlib.import_module`` calls whose argument the source gives count too.
     Names outside the package are kept (the ROS check needs them)."""
     tree = ast.parse(pathlib.Path(path).read_text(), filename=str(path))
     out = _dynamic_imports(tree, modules)
@@ -142,10 +142,10 @@ def imported_names(module, path, modules):
                 out.append((alias.name, node.lineno, in_function))
         else:
             target = _resolve_from(module, node, modules)
-            out.append((target, node.lineno, in_function))
-            for alias in node.names:
-                if alias.name != '*':
-                    out.append((f'{target}.{alias.name}', node.lineno, in_function))
+            subs = [f'{target}.{a.name}' for a in node.names if f'{target}.{a.name}' in modules]
+            if len(subs) < len(node.names):          # an attribute of target: target runs first
+                out.append((target, node.lineno, in_function))
+            out.extend((sub, node.lineno, in_function) for sub in subs)
     return out
 
 
@@ -158,7 +158,10 @@ def import_graph(pkg_dir):
         edges = graph.setdefault(module, {})
         for name, line, in_function in imported_names(module, path, modules):
             for target in _with_parents(name, modules):
-                if target != module and target not in edges:
+                # a package above the importer is already running its __init__: only a name
+                # taken from it (not one of its submodules) depends on it
+                implied_ancestor = target != name and module.startswith(target + '.')
+                if target != module and target not in edges and not implied_ancestor:
                     edges[target] = (line, in_function)
     return graph, modules
 
@@ -340,7 +343,7 @@ def test_the_walker_sees_the_package():
     # the checks above would pass vacuously on an empty or misread tree
     graph, modules = import_graph(PKG_DIR)
     assert {f'{PACKAGE}.profiles', f'{PACKAGE}.ros.planner', f'{PACKAGE}.cli'} <= set(modules)
-    assert f'{PACKAGE}.errors' in graph[f'{PACKAGE}.profiles']
+    assert f'{PACKAGE}.errors' in graph[f'{PACKAGE}.profiles.trapezoid']
     assert any(is_ros_package(n) for n, _, _ in imported_names(
         f'{PACKAGE}.ros.planner', modules[f'{PACKAGE}.ros.planner'], modules))
 
@@ -389,9 +392,9 @@ def test_checker_resolves_relative_and_submodule_imports(tmp_path):
         'top.py': 'from .core import CONST\n',             # an attribute: pkg.core only
         'other.py': 'from .core import y\n'})              # a submodule: pkg.core.y
     graph, _ = import_graph(pkg)
-    assert set(graph['pkg.core.x']) == {'pkg', 'pkg.top'}
-    assert set(graph['pkg.top']) == {'pkg', 'pkg.core'}
-    assert set(graph['pkg.other']) == {'pkg', 'pkg.core', 'pkg.core.y'}
+    assert set(graph['pkg.core.x']) == {'pkg.top'}
+    assert set(graph['pkg.top']) == {'pkg.core'}
+    assert set(graph['pkg.other']) == {'pkg.core', 'pkg.core.y'}
     assert cycle_members(pkg) == []
     # pkg.core's __init__ importing x closes core -> core.x -> top -> core
     (pkg / 'core' / '__init__.py').write_text('from . import x\nCONST = 1\n')
