@@ -1,4 +1,5 @@
-"""ros/cdr: serialized JointTrajectory from arrays, byte for byte against independent encoders.
+"""cdr: serialized JointTrajectory from arrays, byte for byte against independent encoders;
+the decoder against messages those encoders wrote; the one seconds -> (sec, nanosec) split.
 
 References: the rosbags library's CDR serializer (its own implementation, messages built here
 field by field) and rclpy's deserializer (the C type support the subscribers use).
@@ -14,9 +15,17 @@ rosbags_typesys = pytest.importorskip('rosbags.typesys')
 from rclpy.serialization import deserialize_message  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
+from trajectory_planner.cdr import (  # noqa: E402
+    CommandEncoder,
+    decode_joint_state,
+    decode_joint_trajectory,
+    decode_pose_stamped,
+    encode_joint_trajectory,
+    header_stamp,
+    split_seconds,
+)
 from trajectory_planner.errors import PlanningError  # noqa: E402
 from trajectory_planner.ros import convert  # noqa: E402
-from trajectory_planner.ros.cdr import CommandEncoder, encode_joint_trajectory  # noqa: E402
 
 TS = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
 T = TS.types
@@ -187,3 +196,72 @@ def test_command_to_cdr_is_the_one_point_message():
         [1.0, 2.0], [0.5, 0.0], stamp=(3, 4))
     with pytest.raises(PlanningError, match=r'positions: expected shape \(1, 2\)'):
         convert.command_to_cdr(['a', 'b'], [1.0, 2.0, 3.0])
+
+
+def test_split_seconds_scalar_and_array():
+    assert split_seconds(1.5) == (1, 500_000_000)
+    assert split_seconds(0.9999999999) == (1, 0)
+    assert split_seconds(-0.25) == (-1, 750_000_000)
+    assert all(isinstance(v, int) for v in split_seconds(2.0))
+    sec, ns = split_seconds(np.array([1.5, 0.9999999999, -0.25, -2.25]))
+    assert sec.tolist() == [1, 1, -1, -3] and ns.tolist() == [500_000_000, 0, 750_000_000,
+                                                               750_000_000]
+    for bad in (math.inf, math.nan, [0.0, math.inf]):
+        with pytest.raises(PlanningError, match='not finite'):
+            split_seconds(bad)
+
+
+@pytest.mark.parametrize('little', [True, False])
+def test_decoder_reads_what_rosbags_writes(little):
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        names, t, q, qd, qdd, stamp, frame = random_case(rng)
+        msg = deserialize_message(encode_joint_trajectory(names, t, q, qd, qdd, stamp, frame),
+                                  JointTrajectory)
+        data = reference(names, t, q, qd, qdd, stamp, frame)
+        if not little:
+            data = bytes(TS.serialize_cdr(TS.deserialize_cdr(data, JT), JT,
+                                          little_endian=False))
+        got = decode_joint_trajectory(data)
+        assert got.stamp == stamp[0] + stamp[1] * 1e-9 == header_stamp(data)
+        assert got.frame_id == frame and got.joint_names == names
+        assert len(got.points) == len(msg.points)
+        for p, ref in zip(got.points, msg.points):
+            for field in ('positions', 'velocities', 'accelerations', 'effort'):
+                assert getattr(p, field).tolist() == list(getattr(ref, field))
+            assert p.time_from_start == \
+                ref.time_from_start.sec + ref.time_from_start.nanosec * 1e-9
+        js = T['sensor_msgs/msg/JointState'](
+            header=T['std_msgs/msg/Header'](
+                stamp=T['builtin_interfaces/msg/Time'](sec=stamp[0], nanosec=stamp[1]),
+                frame_id=frame),
+            name=names, position=q[0] if len(q) else np.zeros(0),
+            velocity=qd[0] if qd is not None and len(qd) else np.zeros(0), effort=np.zeros(0))
+        data = bytes(TS.serialize_cdr(js, 'sensor_msgs/msg/JointState', little_endian=little))
+        got = decode_joint_state(data)
+        assert got.stamp == header_stamp(data) == stamp[0] + stamp[1] * 1e-9
+        assert got.frame_id == frame and got.name == names
+        assert got.position.tolist() == js.position.tolist()
+        assert got.velocity.tolist() == js.velocity.tolist() and got.effort.size == 0
+
+
+def test_decoder_reads_what_rclpy_writes():
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    js = JointState(name=['a', 'bb', 'ccc'], position=[1.0, 2.0, 3.0], effort=[0.5, 0.0, -1.0])
+    js.header.stamp.sec, js.header.stamp.nanosec, js.header.frame_id = 7, 5, 'base'
+    got = decode_joint_state(serialize_message(js))
+    assert got == (got.stamp, 'base', ['a', 'bb', 'ccc'], got.position, got.velocity,
+                   got.effort)
+    assert got.stamp == 7 + 5e-9 and got.position.tolist() == [1.0, 2.0, 3.0]
+    assert got.velocity.size == 0 and got.effort.tolist() == [0.5, 0.0, -1.0]
+    pose = PoseStamped()
+    pose.header.stamp.sec, pose.header.frame_id = 3, 'world'
+    pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = 0.1, -0.2, 0.3
+    pose.pose.orientation.z, pose.pose.orientation.w = 0.6, 0.8
+    got = decode_pose_stamped(serialize_message(pose))
+    assert got.stamp == 3.0 and got.frame_id == 'world'
+    assert got.position.tolist() == [0.1, -0.2, 0.3]
+    assert got.orientation.tolist() == [0.0, 0.0, 0.6, 0.8]

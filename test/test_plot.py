@@ -85,8 +85,7 @@ def test_tracking_error_is_the_lag(bag):
     np.testing.assert_allclose(mx, 0.01, atol=1e-6)
 
 
-def test_rosbags_decoder_gives_the_same_run(bag, monkeypatch):
-    pytest.importorskip('rosbags')
+def test_load_run_decodes_without_rclpy_serialization(bag, monkeypatch):
     a = plot.load_run(bag)
     monkeypatch.setitem(sys.modules, 'rclpy.serialization', None)    # import now fails
     b = plot.load_run(bag)

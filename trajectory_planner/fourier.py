@@ -17,17 +17,17 @@ that would fit (``on_limit='refuse'``) or rescaled to it with a note (``'rescale
 """
 
 import csv
-import struct
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .cdr import decode_joint_state
 from .errors import LimitError, PlanningError, SpecError
 from .trajectory import Trajectory
 
 __all__ = ['FourierFit', 'FourierCurve', 'RampedCurve', 'ramp_acceleration_factor',
            'fit_fourier', 'find_period', 'read_joint_csv',
-           'read_joint_states_bag', 'parse_joint_state_cdr', 'load_joint_samples',
+           'read_joint_states_bag', 'load_joint_samples',
            'SPEC_FIELDS', 'plan_fourier_spec']
 
 
@@ -457,54 +457,6 @@ def read_joint_csv(path, joints=None):
     return data[:, tcol], data[:, idx], names
 
 
-def _cdr_reader(buf):
-    pos = [4]                                    # after the encapsulation header
-    little = buf[1] in (1, 3)
-    end = '<' if little else '>'
-
-    def align(n):
-        off = (pos[0] - 4) % n
-        if off:
-            pos[0] += n - off
-
-    def u32():
-        align(4)
-        v = struct.unpack_from(end + 'I', buf, pos[0])[0]
-        pos[0] += 4
-        return v
-
-    def i32():
-        align(4)
-        v = struct.unpack_from(end + 'i', buf, pos[0])[0]
-        pos[0] += 4
-        return v
-
-    def string():
-        n = u32()
-        s = bytes(buf[pos[0]:pos[0] + n]).rstrip(b'\0').decode('utf-8', 'replace')
-        pos[0] += n
-        return s
-
-    def f64seq():
-        n = u32()
-        if n:
-            align(8)
-        v = np.frombuffer(bytes(buf[pos[0]:pos[0] + 8 * n]), dtype=end + 'f8')
-        pos[0] += 8 * n
-        return v
-
-    return i32, u32, string, f64seq
-
-
-def parse_joint_state_cdr(data):
-    """sensor_msgs/JointState from CDR bytes -> (stamp s, names, position, velocity, effort)."""
-    i32, u32, string, f64seq = _cdr_reader(memoryview(data))
-    sec, nsec = i32(), u32()
-    string()                                     # frame_id
-    names = [string() for _ in range(u32())]
-    return sec + nsec * 1e-9, names, f64seq(), f64seq(), f64seq()
-
-
 def read_joint_states_bag(path, topic='joint_states', joints=None):
     """Samples from a bag's sensor_msgs/JointState topic (``topic`` with or without the leading
     slash): times from the header stamps (log time when stamps are zero). Returns
@@ -517,7 +469,8 @@ def read_joint_states_bag(path, topic='joint_states', joints=None):
             if m.type_name != 'sensor_msgs/msg/JointState':
                 raise SpecError('topic', f'{m.topic} is {m.type_name}, not sensor_msgs/msg/'
                                          f'JointState')
-            stamp, nm, pos, _, _ = parse_joint_state_cdr(m.data)
+            js = decode_joint_state(m.data)
+            stamp, nm, pos = js.stamp, js.name, js.position
             if names is None:
                 names = list(joints) if joints is not None else nm
                 missing = [j for j in names if j not in nm]

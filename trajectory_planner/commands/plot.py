@@ -4,17 +4,17 @@ One PNG (matplotlib, Agg backend): for every joint q, qd and qdd over time, comm
 (``joint_command``) against actual (``joint_states``; the actual qdd is the finite difference of
 the measured qd), the tracking error q_cmd - q, and the end-effector path in x/y: commanded (FK of
 ``joint_command``, with ``--robot``) and actual (``ee_pose``, else FK of ``joint_states``).
-No running ROS graph is needed; messages are decoded with rclpy's deserializer when rclpy is
-importable, else with the ``rosbags`` library's.
+No running ROS graph is needed; messages are decoded by :mod:`trajectory_planner.cdr`.
 
 :func:`load_run` and :func:`tracking` are also used by ``demo`` for its summary.
 """
 
-import importlib
 import sys
 from collections import namedtuple
 
 import numpy as np
+
+from ..cdr import decode_joint_state, decode_joint_trajectory, decode_pose_stamped
 
 Run = namedtuple('Run', 'joint_names cmd_t cmd_q cmd_qd cmd_qdd js_t js_q js_qd ee_t ee_xyz '
                         'plans t0')
@@ -26,45 +26,15 @@ planned_trajectory messages; columns follow ``joint_names`` (the first joint_sta
 """
 
 
-def _decoder():
-    """A function (data, type_name) -> message object: rclpy's, else rosbags', else error."""
-    try:
-        from rclpy.serialization import deserialize_message
-    except ImportError:
-        deserialize_message = None
-    if deserialize_message is not None:
-        cache = {}
-
-        def decode(data, type_name):
-            cls = cache.get(type_name)
-            if cls is None:
-                pkg, sub, name = type_name.split('/')
-                cls = cache[type_name] = getattr(importlib.import_module(f'{pkg}.{sub}'), name)
-            return deserialize_message(data, cls)
-        return decode
-    try:
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError as exc:
-        raise RuntimeError('decoding a bag needs rclpy (the ros extra) or the rosbags library '
-                           '(pip install rosbags)') from exc
-    store = get_typestore(Stores.ROS2_JAZZY)
-
-    def decode_rosbags(data, type_name):
-        data = bytes(data)
-        try:
-            return store.deserialize_cdr(data, type_name)
-        except Exception:     # noqa: BLE001 - rosbags refuses trailing padding bytes, which
-            # rclpy.serialization (not DDS) leaves after empty sequences: decode leniently
-            if data[:2] != b'\x00\x01':
-                raise
-            msgdef = store.get_msgdef(type_name)
-            return msgdef.deserialize_cdr_le(data[4:], 0, msgdef.cls, store)[0]
-    return decode_rosbags
+# the topics load_run reads and the message type each must have
+_TOPICS = {'joint_states': ('sensor_msgs/msg/JointState', decode_joint_state),
+           'joint_command': ('trajectory_msgs/msg/JointTrajectory', decode_joint_trajectory),
+           'planned_trajectory': ('trajectory_msgs/msg/JointTrajectory', decode_joint_trajectory),
+           'ee_pose': ('geometry_msgs/msg/PoseStamped', decode_pose_stamped)}
 
 
-def _stamp(header, fallback_ns):
-    s = header.stamp.sec + header.stamp.nanosec * 1e-9
-    return s if s > 0 else fallback_ns * 1e-9
+def _stamp(msg, fallback_ns):
+    return msg.stamp if msg.stamp > 0 else fallback_ns * 1e-9
 
 
 def _ordered(names, values, order):
@@ -82,16 +52,15 @@ def load_run(path):
     """Read a bag into a :data:`Run` (raises ValueError when it has no joint_states)."""
     from ..bag import read_messages
 
-    decode = _decoder()
-    wanted = {'joint_states', 'joint_command', 'ee_pose', 'planned_trajectory'}
     names = None
     cmd, js, ee, plans = [], [], [], []
     for m in read_messages(path):
         topic = m.topic.rsplit('/', 1)[-1]
-        if topic not in wanted:
+        type_name, decode = _TOPICS.get(topic, (None, None))
+        if m.type_name != type_name:
             continue
-        msg = decode(m.data, m.type_name)
-        t = _stamp(msg.header, m.log_time)
+        msg = decode(m.data)
+        t = _stamp(msg, m.log_time)
         if topic == 'joint_states':
             if names is None:
                 names = list(msg.name)
@@ -104,11 +73,9 @@ def load_run(path):
             p = msg.points[0]
             cmd.append((t, list(msg.joint_names), p.positions, p.velocities, p.accelerations))
         elif topic == 'ee_pose':
-            pos = msg.pose.position
-            ee.append((t, (pos.x, pos.y, pos.z)))
+            ee.append((t, tuple(msg.position)))
         elif topic == 'planned_trajectory' and len(msg.points):
-            last = msg.points[-1].time_from_start
-            plans.append((t, last.sec + last.nanosec * 1e-9, len(msg.points)))
+            plans.append((t, msg.points[-1].time_from_start, len(msg.points)))
     if names is None:
         raise ValueError(f'{path}: no joint_states in this bag; nothing to plot')
     n = len(names)

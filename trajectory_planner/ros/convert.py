@@ -31,8 +31,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..cdr import encode_joint_trajectory, split_seconds
 from ..errors import PlanningError
-from .cdr import encode_joint_trajectory, split_seconds
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
 Waypoints.__doc__ = """Waypoints read from a JointTrajectory, columns in the robot's joint order.
@@ -66,7 +66,7 @@ def duration_to_sec(d):
 
 def sec_to_duration(t):
     """Float seconds -> builtin_interfaces/Duration (nanosec in [0, 1e9), sec may be negative)."""
-    sec, ns = _split_seconds(float(t))
+    sec, ns = split_seconds(float(t))
     return Duration(sec=sec, nanosec=ns)
 
 
@@ -83,23 +83,8 @@ def to_time_msg(stamp):
         return stamp
     if hasattr(stamp, 'to_msg'):
         return stamp.to_msg()
-    sec, ns = _split_seconds(float(stamp))
+    sec, ns = split_seconds(float(stamp))
     return Time(sec=sec, nanosec=ns)
-
-
-def _split_seconds(t):
-    if not math.isfinite(t):
-        raise PlanningError(f'time: not finite ({t})')
-    sec = math.floor(t)
-    ns = int(round((t - sec) * 1e9))
-    if ns >= 1_000_000_000:
-        sec, ns = sec + 1, ns - 1_000_000_000
-    return int(sec), ns
-
-
-def _split_seconds_array(t):
-    sec, ns = split_seconds(t)
-    return sec.tolist(), ns.tolist()
 
 
 # -- outgoing --------------------------------------------------------------------------------
@@ -158,7 +143,7 @@ def samples_to_msg(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
     qs = _flat(q, N, n, 'positions')
     qds = _flat(qd, N, n, 'velocities')
     qdds = _flat(qdd, N, n, 'accelerations')
-    sec, ns = _split_seconds_array(t)
+    sec, ns = (a.tolist() for a in split_seconds(t))
     msg = JointTrajectory(check_fields=False)
     msg.header.stamp = to_time_msg(stamp)
     msg.header.frame_id = frame_id
@@ -210,7 +195,7 @@ def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
     """The serialized JointTrajectory of :func:`samples_to_msg` (same arguments), as bytes.
 
     ``Publisher.publish`` takes the bytes as they are; no Python message object is built, which
-    makes long plans about 20 times cheaper to publish (see :mod:`.cdr`).
+    makes long plans about 20 times cheaper to publish (see :mod:`trajectory_planner.cdr`).
     """
     t = np.asarray(t, dtype=float).ravel()
     N, n = t.size, len(joint_names)
@@ -232,8 +217,8 @@ def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
 
 def command_to_cdr(joint_names, q, qd=None, qdd=None, stamp=None):
     """The serialized single-point ``joint_command`` of :func:`command_to_msg`, as bytes
-    (checked like :func:`samples_to_cdr`; the planner's stream uses :class:`.cdr.CommandEncoder`,
-    which fills a template)."""
+    (checked like :func:`samples_to_cdr`; the planner's stream uses
+    :class:`trajectory_planner.cdr.CommandEncoder`, which fills a template)."""
     rows = [None if v is None else np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd)]
     return samples_to_cdr(joint_names, [0.0], *rows, stamp=stamp)
 

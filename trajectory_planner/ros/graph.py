@@ -17,11 +17,12 @@ Example::
 import os
 import random
 import signal
-import struct
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from ..cdr import header_stamp
 
 NODES = ('planner', 'sim_arm', 'kinematics', 'recorder', 'replay')
 
@@ -278,15 +279,11 @@ class Client:
         return m
 
     def stamp(self, key, i):
-        """Header stamp (s) of the i-th message on ``key``; read from the bytes if raw (the
-        header comes first: int32 sec, uint32 nanosec after the 4-byte CDR encapsulation, whose
-        second byte is 1 for little-endian, 0 for big-endian data)."""
+        """Header stamp (s) of the i-th message on ``key``; read from the bytes if raw."""
         m = self.msgs[key][i]
         if isinstance(m, (bytes, bytearray)):
-            sec, nsec = struct.unpack_from('<iI' if m[1] & 1 else '>iI', m, 4)
-        else:
-            sec, nsec = m.header.stamp.sec, m.header.stamp.nanosec
-        return sec + nsec * 1e-9
+            return header_stamp(m)
+        return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
     def plan(self, i):
         """The i-th planned_trajectory received, as a message (decoded when raw)."""

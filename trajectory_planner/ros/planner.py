@@ -90,10 +90,10 @@ def _make_node_class():
     from trajectory_msgs.msg import JointTrajectory
 
     from .. import multipoint
+    from ..cdr import CommandEncoder
     from ..errors import KinematicsError
     from ..kinematics import load_robot
     from . import convert
-    from .cdr import CommandEncoder
     from .diagnostics import Diagnostics
 
     via_methods = tuple(getattr(multipoint, 'METHODS', ('spline', 'cubic', 'quintic', 'lspb')))
@@ -444,7 +444,7 @@ def _make_node_class():
                 _, q, qd, qdd = traj.sample_at(t)
             else:
                 q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
-            # published serialized: no Python message object per point (see ros/cdr.py)
+            # published serialized: no Python message object per point (trajectory_planner.cdr)
             self._pub_plan.publish(convert.samples_to_cdr(self.joint_names, t - traj.t0, q, qd,
                                                           qdd, stamp=self._stamp_ns(traj.t0)))
             handling = None if t_in is None else time.perf_counter() - t_in
