@@ -16,8 +16,8 @@
    tracks the planner's commands. Reference: a bare Python loop sleeping to 1 kHz deadlines in
    this process.
 3. recorder at 1 kHz ``joint_states`` (6 joints) for ``--recorder-seconds``: loss and CPU
-   (``recorder.measure_recorder``); reference: the publisher's achieved rate.
-4. A 1000-point 6-joint trajectory to a JointTrajectory (``convert.bench_conversion``);
+   (``graph_measures.measure_recorder``); reference: the publisher's achieved rate.
+4. A 1000-point 6-joint trajectory to a JointTrajectory (``graph_measures.bench_conversion``);
    reference: the same message built point by point through the checked message setters. And
    to the serialized message the planner publishes (``samples_to_cdr``); reference: the Python
    message above plus rclpy's ``serialize_message``.
@@ -257,11 +257,10 @@ def main():
     env = private_env()
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     import rclpy
+    from graph_measures import bench_conversion, measure_recorder
     from rclpy.signals import SignalHandlerOptions
 
     from trajectory_planner.kinematics import load_robot
-    from trajectory_planner.ros.convert import bench_conversion
-    from trajectory_planner.ros.recorder import measure_recorder
 
     robot = load_robot(args.robot)
     names = list(robot.joint_names)

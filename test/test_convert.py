@@ -190,12 +190,6 @@ def test_samples_to_msg_shape_errors():
         convert.samples_to_msg(NAMES, [0.0, 1.0], np.zeros((2, 2)))
 
 
-@pytest.mark.parametrize('serialized', [False, True])
-def test_bench_conversion_returns_a_time(serialized):
-    ms = convert.bench_conversion(n_points=200, n_joints=6, repeat=3, serialized=serialized)
-    assert 0.0 < ms < 1e3
-
-
 try:
     from hypothesis import given, settings
     from hypothesis import strategies as st

@@ -1,9 +1,8 @@
 """Conversions between the core types and trajectory_msgs / sensor_msgs / builtin_interfaces.
 
 Outgoing (fast): :func:`trajectory_to_msg` / :func:`samples_to_msg` build a JointTrajectory from
-numpy arrays without per-element checks (a 1000-point, 6-joint trajectory in about 2 ms, see
-:func:`bench_conversion`); :func:`command_to_msg` builds the single-point ``joint_command``;
-:func:`joint_state_msg` a JointState. :func:`samples_to_cdr` / :func:`command_to_cdr` give the
+numpy arrays without per-element checks; :func:`command_to_msg` builds the single-point
+``joint_command``; :func:`joint_state_msg` a JointState. :func:`samples_to_cdr` / :func:`command_to_cdr` give the
 same JointTrajectory already serialized (bytes for ``Publisher.publish``), which is what the
 planner publishes.
 
@@ -22,12 +21,10 @@ messages, a (sec, nanosec) pair of ints).
 import array
 import functools
 import math
-import time
 from collections import namedtuple
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -434,38 +431,6 @@ def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, positio
         out.append(a[idx] if idx is not None else a.copy())
     check_position_limits(out[0], out_names, position_limits, f'{where}.position')
     return JointStateArrays(out[0], out[1], out[2], time_to_sec(msg.header.stamp))
-
-
-# -- benchmark -------------------------------------------------------------------------------
-def bench_conversion(n_points=1000, n_joints=6, repeat=50, serialized=False):
-    """Median wall time (ms) of :func:`trajectory_to_msg` for an n_points x n_joints trajectory,
-    or with ``serialized`` of sampling it and :func:`samples_to_cdr` (what the planner publishes).
-
-    The trajectory is a quintic per joint; the timing includes evaluating q, qd, qdd.
-    """
-    from ..trajectory import Trajectory
-    rng = np.random.default_rng(0)
-    T = 5.0
-    q0, qf = rng.uniform(-1, 1, n_joints), rng.uniform(-1, 1, n_joints)
-    d = qf - q0
-    coeffs = np.zeros((6, n_joints))
-    coeffs[0], coeffs[3], coeffs[4], coeffs[5] = q0, 10 * d / T ** 3, -15 * d / T ** 4, \
-        6 * d / T ** 5
-    traj = Trajectory.from_power_coeffs([0.0, T], coeffs)
-    times = np.linspace(0.0, T, n_points)
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        if serialized:
-            smp = traj.sample_at(times)
-            out = samples_to_cdr(traj.joint_names, times - traj.t0, smp.q, smp.qd, smp.qdd)
-        else:
-            out = trajectory_to_msg(traj, times=times)
-        samples.append(time.perf_counter() - t0)
-    if serialized:
-        out = deserialize_message(out, JointTrajectory)
-    assert len(out.points) == n_points
-    return float(np.median(samples) * 1e3)
 
 
 # -- parameters ------------------------------------------------------------------------------
