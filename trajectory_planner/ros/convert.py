@@ -2,9 +2,9 @@
 
 Outgoing (fast): :func:`trajectory_to_msg` / :func:`samples_to_msg` build a JointTrajectory from
 numpy arrays without per-element checks; :func:`command_to_msg` builds the single-point
-``joint_command``; :func:`joint_state_msg` a JointState. :func:`samples_to_cdr` / :func:`command_to_cdr` give the
-same JointTrajectory already serialized (bytes for ``Publisher.publish``), which is what the
-planner publishes.
+``joint_command``; :func:`joint_state_msg` a JointState. :func:`samples_to_cdr` /
+:func:`command_to_cdr` give the same JointTrajectory already serialized (bytes for
+``Publisher.publish``), which is what the planner publishes.
 
 Incoming (validated): :func:`msg_to_waypoints`, :func:`msg_to_command` and
 :func:`joint_state_to_arrays` reorder the message's joints to the robot's ``joint_names`` and
@@ -20,7 +20,6 @@ messages, a (sec, nanosec) pair of ints).
 
 import array
 import functools
-import math
 from collections import namedtuple
 
 import numpy as np
@@ -431,50 +430,3 @@ def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, positio
         out.append(a[idx] if idx is not None else a.copy())
     check_position_limits(out[0], out_names, position_limits, f'{where}.position')
     return JointStateArrays(out[0], out[1], out[2], time_to_sec(msg.header.stamp))
-
-
-# -- parameters ------------------------------------------------------------------------------
-def descriptor(description, read_only=False, imin=None, imax=None):
-    """ParameterDescriptor with a description, read-only flag and optional integer range."""
-    from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if imin is not None:
-        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
-    return d
-
-
-def number_descriptor(description, lo, hi, read_only=False):
-    """ParameterDescriptor for a float parameter that also accepts integers (``rate:=100``).
-
-    ``dynamic_typing`` lets an INTEGER value through (rclpy would refuse it for a DOUBLE
-    parameter); the node converts and range-checks it with :func:`as_number`. The floating-point
-    range still shows in ``describe_parameters`` and is enforced by rclpy for float values.
-    """
-    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-    return ParameterDescriptor(
-        description=f'{description} [{lo:g}, {hi:g}]', read_only=read_only, dynamic_typing=True,
-        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                 step=0.0)])
-
-
-def as_number(name, value, lo=-math.inf, hi=math.inf):
-    """A parameter value (int or float, not bool) as float within [lo, hi], else PlanningError."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise PlanningError(f'{name}: expected a number, got {value!r}')
-    v = float(value)
-    if not (lo <= v <= hi):
-        raise PlanningError(f'{name}: {v:g} is outside [{lo:g}, {hi:g}]')
-    return v
-
-
-def as_float_array(name, value):
-    """A parameter value (number or array of numbers) as a 1-D float array, else PlanningError."""
-    if isinstance(value, (bool, str, bytes)) or value is None:
-        raise PlanningError(f'{name}: expected numbers, got {value!r}')
-    try:
-        a = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise PlanningError(f'{name}: expected numbers, got {value!r}') from None
-    if any(isinstance(v, (bool, str)) for v in np.atleast_1d(np.asarray(value, dtype=object))):
-        raise PlanningError(f'{name}: expected numbers, got {value!r}')
-    return a

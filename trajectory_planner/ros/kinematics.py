@@ -22,9 +22,7 @@ from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
-from rcl_interfaces.msg import (
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
@@ -33,20 +31,29 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot, quaternion_from_matrix
 from . import runtime
-from .convert import as_number, descriptor, joint_state_to_arrays, number_descriptor
+from .convert import joint_state_to_arrays
 from .diagnostics import Diagnostics
+from .params import Param, check, declare, value
 
 DEFAULT_ROBOT = 'lab_3dof'
-# float parameters (integers accepted): default, min, max, description
-NUMBERS = {
-    'manipulability_threshold': (0.01, 0.0, 1e3,
-                                 'WARN on /diagnostics while the manipulability is below this'),
-    'trail_min_distance': (0.001, 0.0, 10.0, 'm the tool must move before a new trail point'),
-    'marker_rate': (30.0, 0.0, 10000.0,
-                    'Hz (input stamps): robot_markers at most this often, 0 = for every '
-                    'JointState; a 500-point trail costs about 1 ms per MarkerArray'),
-    'marker_scale': (0.02, 1e-4, 1.0, 'm: line width; joint spheres are twice this'),
-}
+PARAMETERS = (
+    Param('robot', DEFAULT_ROBOT, 'builtin robot name or robot file (YAML/URDF)',
+          read_only=True),
+    Param('base_frame', 'base_link', 'frame_id of ee_pose and robot_markers'),
+    Param('manipulability_threshold', 0.01,
+          'WARN on /diagnostics while the manipulability is below this', range=(0.0, 1e3),
+          number=True),
+    Param('trail_min_distance', 0.001, 'm the tool must move before a new trail point',
+          range=(0.0, 10.0), number=True),
+    Param('marker_rate', 30.0, 'Hz (input stamps): robot_markers at most this often, 0 = for '
+          'every JointState; a 500-point trail costs about 1 ms per MarkerArray',
+          range=(0.0, 10000.0), number=True),
+    Param('marker_scale', 0.02, 'm: line width; joint spheres are twice this',
+          range=(1e-4, 1.0), number=True),
+    Param('trail_length', 500, 'number of end-effector positions kept in the ee_trail marker',
+          range=(0, 100000)),
+    Param('check_limits', True, 'reject joint states outside the position limits'),
+)
 
 
 def _point(p):
@@ -78,32 +85,20 @@ class KinematicsNode(Node):
 
     def __init__(self, node_name='kinematics', **kwargs):
         super().__init__(node_name, **kwargs)
-        self.declare_parameter('robot', DEFAULT_ROBOT, descriptor(
-            'builtin robot name or robot file (YAML/URDF)', read_only=True))
-        self.declare_parameter('base_frame', 'base_link', descriptor(
-            'frame_id of ee_pose and robot_markers'))
-        for name, (default, lo, hi, what) in NUMBERS.items():
-            self.declare_parameter(name, default, number_descriptor(what, lo, hi))
-        self.declare_parameter('trail_length', 500, descriptor(
-            'number of end-effector positions kept in the ee_trail marker', imin=0,
-            imax=100000))
-        self.declare_parameter('check_limits', True, descriptor(
-            'reject joint states outside the position limits'))
-
-        self.robot = load_robot(self.get_parameter('robot').value)
+        self.params = declare(self, PARAMETERS)
+        p = {name: value(self, spec) for name, spec in self.params.items()}
+        self.robot = load_robot(p['robot'])
         self.joint_names = list(self.robot.joint_names)
         self.rows = self.robot.task_rows()
         self.position_limits = np.asarray(self.robot.limits.position, dtype=float)
-        self.base_frame = self.get_parameter('base_frame').value
-        num = {name: as_number(name, self.get_parameter(name).value, lo, hi)
-               for name, (_, lo, hi, _) in NUMBERS.items()}
-        self.threshold = num['manipulability_threshold']
-        self.trail_min_distance = num['trail_min_distance']
-        self.check_limits = self.get_parameter('check_limits').value
-        self.scale = num['marker_scale']
-        self.marker_rate = num['marker_rate']
+        self.base_frame = p['base_frame']
+        self.threshold = p['manipulability_threshold']
+        self.trail_min_distance = p['trail_min_distance']
+        self.check_limits = p['check_limits']
+        self.scale = p['marker_scale']
+        self.marker_rate = p['marker_rate']
         self._last_marker_stamp = None
-        self.trail = deque(maxlen=self.get_parameter('trail_length').value)
+        self.trail = deque(maxlen=p['trail_length'])
         self._trail_last = None
         self.singular = False
         self.counts = {'received': 0, 'rejected': 0, 'singular': 0}
@@ -123,8 +118,7 @@ class KinematicsNode(Node):
             for p in params:
                 if p.name == 'base_frame' and not p.value:
                     raise PlanningError('base_frame: must not be empty')
-                values[p.name] = (as_number(p.name, p.value, *NUMBERS[p.name][1:3])
-                                  if p.name in NUMBERS else p.value)
+                values[p.name] = check(self.params.get(p.name), p.value)
         except PlanningError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         for name, v in values.items():

@@ -26,7 +26,6 @@ import sys
 import time
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -35,11 +34,32 @@ from std_srvs.srv import Trigger
 
 from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriter
 from trajectory_planner.ros import runtime
+from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import profile_to_dict, request_for_offers
 
 DEFAULT_TOPICS = ['joint_states', 'joint_command', 'planned_trajectory', 'goal', 'waypoints',
                   'ee_pose', 'jacobian', 'robot_markers', '/diagnostics']
 _SKIP_ALL = {'/rosout', '/parameter_events'}
+PARAMETERS = (
+    Param('topics', DEFAULT_TOPICS, 'Topics to record (relative names resolve in the node '
+          'namespace).', read_only=True),
+    Param('all_topics', False, 'Record every topic in the graph (except /rosout, '
+          '/parameter_events).', read_only=True),
+    Param('output', '', 'Bag path: a directory (rosbag2 layout) or a .mcap file; empty = '
+          'runs/recording_<UTC time>.', read_only=True),
+    Param('compression', 'zstd', 'Chunk compression: zstd, lz4 or none.', read_only=True,
+          constraints='one of zstd, lz4, none'),
+    Param('chunk_size', 256 * 1024, 'Chunk size in bytes before a chunk is written out.',
+          read_only=True, range=(1024, 64 * 1024 * 1024)),
+    Param('flush_interval', 1.0, 'Write out the chunk in progress at least this often [s] '
+          '(bounds what a SIGKILL loses).', read_only=True, range=(0.01, 60.0)),
+    Param('discovery_period', 0.25, 'How often to look for new topics in the graph [s].',
+          read_only=True, range=(0.01, 10.0)),
+    Param('queue_depth', 1000, 'Subscription history depth (absorbs stalls while a chunk is '
+          'written).', read_only=True, range=(1, 100000)),
+    Param('exit_on_stop', True, 'Exit the process once ~/stop has finished the bag.',
+          read_only=True),
+)
 
 
 def import_message(type_name):
@@ -111,34 +131,7 @@ class Recorder(Node):
 
     def __init__(self, **kwargs):
         super().__init__('recorder', **kwargs)
-        self.declare_parameter('topics', DEFAULT_TOPICS, ParameterDescriptor(
-            description='Topics to record (relative names resolve in the node namespace).',
-            read_only=True))
-        self.declare_parameter('all_topics', False, ParameterDescriptor(
-            description='Record every topic in the graph (except /rosout, /parameter_events).',
-            read_only=True))
-        self.declare_parameter('output', '', ParameterDescriptor(
-            description='Bag path: a directory (rosbag2 layout) or a .mcap file; '
-                        'empty = runs/recording_<UTC time>.', read_only=True))
-        self.declare_parameter('compression', 'zstd', ParameterDescriptor(
-            description='Chunk compression: zstd, lz4 or none.', read_only=True,
-            additional_constraints='one of zstd, lz4, none'))
-        self.declare_parameter('chunk_size', 256 * 1024, ParameterDescriptor(
-            description='Chunk size in bytes before a chunk is written out.', read_only=True,
-            integer_range=[IntegerRange(from_value=1024, to_value=64 * 1024 * 1024, step=1)]))
-        self.declare_parameter('flush_interval', 1.0, ParameterDescriptor(
-            description='Write out the chunk in progress at least this often [s] (bounds what '
-                        'a SIGKILL loses).', read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
-        self.declare_parameter('discovery_period', 0.25, ParameterDescriptor(
-            description='How often to look for new topics in the graph [s].', read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0, step=0.0)]))
-        self.declare_parameter('queue_depth', 1000, ParameterDescriptor(
-            description='Subscription history depth (absorbs stalls while a chunk is written).',
-            read_only=True,
-            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter('exit_on_stop', True, ParameterDescriptor(
-            description='Exit the process once ~/stop has finished the bag.', read_only=True))
+        declare(self, PARAMETERS)
 
         gp = self.get_parameter
         compression = gp('compression').value

@@ -17,7 +17,6 @@ import threading
 import time
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -25,6 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from trajectory_planner.bag import BagError, bag_info, read_messages, read_topics
+from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import offer_for_recorded
 from trajectory_planner.ros.recorder import import_message, string_list
 
@@ -40,47 +40,30 @@ def parse_remaps(items):
     return out
 
 
-
 MATCH_SETTLE = 0.25   # s after the publishers see their subscribers (see wait_for_matches)
+# all read-only: (name, default, description[, range])
+PARAMETERS = tuple(Param(name, default, text, True, *rest) for name, default, text, *rest in (
+    ('bag', '', 'Bag to play: rosbag2 directory or .mcap file.'),
+    ('rate', 1.0, 'Playback speed factor (2.0 = twice as fast).', (0.001, 1000.0)),
+    ('loop', False, 'Start over at the end, until shut down.'),
+    ('start_offset', 0.0, 'Skip this many seconds at the start of the bag.', (0.0, 1e9)),
+    ('topics', [''], 'Topics to play (empty = all).'),
+    ('remap', [''], 'Topic remappings FROM:=TO applied to the bag topics.'),
+    ('clock', False, 'Publish /clock (rosgraph_msgs/Clock) with the bag time.'),
+    ('clock_rate', 100.0, '/clock publishing rate [Hz].', (1.0, 10000.0)),
+    ('delay', 0.0, 'Wait this long [s] after creating the publishers.', (0.0, 3600.0)),
+    ('wait_for_subscribers', 0, 'Before playing, wait until each publisher has this many '
+     'subscribers.', (0, 1000)),
+    ('wait_timeout', 10.0, 'Longest wait for subscribers [s].', (0.0, 3600.0)),
+))
+
 
 class Replay(Node):
     """Publish a bag with recorded timing (see the module docstring)."""
 
     def __init__(self, **kwargs):
         super().__init__('replay', **kwargs)
-        ro = {'read_only': True}
-        self.declare_parameter('bag', '', ParameterDescriptor(
-            description='Bag to play: rosbag2 directory or .mcap file.', **ro))
-        self.declare_parameter('rate', 1.0, ParameterDescriptor(
-            description='Playback speed factor (2.0 = twice as fast).', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1000.0,
-                                                     step=0.0)]))
-        self.declare_parameter('loop', False, ParameterDescriptor(
-            description='Start over at the end, until shut down.', **ro))
-        self.declare_parameter('start_offset', 0.0, ParameterDescriptor(
-            description='Skip this many seconds at the start of the bag.', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]))
-        self.declare_parameter('topics', [''], ParameterDescriptor(
-            description='Topics to play (empty = all).', **ro))
-        self.declare_parameter('remap', [''], ParameterDescriptor(
-            description='Topic remappings FROM:=TO applied to the bag topics.', **ro))
-        self.declare_parameter('clock', False, ParameterDescriptor(
-            description='Publish /clock (rosgraph_msgs/Clock) with the bag time.', **ro))
-        self.declare_parameter('clock_rate', 100.0, ParameterDescriptor(
-            description='/clock publishing rate [Hz].', **ro,
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0,
-                                                     step=0.0)]))
-        self.declare_parameter('delay', 0.0, ParameterDescriptor(
-            description='Wait this long [s] after creating the publishers.', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0,
-                                                     step=0.0)]))
-        self.declare_parameter('wait_for_subscribers', 0, ParameterDescriptor(
-            description='Before playing, wait until each publisher has this many subscribers.',
-            **ro, integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
-        self.declare_parameter('wait_timeout', 10.0, ParameterDescriptor(
-            description='Longest wait for subscribers [s].', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0,
-                                                     step=0.0)]))
+        declare(self, PARAMETERS)
         gp = self.get_parameter
         self.bag = gp('bag').value
         if not self.bag:

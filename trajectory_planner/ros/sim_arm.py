@@ -29,11 +29,7 @@ import time
 
 import numpy as np
 import rclpy
-from rcl_interfaces.msg import (
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.exceptions import ParameterUninitializedException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
@@ -43,39 +39,49 @@ from trajectory_msgs.msg import JointTrajectory
 from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
 from . import runtime
-from .convert import (
-    as_float_array,
-    as_number,
-    descriptor,
-    joint_state_msg,
-    msg_to_command,
-    number_descriptor,
-)
+from .convert import joint_state_msg, msg_to_command
 from .diagnostics import OK, WARN, Diagnostics
+from .params import Param, as_float_array, check, declare, value
 
 DEFAULT_ROBOT = 'lab_3dof'
-# float parameters (integers accepted): default, min, max, read-only, description
-NUMBERS = {
-    'control_rate': (1000.0, 10.0, 5000.0, True, 'integration and control loop rate (Hz)'),
-    'publish_rate': (100.0, 1.0, 5000.0, False,
-                     'joint_states rate (Hz): every round(control_rate/publish_rate)-th step'),
-    'command_timeout': (0.5, 0.0, 60.0, False,
-                        's without joint_command before decelerating to rest (0 = never)'),
-    'extrapolation_limit': (0.05, 0.0, 1.0, False,
-                            's: between commands the setpoint is advanced with its velocity/'
-                            'acceleration for at most this long (0 = hold each command)'),
-    'stats_period': (1.0, 0.05, 60.0, False, 's between loop statistics on /diagnostics'),
-}
-# array parameters: default (None = not set), read-only, description
-ARRAYS = (
-    ('position_limits', None, True, 'lower/upper pairs, flat [lo1, hi1, lo2, ...]; overrides '
-     'the robot file when given'),
-    ('velocity_limits', None, True, 'rad/s (or m/s) per joint; overrides the robot file'),
-    ('acceleration_limits', None, True, 'rad/s^2 (or m/s^2) per joint; overrides the robot'),
-    ('kp', [400.0], False, 'position gain(s) 1/s^2: one value for all joints or one per joint'),
-    ('kv', [40.0], False, 'velocity gain(s) 1/s: one value for all joints or one per joint'),
-    ('initial_positions', None, False, 'initial (and ~/reset) positions; default zeros'),
-    ('initial_velocities', None, False, 'initial (and ~/reset) velocities; default zeros'),
+PARAMETERS = (
+    Param('robot', DEFAULT_ROBOT, "builtin robot name or robot file; '' = use joint_names and "
+          'the limit parameters', read_only=True),
+    Param('joint_names', None, 'joint names when robot is empty', read_only=True, dynamic=True),
+    Param('control_mode', 'joint', "'joint': qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q); "
+          "'operational': the same law on the task pose through a damped Jacobian inverse "
+          '(kp/kv are then task gains)'),
+    # arrays: dynamic typing so that integer lists ([0, 0, 0]) are accepted too
+    Param('position_limits', None, 'lower/upper pairs, flat [lo1, hi1, lo2, ...]; overrides '
+          'the robot file when given', read_only=True, dynamic=True),
+    Param('velocity_limits', None, 'rad/s (or m/s) per joint; overrides the robot file',
+          read_only=True, dynamic=True),
+    Param('acceleration_limits', None, 'rad/s^2 (or m/s^2) per joint; overrides the robot',
+          read_only=True, dynamic=True),
+    Param('kp', [400.0], 'position gain(s) 1/s^2: one value for all joints or one per joint',
+          dynamic=True),
+    Param('kv', [40.0], 'velocity gain(s) 1/s: one value for all joints or one per joint',
+          dynamic=True),
+    Param('initial_positions', None, 'initial (and ~/reset) positions; default zeros',
+          dynamic=True),
+    Param('initial_velocities', None, 'initial (and ~/reset) velocities; default zeros',
+          dynamic=True),
+    # numbers: floats that accept integers too
+    Param('control_rate', 1000.0, 'integration and control loop rate (Hz)', read_only=True,
+          range=(10.0, 5000.0), number=True),
+    Param('publish_rate', 100.0, 'joint_states rate (Hz): every round(control_rate/'
+          'publish_rate)-th step', range=(1.0, 5000.0), number=True),
+    Param('command_timeout', 0.5, 's without joint_command before decelerating to rest '
+          '(0 = never)', range=(0.0, 60.0), number=True),
+    Param('extrapolation_limit', 0.05, 's: between commands the setpoint is advanced with its '
+          'velocity/acceleration for at most this long (0 = hold each command)',
+          range=(0.0, 1.0), number=True),
+    Param('stats_period', 1.0, 's between loop statistics on /diagnostics',
+          range=(0.05, 60.0), number=True),
+    Param('realtime_priority', 0, 'SCHED_FIFO priority of the control thread (Linux, needs '
+          'the privilege); 0 = normal scheduling', read_only=True, range=(0, 99)),
+    Param('busy_wait_us', 100, 'spin this long before each deadline instead of sleeping '
+          '(jitter vs CPU)', range=(0, 1000)),
 )
 SWITCH_INTERVAL = 2e-4   # s, sys.setswitchinterval for the control thread
 
@@ -120,26 +126,7 @@ class SimArmNode(Node):
 
     def __init__(self, node_name='sim_arm', **kwargs):
         super().__init__(node_name, **kwargs)
-        self.declare_parameter('robot', DEFAULT_ROBOT, descriptor(
-            "builtin robot name or robot file; '' = use joint_names and the limit parameters",
-            read_only=True))
-        self.declare_parameter('joint_names', None, ParameterDescriptor(
-            description='joint names when robot is empty', read_only=True, dynamic_typing=True))
-        self.declare_parameter('control_mode', 'joint', descriptor(
-            "'joint': qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q); 'operational': the same law "
-            'on the task pose through a damped Jacobian inverse (kp/kv are then task gains)'))
-        # arrays: dynamic typing so that integer lists ([0, 0, 0]) are accepted too
-        for name, default, read_only, what in ARRAYS:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=what, read_only=read_only, dynamic_typing=True))
-        for name, (default, lo, hi, read_only, what) in NUMBERS.items():
-            self.declare_parameter(name, default, number_descriptor(what, lo, hi, read_only))
-        self.declare_parameter('realtime_priority', 0, descriptor(
-            'SCHED_FIFO priority of the control thread (Linux, needs the privilege); '
-            '0 = normal scheduling', read_only=True, imin=0, imax=99))
-        self.declare_parameter('busy_wait_us', 100, descriptor(
-            'spin this long before each deadline instead of sleeping (jitter vs CPU)',
-            imin=0, imax=1000))
+        self.params = declare(self, PARAMETERS)
 
         self.diag = Diagnostics(self)
         self._lock = threading.Lock()
@@ -186,14 +173,8 @@ class SimArmNode(Node):
 
     # -- set-up -----------------------------------------------------------------------------
     def _param(self, name):
-        """The parameter's value, None when declared without a value."""
-        try:
-            value = self.get_parameter(name).value
-        except ParameterUninitializedException:
-            return None
-        if name in NUMBERS:
-            return as_number(name, value, *NUMBERS[name][1:3])
-        return value
+        """The parameter's value (numbers checked), None when declared without a value."""
+        return value(self, self.params[name])
 
     def _setup_robot(self):
         robot_name = self._param('robot')
@@ -298,8 +279,7 @@ class SimArmNode(Node):
         changes = {p.name: p.value for p in params}
         try:
             for name in changes:
-                if name in NUMBERS:
-                    changes[name] = as_number(name, changes[name], *NUMBERS[name][1:3])
+                changes[name] = check(self.params.get(name), changes[name])
             mode = changes.get('control_mode', self.control_mode)
             kp, kv = self._gains(changes.get('kp', self._param('kp')),
                                  changes.get('kv', self._param('kv')), mode)
