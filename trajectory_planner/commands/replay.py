@@ -69,7 +69,8 @@ def run(args):
     from rclpy.signals import SignalHandlerOptions
 
     from ..bag import BagError
-    from ..ros.replay import Replay, parse_remaps, spin_in_background
+    from ..ros.replay import Replay, parse_remaps
+    from ..ros.runtime import BackgroundSpin
 
     if args.rate <= 0:
         print('trajectory-planner replay: error: --rate must be positive', file=sys.stderr)
@@ -98,7 +99,7 @@ def run(args):
     bar = None
     try:
         node = Replay(parameter_overrides=overrides)
-        executor = spin_in_background(node)
+        executor = BackgroundSpin(node)
         bar = None if args.no_progress else ProgressBar()
         node.play(progress=bar)
         return 0

@@ -21,15 +21,12 @@ metadata record (``trajectory_planner.recorder``, refreshed on every flush) and 
 import importlib
 import json
 import os
-import signal
 import sys
 import time
 
-import rclpy
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriter
@@ -275,6 +272,11 @@ class Recorder(Node):
             logger.warning(f'never saw a publisher on {report["never_seen"]}')
         return report
 
+    def destroy_node(self):
+        """Finish the bag, then destroy the node."""
+        self.finish()
+        return super().destroy_node()
+
     def _on_stop(self, request, response):
         report = self.finish()
         self.stopped = True
@@ -287,40 +289,13 @@ class Recorder(Node):
 
 def main(args=None):
     """Run the recorder until ~/stop, SIGINT or SIGTERM; the bag is finished in every case."""
-    # SIGINT/SIGTERM only set a flag that the spin loop checks between callbacks (within 0.1 s):
-    # rclpy's handlers raise KeyboardInterrupt wherever the main thread is, which could land in a
+    # SIGINT/SIGTERM only set a flag that the spin loop checks between callbacks: rclpy's
+    # handlers raise KeyboardInterrupt wherever the main thread is, which could land in a
     # message callback between counting a message received and counting it written, and the
-    # bag's final stats then reported one message lost that was not (seen once in the demo).
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signalled = []
-
-    def on_signal(signum, frame):
-        signalled.append(signum)
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
-    status = 0
-    try:
-        node = Recorder()
-        # raw (serialized) subscriptions fail in the Jazzy wheels' EventsExecutor
-        # ("SystemError: null argument to internal routine"): the recorder keeps rclpy's
-        # SingleThreadedExecutor
-        runtime.spin(node, SingleThreadedExecutor(),
-                     until=lambda: bool(signalled) or (node.stopped and node.exit_on_stop))
-    except BagError as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.finish()
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return status
-
+    # bag's final stats would then report a message lost that was not.
+    return runtime.run_node(Recorder, 'recorder', args, executor=SingleThreadedExecutor,
+                            until=lambda node: node.stopped and node.exit_on_stop,
+                            flag_signals=True, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -13,17 +13,15 @@ subscribers have matched the publishers too). The node ends by itself when the b
 """
 
 import sys
-import threading
 import time
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from trajectory_planner.bag import BagError, bag_info, read_messages, read_topics
+from trajectory_planner.ros import runtime
 from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import offer_for_recorded
 from trajectory_planner.ros.recorder import import_message, string_list
@@ -205,56 +203,10 @@ class Replay(Node):
         return dict(self.published)
 
 
-class BackgroundSpin:
-    """Spin a node in a thread (services, parameters) until :meth:`stop`."""
-
-    def __init__(self, node):
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(node)
-        self.thread = threading.Thread(target=_spin, args=(self.executor,), daemon=True)
-        self.thread.start()
-
-    def stop(self, timeout=2.0):
-        """Stop spinning and join the thread."""
-        self.executor.shutdown(timeout_sec=timeout)
-        self.thread.join(timeout)
-
-
-def spin_in_background(node):
-    """Spin ``node`` in a thread; returns a :class:`BackgroundSpin` (call ``.stop()``)."""
-    return BackgroundSpin(node)
-
-
-def _spin(executor):
-    try:
-        executor.spin()
-    except (ExternalShutdownException, KeyboardInterrupt):
-        pass
-
-
 def main(args=None):
     """Play the bag given by the ``bag`` parameter, then exit."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
-    node = None
-    executor = None
-    status = 0
-    try:
-        node = Replay()
-        executor = spin_in_background(node)
-        node.play()
-    except BagError as exc:
-        print(f'replay: error: {exc}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.stop()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
-
+    return runtime.run_node(Replay, 'replay', args, executor=SingleThreadedExecutor,
+                            work=Replay.play, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':
     sys.exit(main())

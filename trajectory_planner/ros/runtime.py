@@ -1,17 +1,29 @@
-"""Spinning helpers shared by the nodes' ``main()``.
+"""The nodes' ``main()``: :func:`run_node`, and the executor and spinning helpers under it.
 
-:func:`make_executor` picks the executor (rclpy's EventsExecutor where available: a third of the
-dispatch cost) and :func:`spin` runs a node until shutdown. When SIGINT/SIGTERM shut the context
-down while the executor is taking a message, rclpy can raise a ``RuntimeError`` from the message
-conversion instead of ``ExternalShutdownException`` (seen with the PyPI Jazzy wheels). These
-helpers turn such an error into the shutdown it is, so that ``main()``'s usual
-``except (KeyboardInterrupt, ExternalShutdownException)`` ends the node cleanly with exit code 0.
-An error while the context is still running is re-raised unchanged.
+:func:`run_node` is every node's ``main()`` (init, build, spin, clean shutdown, exit code);
+:func:`make_executor` picks the executor (rclpy's EventsExecutor where available),
+:func:`spin` runs a node until shutdown and :class:`BackgroundSpin` spins one in a thread.
+When SIGINT/SIGTERM shut the context down while the executor is taking a message, rclpy can
+raise a ``RuntimeError`` from the message conversion instead of ``ExternalShutdownException``;
+these helpers turn such an error into the shutdown it is, so that ``main()`` ends the node
+cleanly with exit code 0. An error while the context is still running is re-raised unchanged.
 """
 
+import gc
 import os
+import signal
+import sys
+import threading
 
+import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+try:
+    from rclpy.experimental import EventsExecutor
+except ImportError:                     # an rclpy without it: SingleThreadedExecutor only
+    EventsExecutor = None
 
 #: Environment variable choosing the nodes' executor: ``events`` (default where this rclpy has
 #: it) or ``single`` (rclpy's SingleThreadedExecutor).
@@ -22,21 +34,15 @@ def make_executor(context=None):
     """The executor the nodes spin in: rclpy's EventsExecutor where available, else
     SingleThreadedExecutor (or that one when ``$TRAJECTORY_PLANNER_EXECUTOR`` is ``single``).
 
-    The EventsExecutor (``rclpy.experimental``, C++) dispatches a callback for about a third of
-    the CPU time of the Python SingleThreadedExecutor (measured here: 160 vs 430 us per timer
-    callback on this 2-core machine); the planner's 200 Hz setpoint stream and its 100 Hz
-    joint_states then cost a quarter of the CPU, and a goal waits less behind them.
+    The EventsExecutor (``rclpy.experimental``, C++) dispatches a callback for a fraction of
+    the CPU time of the Python SingleThreadedExecutor, which matters for the planner's setpoint
+    stream and sim_arm's joint_states.
     """
     choice = os.environ.get(EXECUTOR_ENV, 'events')
     if choice not in ('events', 'single'):
         raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
-    if choice == 'events':
-        try:
-            from rclpy.experimental import EventsExecutor
-        except ImportError:
-            pass
-        else:
-            return EventsExecutor(context=context)
+    if choice == 'events' and EventsExecutor is not None:
+        return EventsExecutor(context=context)
     return SingleThreadedExecutor(context=context)
 
 
@@ -60,36 +66,92 @@ def spin(node, executor=None, until=None):
         raise ExternalShutdownException()
 
 
-def run_node(make_node, name, args=None):
+#: What makes a node unable to start: bad parameters, an unknown robot, an unreadable file.
+START_ERRORS = (ParameterException, ValueError, OSError)
+
+
+def run_node(make_node, name, args=None, *, executor=make_executor, until=None, work=None,
+             flag_signals=False, errors=(), freeze_gc=True):
     """The ``main()`` of a node: init rclpy, build the node with ``make_node()``, spin it until
-    Ctrl-C, SIGTERM or shutdown, and clean up. Returns the exit code: 0, or 2 with
-    ``<name>: cannot start: <reason>`` on stderr when the executor or the node cannot be made
-    (bad parameters, an unknown robot, an unreadable robot file). Errors while spinning are
-    bugs and propagate.
+    Ctrl-C, SIGTERM or shutdown, and clean up (``destroy_node``, ``try_shutdown``).
+
+    Returns the exit code: 0, or 2 with ``<name>: cannot start: <reason>`` on stderr when the
+    executor or the node cannot be made (:data:`START_ERRORS`), or 2 with ``<name>: error:
+    <reason>`` for one of ``errors`` raised while running. Other errors are bugs and propagate.
+
+    ``executor``: makes the executor (no arguments); the recorder and replay pass rclpy's
+    SingleThreadedExecutor (raw subscriptions fail in the EventsExecutor of the Jazzy wheels).
+    ``until(node)``: also stop spinning when it returns true. ``work(node)``: run in the main
+    thread while the node spins in a background thread; the node ends when it returns.
+    ``flag_signals``: SIGINT/SIGTERM only set a flag that the spin loop checks between
+    callbacks, instead of rclpy's handlers raising KeyboardInterrupt wherever the main thread
+    is (which could land inside a callback). ``freeze_gc``: :func:`quiet_gc` once the node is
+    built.
     """
-    import sys
-
-    import rclpy
-    from rclpy.exceptions import ParameterException
-
-    rclpy.init(args=args)
-    node = None
+    signalled = []
+    previous = {}
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if flag_signals
+               else None)
+    if flag_signals:
+        def on_signal(signum, frame):
+            signalled.append(signum)
+        previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = background = None
+    status = 0
     try:
         try:
-            executor = make_executor()
+            ex = executor()
             node = make_node()
-        except (ParameterException, ValueError, OSError) as exc:
+        except START_ERRORS as exc:
             print(f'{name}: cannot start: {exc}', file=sys.stderr, flush=True)
             return 2
-        quiet_gc()
-        spin(node, executor)
+        if freeze_gc:
+            quiet_gc()
+        if work is not None:
+            background = BackgroundSpin(node, ex)
+            work(node)
+        else:
+            spin(node, ex, until=lambda: bool(signalled) or (until is not None and until(node)))
+    except errors as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr, flush=True)
+        status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if background is not None:
+            background.stop()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return status
+
+
+class BackgroundSpin:
+    """Spin a node in a thread (services, parameters) until :meth:`stop`.
+
+    ``executor``: the executor to spin in (default: a SingleThreadedExecutor in the node's
+    context); it is shut down by :meth:`stop`.
+    """
+
+    def __init__(self, node, executor=None):
+        self.executor = SingleThreadedExecutor(context=node.context) if executor is None \
+            else executor
+        self.executor.add_node(node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, KeyboardInterrupt):
+            pass
+
+    def stop(self, timeout=2.0):
+        """Stop spinning and join the thread."""
+        self.executor.shutdown(timeout_sec=timeout)
+        self.thread.join(timeout)
 
 
 def spin_once(executor, context, timeout_sec):
@@ -106,12 +168,11 @@ def quiet_gc(threshold0=20000):
     """Keep garbage-collector pauses out of the planning latency.
 
     Freezes every object alive now (modules, numpy/scipy/rclpy state: gc.freeze) so that no
-    collection traverses them again, and collects the youngest generation less often. A full
-    collection over those objects took 20-40 ms: it was the p99 of the planner's goal -> plan
-    latency, and in sim_arm a collection blocks the control thread (same GIL). Memory is
-    freed by reference counting as before; only cycles wait longer.
+    collection traverses them again, and collects the youngest generation less often: a full
+    collection over those objects would show in the planner's goal -> plan latency, and in
+    sim_arm it blocks the control thread (same GIL). Memory is freed by reference counting as
+    before; only cycles wait longer.
     """
-    import gc
     gc.collect()
     gc.freeze()
     _, t1, t2 = gc.get_threshold()
