@@ -7,6 +7,7 @@ laws. Inputs are numpy vectors in robot joint order; results are
 
 import numpy as np
 
+from . import task_space
 from .errors import LimitError, PlanningError
 from .multipoint import limit_ratio_function, plan_via
 from .timing import check_limits, position_extremes
@@ -268,3 +269,129 @@ def check_plan_positions(traj, position_limits, tol=1e-9):
         raise PlanningError(f'the planned motion leaves the position limits: '
                             f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at '
                             f'{t[i, j] - traj.t0:.3f} s (limits [{lim[j, 0]:g}, {lim[j, 1]:g}])')
+
+
+# -- the planner node's arithmetic: limits, start states, waypoints, task-space plans ---------
+def planning_limits(robot_v, robot_a, max_velocity, max_acceleration, velocity_scale=1.0,
+                    acceleration_scale=1.0):
+    """(vmax, amax) to plan with: ``max_velocity``/``max_acceleration`` (or the robot's limits
+    where None) times the scales."""
+    vm = robot_v if max_velocity is None else max_velocity
+    am = robot_a if max_acceleration is None else max_acceleration
+    return (np.asarray(vm, dtype=float) * velocity_scale,
+            np.asarray(am, dtype=float) * acceleration_scale)
+
+
+def check_limit_override(name, value, robot_limit, joint_names):
+    """The per-joint limits ``value`` of parameter ``name`` as an array: one value per joint
+    (robot order), each finite, > 0 and at most the robot's; raises PlanningError."""
+    arr = np.asarray(value, dtype=float)
+    n = len(joint_names)
+    if arr.shape != (n,):
+        raise PlanningError(f'{name}: expected {n} values (robot order '
+                            f'{", ".join(joint_names)}), got {arr.size}')
+    bad = ~np.isfinite(arr) | (arr <= 0) | (arr > robot_limit)
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise PlanningError(f'{name}[{j}] ({joint_names[j]}) = {arr[j]:g}: must be > 0 and at '
+                            f'most the robot\'s limit {robot_limit[j]:g}')
+    return arr
+
+
+def measured_start(q, qd, rest_velocity):
+    """(q0, v0, a0) to plan from a measured state: qd counts as zero when every joint is within
+    ``rest_velocity`` (an arm at rest settles to numerical noise, not to exactly zero)."""
+    v = np.array(qd, dtype=float)
+    if np.abs(v).max() <= rest_velocity:
+        v[:] = 0.0
+    return np.array(q, dtype=float), v, np.zeros(len(q))
+
+
+def plan_waypoints(wp, q0, v0, a0, src, method, vmax, amax, t0, joint_names, start_tolerance):
+    """The plan through the waypoints ``wp`` (q, times, qd, qdd, qd_given, qdd_given as read by
+    ``ros.convert.msg_to_waypoints``) from the start state (q0, v0, a0), ``src`` naming it.
+
+    A first point within ``start_tolerance`` of q0 (or at time 0) is the start itself, else the
+    start is prepended. Untimed waypoints are timed from the limits (:func:`via_from_state`);
+    given velocities (and accelerations) choose the cubic (quintic) method. Raises
+    PlanningError with the reason.
+    """
+    Q, times = wp.q, wp.times
+    qd, qdd = wp.qd, wp.qdd
+    n = len(joint_names)
+    for arr, given, field in ((qd, wp.qd_given, 'velocities'),
+                              (qdd, wp.qdd_given, 'accelerations')):
+        if arr is None:
+            continue
+        if not given.all():
+            i = int(np.argmin(given))
+            raise PlanningError(f'waypoints.points[{i}].{field}: missing (give them at every '
+                                f'point or at none)')
+        if np.any(arr[-1] != 0.0):
+            raise PlanningError(f'waypoints.points[{len(Q) - 1}].{field}: the last point must '
+                                f'be at rest (all zero)')
+    gap = np.abs(Q[0] - q0)
+    first_is_start = times is not None and times[0] == 0.0
+    if first_is_start and gap.max() > start_tolerance:
+        j = int(np.argmax(gap))
+        raise PlanningError(
+            f'waypoints.points[0]: at time_from_start 0 but {joint_names[j]} is {gap[j]:.4g} '
+            f'from the start state ({src}; start_tolerance {start_tolerance:g}); give it a '
+            f'time > 0 or start at the current position')
+    if first_is_start or (times is None and gap.max() <= start_tolerance):
+        Q = Q.copy()
+        Q[0] = q0            # start exactly at the start state
+    else:
+        Q = np.vstack([q0, Q])
+        times = None if times is None else np.concatenate([[0.0], times])
+        qd = None if qd is None else np.vstack([v0, qd])
+        qdd = None if qdd is None else np.vstack([a0, qdd])
+    if len(Q) < 2:
+        raise PlanningError('waypoints: the only point is the start state; nothing to plan '
+                            '(send a goal to hold)')
+    kw = {}
+    if qd is not None:
+        qd = qd.copy()
+        qd[0] = v0
+        if qdd is not None:
+            qdd = qdd.copy()
+            qdd[0] = a0
+            method, kw = 'quintic', {'velocities': qd, 'accelerations': qdd}
+        else:
+            method, kw = 'cubic', {'velocities': qd}
+    # only 'quintic' and 'polynomial' impose a start acceleration; the cubic methods cannot,
+    # so they get a0 = 0 (q and qd stay continuous at a replan, qdd may jump)
+    a0 = a0 if method in A0_METHODS else np.zeros(n)
+    if times is None:
+        return via_from_state(Q, method, vmax, amax, v0, a0, t0, joint_names, **kw)
+    return plan_via(Q, times + t0, method, vmax, amax, v0=v0, vf=np.zeros(n), a0=a0,
+                    joint_names=joint_names, **kw)
+
+
+def plan_ee(robot, q0, poses, vmax, amax, t0, joint_names, position_limits, path=False):
+    """Task-space plan from rest at q0: a straight line to ``poses[0]`` (ee_goal), or with
+    ``path`` a C2 spline through ``poses`` (ee_path); poses are (position, quaternion or None).
+    Returns the joint Trajectory, checked against ``position_limits``."""
+    if not path:
+        plan = task_space.plan_ee_goal(robot, q0, poses[0], vmax=vmax, amax=amax, t0=t0)
+    else:
+        plan = task_space.plan_ee_path(robot, q0, poses, vmax=vmax, amax=amax, t0=t0)
+    traj = plan.trajectory
+    traj.joint_names = list(joint_names)
+    check_plan_positions(traj, position_limits)
+    return traj
+
+
+def sample_plan(traj, rate):
+    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included."""
+    t = traj.times(rate)
+    if hasattr(traj, 'sample_at'):              # q, qd, qdd in one pass
+        _, q, qd, qdd = traj.sample_at(t)
+    else:
+        q, qd, qdd = traj.evaluate(t, 0), traj.evaluate(t, 1), traj.evaluate(t, 2)
+    return t, q, qd, qdd
+
+
+def peak_ratio(qd, qdd, vmax, amax):
+    """Largest |qd|/vmax or |qdd|/amax over samples (N, n): 1 = at a limit."""
+    return max(float((np.abs(qd) / vmax).max()), float((np.abs(qdd) / amax).max()))
