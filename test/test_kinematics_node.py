@@ -17,8 +17,12 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
 
 from trajectory_planner.kinematics import load_robot  # noqa: E402
-from trajectory_planner.ros.convert import joint_state_msg, time_to_sec  # noqa: E402
-from trajectory_planner.ros.kinematics import KinematicsNode, jacobian_from_msg  # noqa: E402
+from trajectory_planner.ros.convert import (  # noqa: E402
+    jacobian_from_msg,
+    joint_state_msg,
+    time_to_sec,
+)
+from trajectory_planner.ros.kinematics import KinematicsNode  # noqa: E402
 
 NAMES = ['joint1', 'joint2', 'joint3']
 L1, L2, L3 = 0.5, 0.4, 0.2      # lab_3dof link lengths (robots/lab_3dof.yaml)

@@ -2,7 +2,8 @@
 
 Outgoing (fast): :func:`trajectory_to_msg` / :func:`samples_to_msg` build a JointTrajectory from
 numpy arrays without per-element checks; :func:`command_to_msg` builds the single-point
-``joint_command``; :func:`joint_state_msg` a JointState. :func:`samples_to_cdr` /
+``joint_command``; :func:`joint_state_msg` a JointState, :func:`jacobian_msg` the ``jacobian``
+Float64MultiArray (read back by :func:`jacobian_from_msg`). :func:`samples_to_cdr` /
 :func:`command_to_cdr` give the same JointTrajectory already serialized (bytes for
 ``Publisher.publish``), which is what the planner publishes.
 
@@ -25,6 +26,7 @@ from collections import namedtuple
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..cdr import encode_joint_trajectory, split_seconds
@@ -238,6 +240,26 @@ def joint_state_msg(joint_names, q, qd=None, effort=None, stamp=None):
     if effort is not None:
         msg.effort = _A('d', np.asarray(effort, dtype=float).tolist())
     return msg
+
+
+def jacobian_msg(J):
+    """Float64MultiArray of a (rows, cols) matrix, row-major, dims labelled 'rows' and 'cols'."""
+    J = np.asarray(J, dtype=float)
+    rows, cols = J.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='rows', size=rows, stride=rows * cols),
+                      MultiArrayDimension(label='cols', size=cols, stride=cols)]
+    msg.layout.data_offset = 0
+    msg.data = np.ascontiguousarray(J).ravel().tolist()
+    return msg
+
+
+def jacobian_from_msg(msg):
+    """(rows, cols) array from a Float64MultiArray written by :func:`jacobian_msg`."""
+    dims = {d.label: d.size for d in msg.layout.dim}
+    rows, cols = dims['rows'], dims['cols']
+    data = np.asarray(msg.data, dtype=float)[msg.layout.data_offset:]
+    return data[:rows * cols].reshape(rows, cols)
 
 
 # -- incoming --------------------------------------------------------------------------------

@@ -25,13 +25,13 @@ from geometry_msgs.msg import Point, PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import ColorRGBA, Float64MultiArray
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot, quaternion_from_matrix
 from . import runtime
-from .convert import joint_state_to_arrays
+from .convert import jacobian_msg, joint_state_to_arrays
 from .diagnostics import Diagnostics
 from .params import Param, check, declare, value
 
@@ -58,26 +58,6 @@ PARAMETERS = (
 
 def _point(p):
     return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-
-
-def jacobian_msg(J):
-    """Float64MultiArray of a (rows, cols) matrix, row-major, dims labelled 'rows' and 'cols'."""
-    J = np.asarray(J, dtype=float)
-    rows, cols = J.shape
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='rows', size=rows, stride=rows * cols),
-                      MultiArrayDimension(label='cols', size=cols, stride=cols)]
-    msg.layout.data_offset = 0
-    msg.data = np.ascontiguousarray(J).ravel().tolist()
-    return msg
-
-
-def jacobian_from_msg(msg):
-    """(rows, cols) array from a Float64MultiArray written by :func:`jacobian_msg`."""
-    dims = {d.label: d.size for d in msg.layout.dim}
-    rows, cols = dims['rows'], dims['cols']
-    data = np.asarray(msg.data, dtype=float)[msg.layout.data_offset:]
-    return data[:rows * cols].reshape(rows, cols)
 
 
 class KinematicsNode(Node):

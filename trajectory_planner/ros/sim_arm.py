@@ -38,6 +38,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
+from ..kinematics import load_robot
+from ..opspace import make_controller
 from . import runtime
 from .convert import joint_state_msg, msg_to_command
 from .diagnostics import OK, WARN, Diagnostics
@@ -180,7 +182,6 @@ class SimArmNode(Node):
         robot_name = self._param('robot')
         lim_pos = lim_vel = lim_acc = None
         if robot_name:
-            from ..kinematics import load_robot
             robot = load_robot(robot_name)
             self.robot = robot
             self.robot_name = robot.name
@@ -232,7 +233,6 @@ class SimArmNode(Node):
         if mode == 'joint':
             return JointPD(kp, kv)
         if mode == 'operational':
-            from ..opspace import make_controller
             return make_controller(mode, self.robot, kp if kp.size > 1 else float(kp[0]),
                                    kv if kv.size > 1 else float(kv[0]))
         raise PlanningError(f"control_mode: {mode!r} is not one of 'joint', 'operational'")
