@@ -1,15 +1,110 @@
-"""Planning benchmarks in one run: (a), (b) from bench_splines and (c) from bench_p2p.
+"""Planning benchmarks, each next to its reference measured in the same run.
 
-Run: ``.venv/bin/python benchmarks/planning.py`` (optionally ``pip install toppra ruckig`` first,
-the ``bench`` extra, for the reference figures). Each figure is printed next to its reference
-measured in the same run; nothing here asserts timings.
+- one 6-joint time-optimal trapezoid from a moving state (the planner's goal path) and one
+  rest-to-rest ``profiles.trapezoidal``, per call, next to Ruckig's per-call time on the same
+  moves (second order: max_jerk = inf) and their durations' largest relative difference;
+- via points timed from the limits, next to TOPP-RA and scipy (``bench_splines`` (a), (b));
+- 10,000 rest-to-rest plans as one batch, next to Ruckig (``bench_p2p`` (c)).
+
+Run: ``.venv/bin/python benchmarks/planning.py`` (Ruckig comes with the ``test`` extra, TOPP-RA
+with ``bench``). Figures are medians of several runs; the machine is shared, so compare ratios.
+Nothing here asserts timings.
 """
+import math
 import os
+import pathlib
 import platform
+import statistics
 import sys
+import time
 import traceback
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import numpy as np
+import scipy
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
+import bench_p2p  # noqa: E402
+import bench_splines  # noqa: E402
+
+from trajectory_planner import profiles  # noqa: E402
+
+N_JOINTS = 6
+VMAX = bench_p2p.VMAX
+AMAX = bench_p2p.AMAX
+
+
+def moving_moves(count=200, seed=1):
+    """(q0, v0, qf): random starts moving at up to the velocity limit, random goals."""
+    rng = np.random.default_rng(seed)
+    q0 = rng.uniform(-np.pi, np.pi, (count, N_JOINTS))
+    qf = rng.uniform(-np.pi, np.pi, (count, N_JOINTS))
+    v0 = rng.uniform(-1.0, 1.0, (count, N_JOINTS)) * VMAX
+    return q0, v0, qf
+
+
+def per_call(fn, args, repeats=7):
+    """Median over ``repeats`` runs of the mean time (s) of fn(*a) over all argument tuples."""
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for a in args:
+            fn(*a)
+        times.append((time.perf_counter() - t) / len(args))
+    return statistics.median(times)
+
+
+def ruckig_reference(q0, v0, qf):
+    """Ruckig's per-call time (s) and durations on the same moves, or None without ruckig."""
+    try:
+        import ruckig
+    except ImportError:
+        return None
+    otg = ruckig.Ruckig(N_JOINTS)
+    inp = ruckig.InputParameter(N_JOINTS)
+    out = ruckig.Trajectory(N_JOINTS)
+    inp.max_velocity = list(VMAX)
+    inp.max_acceleration = list(AMAX)
+    inp.max_jerk = [math.inf] * N_JOINTS
+    durations = np.empty(len(q0))
+
+    def call(i, a, v, b):
+        inp.current_position = a
+        inp.current_velocity = v
+        inp.target_position = b
+        otg.calculate(inp, out)
+        durations[i] = out.duration
+
+    args = [(i, a, v, b) for i, (a, v, b) in enumerate(zip(q0.tolist(), v0.tolist(),
+                                                           qf.tolist()))]
+    return per_call(call, args), durations, getattr(ruckig, '__version__', '')
+
+
+def single_plans():
+    """Print one-plan figures next to Ruckig; returns them as a dict."""
+    q0, v0, qf = moving_moves()
+    rest = np.zeros_like(v0)
+    res = {}
+    for label, fn, starts in (
+            ('trapezoid_from_state (moving start)', lambda a, v, b: profiles.trapezoid_from_state(
+                a, v, b, VMAX, AMAX), v0),
+            ('profiles.trapezoidal (rest to rest)', lambda a, v, b: profiles.trapezoidal(
+                a, b, VMAX, AMAX), rest)):
+        args = list(zip(q0, starts, qf))
+        ours = per_call(fn, args)
+        ours_T = np.array([fn(*a).duration for a in args])
+        ref = ruckig_reference(q0, starts, qf)
+        line = f'one 6-joint plan, {label:38s} ours {ours * 1e6:8.1f} us/call'
+        res[label] = {'ours_us': ours * 1e6}
+        if ref is None:
+            print(line + '   Ruckig: not installed')
+            continue
+        t_ref, T_ref, version = ref
+        rel = float(np.max(np.abs(ours_T - T_ref) / T_ref))
+        res[label].update(ruckig_us=t_ref * 1e6, ratio=ours / t_ref, max_rel=rel)
+        print(f'{line}   Ruckig {version} {t_ref * 1e6:6.2f} us/call   ratio {ours / t_ref:5.1f}x'
+              f'   durations max rel diff {rel:.1e}')
+    return res
 
 
 def _section(name, fn):
@@ -24,18 +119,11 @@ def _section(name, fn):
 
 def main():
     """Run every planning benchmark and print its lines; returns 0."""
-    import numpy
-    import scipy
-    print(f'python {platform.python_version()}, numpy {numpy.__version__}, '
+    print(f'python {platform.python_version()}, numpy {np.__version__}, '
           f'scipy {scipy.__version__}, {os.cpu_count()} CPUs')
-    import bench_splines
-    results = {'splines': _section('splines (a) and (b)', bench_splines.run)}
-    try:
-        import bench_p2p
-    except ImportError as exc:
-        print(f'== p2p (c) ==\nbench_p2p not available: {exc}')
-    else:
-        results['p2p'] = _section('p2p (c)', bench_p2p.run)
+    _section('single plans, next to Ruckig', single_plans)
+    _section('splines (a) and (b)', bench_splines.run)
+    _section('p2p (c)', bench_p2p.run)
     return 0
 
 

@@ -1,11 +1,11 @@
 """Conversions between the core types and trajectory_msgs / sensor_msgs / builtin_interfaces.
 
 Outgoing (fast): :func:`trajectory_to_msg` / :func:`samples_to_msg` build a JointTrajectory from
-numpy arrays without per-element checks (a 1000-point, 6-joint trajectory in about 2 ms, see
-:func:`bench_conversion`); :func:`command_to_msg` builds the single-point ``joint_command``;
-:func:`joint_state_msg` a JointState. :func:`samples_to_cdr` / :func:`command_to_cdr` give the
-same JointTrajectory already serialized (bytes for ``Publisher.publish``), which is what the
-planner publishes.
+numpy arrays without per-element checks; :func:`command_to_msg` builds the single-point
+``joint_command``; :func:`joint_state_msg` a JointState, :func:`jacobian_msg` the ``jacobian``
+Float64MultiArray (read back by :func:`jacobian_from_msg`). :func:`samples_to_cdr` /
+:func:`command_to_cdr` give the same JointTrajectory already serialized (bytes for
+``Publisher.publish``), which is what the planner publishes.
 
 Incoming (validated): :func:`msg_to_waypoints`, :func:`msg_to_command` and
 :func:`joint_state_to_arrays` reorder the message's joints to the robot's ``joint_names`` and
@@ -21,18 +21,16 @@ messages, a (sec, nanosec) pair of ints).
 
 import array
 import functools
-import math
-import time
 from collections import namedtuple
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ..cdr import encode_joint_trajectory, split_seconds
 from ..errors import PlanningError
-from .cdr import encode_joint_trajectory, split_seconds
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
 Waypoints.__doc__ = """Waypoints read from a JointTrajectory, columns in the robot's joint order.
@@ -66,7 +64,7 @@ def duration_to_sec(d):
 
 def sec_to_duration(t):
     """Float seconds -> builtin_interfaces/Duration (nanosec in [0, 1e9), sec may be negative)."""
-    sec, ns = _split_seconds(float(t))
+    sec, ns = split_seconds(float(t))
     return Duration(sec=sec, nanosec=ns)
 
 
@@ -83,23 +81,8 @@ def to_time_msg(stamp):
         return stamp
     if hasattr(stamp, 'to_msg'):
         return stamp.to_msg()
-    sec, ns = _split_seconds(float(stamp))
+    sec, ns = split_seconds(float(stamp))
     return Time(sec=sec, nanosec=ns)
-
-
-def _split_seconds(t):
-    if not math.isfinite(t):
-        raise PlanningError(f'time: not finite ({t})')
-    sec = math.floor(t)
-    ns = int(round((t - sec) * 1e9))
-    if ns >= 1_000_000_000:
-        sec, ns = sec + 1, ns - 1_000_000_000
-    return int(sec), ns
-
-
-def _split_seconds_array(t):
-    sec, ns = split_seconds(t)
-    return sec.tolist(), ns.tolist()
 
 
 # -- outgoing --------------------------------------------------------------------------------
@@ -158,7 +141,7 @@ def samples_to_msg(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
     qs = _flat(q, N, n, 'positions')
     qds = _flat(qd, N, n, 'velocities')
     qdds = _flat(qdd, N, n, 'accelerations')
-    sec, ns = _split_seconds_array(t)
+    sec, ns = (a.tolist() for a in split_seconds(t))
     msg = JointTrajectory(check_fields=False)
     msg.header.stamp = to_time_msg(stamp)
     msg.header.frame_id = frame_id
@@ -210,7 +193,7 @@ def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
     """The serialized JointTrajectory of :func:`samples_to_msg` (same arguments), as bytes.
 
     ``Publisher.publish`` takes the bytes as they are; no Python message object is built, which
-    makes long plans about 20 times cheaper to publish (see :mod:`.cdr`).
+    makes long plans about 20 times cheaper to publish (see :mod:`trajectory_planner.cdr`).
     """
     t = np.asarray(t, dtype=float).ravel()
     N, n = t.size, len(joint_names)
@@ -232,8 +215,8 @@ def samples_to_cdr(joint_names, t, q, qd=None, qdd=None, stamp=None, frame_id=''
 
 def command_to_cdr(joint_names, q, qd=None, qdd=None, stamp=None):
     """The serialized single-point ``joint_command`` of :func:`command_to_msg`, as bytes
-    (checked like :func:`samples_to_cdr`; the planner's stream uses :class:`.cdr.CommandEncoder`,
-    which fills a template)."""
+    (checked like :func:`samples_to_cdr`; the planner's stream uses
+    :class:`trajectory_planner.cdr.CommandEncoder`, which fills a template)."""
     rows = [None if v is None else np.atleast_2d(np.asarray(v, dtype=float)) for v in (q, qd, qdd)]
     return samples_to_cdr(joint_names, [0.0], *rows, stamp=stamp)
 
@@ -257,6 +240,26 @@ def joint_state_msg(joint_names, q, qd=None, effort=None, stamp=None):
     if effort is not None:
         msg.effort = _A('d', np.asarray(effort, dtype=float).tolist())
     return msg
+
+
+def jacobian_msg(J):
+    """Float64MultiArray of a (rows, cols) matrix, row-major, dims labelled 'rows' and 'cols'."""
+    J = np.asarray(J, dtype=float)
+    rows, cols = J.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label='rows', size=rows, stride=rows * cols),
+                      MultiArrayDimension(label='cols', size=cols, stride=cols)]
+    msg.layout.data_offset = 0
+    msg.data = np.ascontiguousarray(J).ravel().tolist()
+    return msg
+
+
+def jacobian_from_msg(msg):
+    """(rows, cols) array from a Float64MultiArray written by :func:`jacobian_msg`."""
+    dims = {d.label: d.size for d in msg.layout.dim}
+    rows, cols = dims['rows'], dims['cols']
+    data = np.asarray(msg.data, dtype=float)[msg.layout.data_offset:]
+    return data[:rows * cols].reshape(rows, cols)
 
 
 # -- incoming --------------------------------------------------------------------------------
@@ -449,82 +452,3 @@ def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, positio
         out.append(a[idx] if idx is not None else a.copy())
     check_position_limits(out[0], out_names, position_limits, f'{where}.position')
     return JointStateArrays(out[0], out[1], out[2], time_to_sec(msg.header.stamp))
-
-
-# -- benchmark -------------------------------------------------------------------------------
-def bench_conversion(n_points=1000, n_joints=6, repeat=50, serialized=False):
-    """Median wall time (ms) of :func:`trajectory_to_msg` for an n_points x n_joints trajectory,
-    or with ``serialized`` of sampling it and :func:`samples_to_cdr` (what the planner publishes).
-
-    The trajectory is a quintic per joint; the timing includes evaluating q, qd, qdd.
-    """
-    from ..trajectory import Trajectory
-    rng = np.random.default_rng(0)
-    T = 5.0
-    q0, qf = rng.uniform(-1, 1, n_joints), rng.uniform(-1, 1, n_joints)
-    d = qf - q0
-    coeffs = np.zeros((6, n_joints))
-    coeffs[0], coeffs[3], coeffs[4], coeffs[5] = q0, 10 * d / T ** 3, -15 * d / T ** 4, \
-        6 * d / T ** 5
-    traj = Trajectory.from_power_coeffs([0.0, T], coeffs)
-    times = np.linspace(0.0, T, n_points)
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        if serialized:
-            smp = traj.sample_at(times)
-            out = samples_to_cdr(traj.joint_names, times - traj.t0, smp.q, smp.qd, smp.qdd)
-        else:
-            out = trajectory_to_msg(traj, times=times)
-        samples.append(time.perf_counter() - t0)
-    if serialized:
-        out = deserialize_message(out, JointTrajectory)
-    assert len(out.points) == n_points
-    return float(np.median(samples) * 1e3)
-
-
-# -- parameters ------------------------------------------------------------------------------
-def descriptor(description, read_only=False, imin=None, imax=None):
-    """ParameterDescriptor with a description, read-only flag and optional integer range."""
-    from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if imin is not None:
-        d.integer_range = [IntegerRange(from_value=int(imin), to_value=int(imax), step=1)]
-    return d
-
-
-def number_descriptor(description, lo, hi, read_only=False):
-    """ParameterDescriptor for a float parameter that also accepts integers (``rate:=100``).
-
-    ``dynamic_typing`` lets an INTEGER value through (rclpy would refuse it for a DOUBLE
-    parameter); the node converts and range-checks it with :func:`as_number`. The floating-point
-    range still shows in ``describe_parameters`` and is enforced by rclpy for float values.
-    """
-    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-    return ParameterDescriptor(
-        description=f'{description} [{lo:g}, {hi:g}]', read_only=read_only, dynamic_typing=True,
-        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                 step=0.0)])
-
-
-def as_number(name, value, lo=-math.inf, hi=math.inf):
-    """A parameter value (int or float, not bool) as float within [lo, hi], else PlanningError."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise PlanningError(f'{name}: expected a number, got {value!r}')
-    v = float(value)
-    if not (lo <= v <= hi):
-        raise PlanningError(f'{name}: {v:g} is outside [{lo:g}, {hi:g}]')
-    return v
-
-
-def as_float_array(name, value):
-    """A parameter value (number or array of numbers) as a 1-D float array, else PlanningError."""
-    if isinstance(value, (bool, str, bytes)) or value is None:
-        raise PlanningError(f'{name}: expected numbers, got {value!r}')
-    try:
-        a = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise PlanningError(f'{name}: expected numbers, got {value!r}') from None
-    if any(isinstance(v, (bool, str)) for v in np.atleast_1d(np.asarray(value, dtype=object))):
-        raise PlanningError(f'{name}: expected numbers, got {value!r}')
-    return a

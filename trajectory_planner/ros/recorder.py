@@ -21,25 +21,42 @@ metadata record (``trajectory_planner.recorder``, refreshed on every flush) and 
 import importlib
 import json
 import os
-import signal
 import sys
 import time
 
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriter
 from trajectory_planner.ros import runtime
+from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import profile_to_dict, request_for_offers
 
 DEFAULT_TOPICS = ['joint_states', 'joint_command', 'planned_trajectory', 'goal', 'waypoints',
                   'ee_pose', 'jacobian', 'robot_markers', '/diagnostics']
 _SKIP_ALL = {'/rosout', '/parameter_events'}
+PARAMETERS = (
+    Param('topics', DEFAULT_TOPICS, 'Topics to record (relative names resolve in the node '
+          'namespace).', read_only=True),
+    Param('all_topics', False, 'Record every topic in the graph (except /rosout, '
+          '/parameter_events).', read_only=True),
+    Param('output', '', 'Bag path: a directory (rosbag2 layout) or a .mcap file; empty = '
+          'runs/recording_<UTC time>.', read_only=True),
+    Param('compression', 'zstd', 'Chunk compression: zstd, lz4 or none.', read_only=True,
+          constraints='one of zstd, lz4, none'),
+    Param('chunk_size', 256 * 1024, 'Chunk size in bytes before a chunk is written out.',
+          read_only=True, range=(1024, 64 * 1024 * 1024)),
+    Param('flush_interval', 1.0, 'Write out the chunk in progress at least this often [s] '
+          '(bounds what a SIGKILL loses).', read_only=True, range=(0.01, 60.0)),
+    Param('discovery_period', 0.25, 'How often to look for new topics in the graph [s].',
+          read_only=True, range=(0.01, 10.0)),
+    Param('queue_depth', 1000, 'Subscription history depth (absorbs stalls while a chunk is '
+          'written).', read_only=True, range=(1, 100000)),
+    Param('exit_on_stop', True, 'Exit the process once ~/stop has finished the bag.',
+          read_only=True),
+)
 
 
 def import_message(type_name):
@@ -111,34 +128,7 @@ class Recorder(Node):
 
     def __init__(self, **kwargs):
         super().__init__('recorder', **kwargs)
-        self.declare_parameter('topics', DEFAULT_TOPICS, ParameterDescriptor(
-            description='Topics to record (relative names resolve in the node namespace).',
-            read_only=True))
-        self.declare_parameter('all_topics', False, ParameterDescriptor(
-            description='Record every topic in the graph (except /rosout, /parameter_events).',
-            read_only=True))
-        self.declare_parameter('output', '', ParameterDescriptor(
-            description='Bag path: a directory (rosbag2 layout) or a .mcap file; '
-                        'empty = runs/recording_<UTC time>.', read_only=True))
-        self.declare_parameter('compression', 'zstd', ParameterDescriptor(
-            description='Chunk compression: zstd, lz4 or none.', read_only=True,
-            additional_constraints='one of zstd, lz4, none'))
-        self.declare_parameter('chunk_size', 256 * 1024, ParameterDescriptor(
-            description='Chunk size in bytes before a chunk is written out.', read_only=True,
-            integer_range=[IntegerRange(from_value=1024, to_value=64 * 1024 * 1024, step=1)]))
-        self.declare_parameter('flush_interval', 1.0, ParameterDescriptor(
-            description='Write out the chunk in progress at least this often [s] (bounds what '
-                        'a SIGKILL loses).', read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0, step=0.0)]))
-        self.declare_parameter('discovery_period', 0.25, ParameterDescriptor(
-            description='How often to look for new topics in the graph [s].', read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0, step=0.0)]))
-        self.declare_parameter('queue_depth', 1000, ParameterDescriptor(
-            description='Subscription history depth (absorbs stalls while a chunk is written).',
-            read_only=True,
-            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        self.declare_parameter('exit_on_stop', True, ParameterDescriptor(
-            description='Exit the process once ~/stop has finished the bag.', read_only=True))
+        declare(self, PARAMETERS)
 
         gp = self.get_parameter
         compression = gp('compression').value
@@ -282,6 +272,11 @@ class Recorder(Node):
             logger.warning(f'never saw a publisher on {report["never_seen"]}')
         return report
 
+    def destroy_node(self):
+        """Finish the bag, then destroy the node."""
+        self.finish()
+        return super().destroy_node()
+
     def _on_stop(self, request, response):
         report = self.finish()
         self.stopped = True
@@ -294,125 +289,13 @@ class Recorder(Node):
 
 def main(args=None):
     """Run the recorder until ~/stop, SIGINT or SIGTERM; the bag is finished in every case."""
-    # SIGINT/SIGTERM only set a flag that the spin loop checks between callbacks (within 0.1 s):
-    # rclpy's handlers raise KeyboardInterrupt wherever the main thread is, which could land in a
+    # SIGINT/SIGTERM only set a flag that the spin loop checks between callbacks: rclpy's
+    # handlers raise KeyboardInterrupt wherever the main thread is, which could land in a
     # message callback between counting a message received and counting it written, and the
-    # bag's final stats then reported one message lost that was not (seen once in the demo).
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signalled = []
-
-    def on_signal(signum, frame):
-        signalled.append(signum)
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
-    status = 0
-    try:
-        node = Recorder()
-        # raw (serialized) subscriptions fail in the Jazzy wheels' EventsExecutor
-        # ("SystemError: null argument to internal routine"): the recorder keeps rclpy's
-        # SingleThreadedExecutor
-        runtime.spin(node, SingleThreadedExecutor(),
-                     until=lambda: bool(signalled) or (node.stopped and node.exit_on_stop))
-    except BagError as exc:
-        print(f'recorder: error: {exc}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.finish()
-            node.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    return status
-
-
-# --------------------------------------------------------------------------------------------
-# Throughput measurement (called by benchmarks/graph.py)
-# --------------------------------------------------------------------------------------------
-
-def _cpu_seconds(pid):
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def measure_recorder(rate_hz=1000.0, duration_s=60.0, n_joints=6, output=None,
-                     compression='zstd', startup_timeout=20.0):
-    """Record ``joint_states`` published at ``rate_hz`` for ``duration_s`` by a recorder process.
-
-    Starts ``python -m trajectory_planner.ros.recorder`` (own process, current ROS env), waits
-    for it to subscribe, publishes JointState messages (``n_joints``) on a fixed schedule from
-    this process, stops the recorder with SIGINT and reads the bag back. Returns a dict:
-    ``published``, ``recorded`` (in the bag), ``lost`` (= published - recorded),
-    ``recorder_lost`` (its own report), ``publish_rate_hz`` (achieved), ``cpu_percent`` (the
-    recorder's user+system CPU over the publishing window, % of one core), ``bag``.
-    Uses its own rclpy context (init and shutdown inside), so it can run next to other nodes.
-    """
-    import subprocess
-    import tempfile
-
-    from sensor_msgs.msg import JointState
-
-    from trajectory_planner.bag import bag_info
-
-    out = output or os.path.join(tempfile.mkdtemp(prefix='recbench_'), 'bag')
-    cmd = [sys.executable, '-m', 'trajectory_planner.ros.recorder', '--ros-args',
-           '-p', 'topics:=[joint_states]', '-p', f'output:={out}',
-           '-p', f'compression:={compression}', '--log-level', 'warn']
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    proc = subprocess.Popen(cmd)
-    node = None
-    try:
-        node = rclpy.create_node('recorder_bench', context=context)
-        pub = node.create_publisher(JointState, 'joint_states', 1000)
-        deadline = time.monotonic() + startup_timeout
-        while pub.get_subscription_count() == 0:
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError('recorder did not subscribe to joint_states in time')
-            time.sleep(0.05)
-        time.sleep(0.5)
-        names = [f'joint{i + 1}' for i in range(n_joints)]
-        msg = JointState(name=names, position=[0.0] * n_joints, velocity=[0.0] * n_joints,
-                         effort=[0.0] * n_joints)
-        n = int(round(rate_hz * duration_s))
-        period = 1.0 / rate_hz
-        cpu0 = _cpu_seconds(proc.pid)
-        t0 = time.perf_counter()
-        for k in range(n):
-            target = t0 + k * period
-            delay = target - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            now = time.time_ns()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10 ** 9)
-            msg.position = [k * 1e-3] * n_joints
-            pub.publish(msg)
-        t1 = time.perf_counter()
-        time.sleep(0.5)
-        cpu1 = _cpu_seconds(proc.pid)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-    info = bag_info(out)
-    recorded = sum(t['count'] for t in info['topics'] if t['name'] == '/joint_states')
-    rec = info.get('recorder') or {}
-    return {'published': n, 'recorded': recorded, 'lost': n - recorded,
-            'recorder_lost': rec.get('lost'), 'publish_rate_hz': (n - 1) / (t1 - t0),
-            'cpu_percent': 100.0 * (cpu1 - cpu0) / (t1 - t0), 'bag': out,
-            'complete': info['complete']}
-
+    # bag's final stats would then report a message lost that was not.
+    return runtime.run_node(Recorder, 'recorder', args, executor=SingleThreadedExecutor,
+                            until=lambda node: node.stopped and node.exit_on_stop,
+                            flag_signals=True, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':
     sys.exit(main())

@@ -13,18 +13,16 @@ subscribers have matched the publishers too). The node ends by itself when the b
 """
 
 import sys
-import threading
 import time
 
-import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from trajectory_planner.bag import BagError, bag_info, read_messages, read_topics
+from trajectory_planner.ros import runtime
+from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import offer_for_recorded
 from trajectory_planner.ros.recorder import import_message, string_list
 
@@ -40,47 +38,30 @@ def parse_remaps(items):
     return out
 
 
-
 MATCH_SETTLE = 0.25   # s after the publishers see their subscribers (see wait_for_matches)
+# all read-only: (name, default, description[, range])
+PARAMETERS = tuple(Param(name, default, text, True, *rest) for name, default, text, *rest in (
+    ('bag', '', 'Bag to play: rosbag2 directory or .mcap file.'),
+    ('rate', 1.0, 'Playback speed factor (2.0 = twice as fast).', (0.001, 1000.0)),
+    ('loop', False, 'Start over at the end, until shut down.'),
+    ('start_offset', 0.0, 'Skip this many seconds at the start of the bag.', (0.0, 1e9)),
+    ('topics', [''], 'Topics to play (empty = all).'),
+    ('remap', [''], 'Topic remappings FROM:=TO applied to the bag topics.'),
+    ('clock', False, 'Publish /clock (rosgraph_msgs/Clock) with the bag time.'),
+    ('clock_rate', 100.0, '/clock publishing rate [Hz].', (1.0, 10000.0)),
+    ('delay', 0.0, 'Wait this long [s] after creating the publishers.', (0.0, 3600.0)),
+    ('wait_for_subscribers', 0, 'Before playing, wait until each publisher has this many '
+     'subscribers.', (0, 1000)),
+    ('wait_timeout', 10.0, 'Longest wait for subscribers [s].', (0.0, 3600.0)),
+))
+
 
 class Replay(Node):
     """Publish a bag with recorded timing (see the module docstring)."""
 
     def __init__(self, **kwargs):
         super().__init__('replay', **kwargs)
-        ro = {'read_only': True}
-        self.declare_parameter('bag', '', ParameterDescriptor(
-            description='Bag to play: rosbag2 directory or .mcap file.', **ro))
-        self.declare_parameter('rate', 1.0, ParameterDescriptor(
-            description='Playback speed factor (2.0 = twice as fast).', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1000.0,
-                                                     step=0.0)]))
-        self.declare_parameter('loop', False, ParameterDescriptor(
-            description='Start over at the end, until shut down.', **ro))
-        self.declare_parameter('start_offset', 0.0, ParameterDescriptor(
-            description='Skip this many seconds at the start of the bag.', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e9, step=0.0)]))
-        self.declare_parameter('topics', [''], ParameterDescriptor(
-            description='Topics to play (empty = all).', **ro))
-        self.declare_parameter('remap', [''], ParameterDescriptor(
-            description='Topic remappings FROM:=TO applied to the bag topics.', **ro))
-        self.declare_parameter('clock', False, ParameterDescriptor(
-            description='Publish /clock (rosgraph_msgs/Clock) with the bag time.', **ro))
-        self.declare_parameter('clock_rate', 100.0, ParameterDescriptor(
-            description='/clock publishing rate [Hz].', **ro,
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=10000.0,
-                                                     step=0.0)]))
-        self.declare_parameter('delay', 0.0, ParameterDescriptor(
-            description='Wait this long [s] after creating the publishers.', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0,
-                                                     step=0.0)]))
-        self.declare_parameter('wait_for_subscribers', 0, ParameterDescriptor(
-            description='Before playing, wait until each publisher has this many subscribers.',
-            **ro, integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
-        self.declare_parameter('wait_timeout', 10.0, ParameterDescriptor(
-            description='Longest wait for subscribers [s].', **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0,
-                                                     step=0.0)]))
+        declare(self, PARAMETERS)
         gp = self.get_parameter
         self.bag = gp('bag').value
         if not self.bag:
@@ -222,56 +203,10 @@ class Replay(Node):
         return dict(self.published)
 
 
-class BackgroundSpin:
-    """Spin a node in a thread (services, parameters) until :meth:`stop`."""
-
-    def __init__(self, node):
-        self.executor = SingleThreadedExecutor(context=node.context)
-        self.executor.add_node(node)
-        self.thread = threading.Thread(target=_spin, args=(self.executor,), daemon=True)
-        self.thread.start()
-
-    def stop(self, timeout=2.0):
-        """Stop spinning and join the thread."""
-        self.executor.shutdown(timeout_sec=timeout)
-        self.thread.join(timeout)
-
-
-def spin_in_background(node):
-    """Spin ``node`` in a thread; returns a :class:`BackgroundSpin` (call ``.stop()``)."""
-    return BackgroundSpin(node)
-
-
-def _spin(executor):
-    try:
-        executor.spin()
-    except (ExternalShutdownException, KeyboardInterrupt):
-        pass
-
-
 def main(args=None):
     """Play the bag given by the ``bag`` parameter, then exit."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.ALL)
-    node = None
-    executor = None
-    status = 0
-    try:
-        node = Replay()
-        executor = spin_in_background(node)
-        node.play()
-    except BagError as exc:
-        print(f'replay: error: {exc}', file=sys.stderr)
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.stop()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
-
+    return runtime.run_node(Replay, 'replay', args, executor=SingleThreadedExecutor,
+                            work=Replay.play, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':
     sys.exit(main())
