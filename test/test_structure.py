@@ -20,7 +20,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 PACKAGE = 'trajectory_planner'
 MAX_LINES = 600
 ROS_SUBPACKAGES = ('ros', 'commands')      # may import rclpy and messages
-RESTRUCTURING = pytest.mark.skipif(False, reason="")
 
 
 # -- the walker ---------------------------------------------------------------------------------
@@ -316,7 +315,6 @@ def nested_node_classes(ros_dir):
 PKG_DIR = ROOT / PACKAGE
 
 
-@RESTRUCTURING
 def test_no_import_cycles():
     cycles = import_cycles(PKG_DIR)
     assert not cycles, 'import cycles:\n' + '\n'.join('  ' + '\n    '.join(c) for c in cycles)
@@ -327,13 +325,11 @@ def test_core_does_not_import_ros():
     assert not bad, 'ROS imports in the core:\n' + '\n'.join(bad)
 
 
-@RESTRUCTURING
 def test_no_file_over_600_lines():
     bad = long_files(PKG_DIR)
     assert not bad, f'files over {MAX_LINES} lines:\n' + '\n'.join(bad)
 
 
-@RESTRUCTURING
 def test_node_classes_are_defined_at_module_level():
     bad = nested_node_classes(PKG_DIR / 'ros')
     assert not bad, 'Node subclasses built inside a function:\n' + '\n'.join(bad)
