@@ -288,6 +288,11 @@ def test_time_shift_invariance(kind, q0, qf, t0, c, T, v0, vf, a0, af):
     assert b.duration == pytest.approx(a.duration, rel=1e-9, abs=1e-9)
     s = np.linspace(0, 1, 41)
     for order in (0, 1, 2):
+        if order == 2:
+            # qdd steps at a trapezoid's switch times: which side a sample taken exactly there
+            # lands on depends on the rounding of t0 + t_switch, so compare away from them
+            switch = (a.breakpoints[1:-1] - a.t0) / a.duration
+            s = s[np.all(np.abs(s[:, None] - switch[None, :]) > 1e-9, axis=1)]
         np.testing.assert_allclose(b.evaluate(b.t0 + s * b.duration, order),
                                    a.evaluate(a.t0 + s * a.duration, order),
                                    atol=1e-6 * (1 + np.abs(a.evaluate(a.t0, order)).max()

@@ -31,6 +31,7 @@ from collections import namedtuple
 import numpy as np
 
 from .errors import LimitError, PlanningError
+from .limits import as_limit, as_vector
 
 POSITION_LIMIT = 1
 VELOCITY_LIMIT = 2
@@ -73,23 +74,9 @@ def critically_damped_gains(omega):
     return omega ** 2, 2.0 * omega
 
 
-def _vector(value, n, name, default=None, positive=False):
-    # positive=True: a limit, > 0, +inf allowed (unbounded); else finite values
-    if value is None:
-        if default is None:
-            return None
-        value = default
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise LimitError(f'{name}: expected {n} values, got {a.size}')
-    if np.any(np.isnan(a)) or (not positive and not np.all(np.isfinite(a))):
-        raise LimitError(f'{name}: values must be finite, got {a.tolist()}')
-    if positive and np.any(a <= 0):
-        j = int(np.argmax(a <= 0))
-        raise LimitError(f'{name}[{j}]: must be positive, got {a[j]:g}')
-    return a.copy()
+def _state(value, n, name):
+    """A finite state vector (zeros when None), copied."""
+    return np.zeros(n) if value is None else as_vector(value, n, name, LimitError).copy()
 
 
 class Controller:
@@ -207,12 +194,13 @@ class SimArm:
                 raise LimitError(f'position_limits[{j}]: lower must be below upper, got '
                                  f'{p[j].tolist()}')
             self.q_min, self.q_max = p[:, 0].copy(), p[:, 1].copy()
-        self.v_max = _vector(velocity_limits, self.n, 'velocity_limits', inf, positive=True)
-        self.a_max = _vector(acceleration_limits, self.n, 'acceleration_limits', inf,
-                             positive=True)
+        self.v_max = inf.copy() if velocity_limits is None else as_limit(
+            velocity_limits, self.n, 'velocity_limits', allow_inf=True)
+        self.a_max = inf.copy() if acceleration_limits is None else as_limit(
+            acceleration_limits, self.n, 'acceleration_limits', allow_inf=True)
         self.controller = controller if controller is not None else JointPD()
-        self._q0 = _vector(q0, self.n, 'q0', np.zeros(self.n))
-        self._qd0 = _vector(qd0, self.n, 'qd0', np.zeros(self.n))
+        self._q0 = _state(q0, self.n, 'q0')
+        self._qd0 = _state(qd0, self.n, 'qd0')
         self.reset()
 
     @classmethod
@@ -235,8 +223,8 @@ class SimArm:
 
         With a non-zero ``qd`` the arm first decelerates to rest within the limits.
         """
-        q = self._q0 if q is None else _vector(q, self.n, 'q')
-        qd = self._qd0 if qd is None else _vector(qd, self.n, 'qd')
+        q = self._q0 if q is None else _state(q, self.n, 'q')
+        qd = self._qd0 if qd is None else _state(qd, self.n, 'qd')
         bad = (q < self.q_min) | (q > self.q_max)
         if bad.any():
             j = int(np.argmax(bad))
@@ -256,8 +244,8 @@ class SimArm:
 
     def set_initial_state(self, q0=None, qd0=None):
         """Change the state :meth:`reset` returns to (zeros when None); validated there."""
-        self._q0 = _vector(q0, self.n, 'q0', np.zeros(self.n))
-        self._qd0 = _vector(qd0, self.n, 'qd0', np.zeros(self.n))
+        self._q0 = _state(q0, self.n, 'q0')
+        self._qd0 = _state(qd0, self.n, 'qd0')
 
     def command(self, setpoint):
         """Track ``setpoint`` (for :class:`JointPD`: ``(q_d, qd_d, qdd_d)``; None entries = 0).

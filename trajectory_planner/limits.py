@@ -11,6 +11,7 @@ import math
 import operator
 import re
 from collections import namedtuple
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -110,6 +111,38 @@ def vector(value, field, n=None, positive=False, broadcast=False):
     return np.array([number(v, f'{field}[{i}]', positive=positive) for i, v in enumerate(value)])
 
 
+@dataclass(frozen=True, eq=False)
+class JointLimits:
+    """Per-joint limits: ``position`` (n, 2) [lower, upper], ``velocity``, ``acceleration`` and
+    optionally ``jerk`` (n,) magnitudes.
+
+    Units rad, rad/s, rad/s^2, rad/s^3 (m, m/s, ... for prismatic joints). ``inf`` means not
+    limited (continuous joints; limits a robot file does not give); ``jerk`` None: no jerk limit.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray = None
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, 'position', np.asarray(self.position, dtype=float).reshape(-1, 2))
+        for name in ('velocity', 'acceleration') + (('jerk',) if self.jerk is not None else ()):
+            set_(self, name, np.asarray(getattr(self, name), dtype=float).reshape(-1))
+
+    @property
+    def n(self):
+        """Number of joints."""
+        return self.position.shape[0]
+
+    def __repr__(self):
+        jerk = '' if self.jerk is None else f', jerk={self.jerk.tolist()}'
+        return (f'JointLimits(position={self.position.tolist()}, '
+                f'velocity={self.velocity.tolist()}, '
+                f'acceleration={self.acceleration.tolist()}{jerk})')
+
+
 # -- numeric arrays (the core API) -------------------------------------------------------------
 
 def as_vector(value, n, name, error=PlanningError, who=''):
@@ -142,7 +175,8 @@ def as_limit(value, n, name, allow_inf=False):
     ok = arr > 0 if allow_inf else np.isfinite(arr) & (arr > 0)
     if not ok.all():
         j = int(np.argmax(~ok))
-        raise LimitError(f'{name}[{j}]: limits must be positive and finite, got {arr[j]}')
+        what = 'positive (inf: no limit)' if allow_inf else 'positive and finite'
+        raise LimitError(f'{name}[{j}]: limits must be {what}, got {arr[j]}')
     return arr
 
 

@@ -10,6 +10,8 @@ Outside ``[t0, tf]`` a trajectory holds its end state: the position is the start
 all derivatives are zero.
 """
 
+import functools
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -66,6 +68,11 @@ class ConcatCurve:
         return out
 
 
+@functools.lru_cache(maxsize=64)
+def _default_names(n):
+    return tuple(f'joint{i + 1}' for i in range(n))
+
+
 class Trajectory:
     """A joint trajectory q(t) on [t0, tf] for n joints.
 
@@ -78,20 +85,21 @@ class Trajectory:
     """
 
     def __init__(self, curve, joint_names=None):
-        self.curve = curve
-        x = np.asarray(curve.x, dtype=float)
-        if x.size < 2 or not np.all(np.diff(x) > 0) or not np.all(np.isfinite(x)):
+        x = curve.x
+        if not (len(x) >= 2 and math.isfinite(x[0]) and math.isfinite(x[-1])
+                and (x[1:] > x[:-1]).all()):
             raise PlanningError('trajectory breakpoints must be finite and strictly increasing')
         c = getattr(curve, 'c', None)
         if isinstance(curve, PPoly) and c.ndim == 3:
             n = c.shape[2]
         else:
-            n = np.asarray(curve(x[[0, -1]], 0)).shape[1]
+            n = np.asarray(curve(np.asarray(x)[[0, -1]], 0)).shape[1]
         if joint_names is None:
-            joint_names = [f'joint{i + 1}' for i in range(n)]
+            joint_names = _default_names(n)
         joint_names = list(joint_names)
         if len(joint_names) != n:
             raise PlanningError(f'joint_names: expected {n} names, got {len(joint_names)}')
+        self.curve = curve
         self.joint_names = joint_names
 
     # -- construction -----------------------------------------------------------------------

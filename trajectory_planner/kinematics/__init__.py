@@ -11,9 +11,10 @@ code), :mod:`.robot` (:class:`Robot`), :mod:`.ik` (inverse kinematics), :mod:`.l
 files and the builtin robots).
 """
 
+from ..limits import JointLimits
 from .ik import IKResult, solve_ik
 from .loaders import ROBOTS_DIR, builtin_robots, load_robot, load_urdf, robot_from_dict
-from .robot import BATCH_BLOCK, SINGULAR_TOL, Limits, Robot, Singularity
+from .robot import BATCH_BLOCK, SINGULAR_TOL, Robot, Singularity
 from .rotations import (
     dh_modified,
     dh_standard,
@@ -31,7 +32,7 @@ from .rotations import (
 
 __all__ = [
     'ROBOTS_DIR', 'SINGULAR_TOL', 'BATCH_BLOCK',
-    'Robot', 'Limits', 'Singularity', 'IKResult', 'solve_ik',
+    'Robot', 'JointLimits', 'Singularity', 'IKResult', 'solve_ik',
     'robot_from_dict', 'load_urdf', 'builtin_robots', 'load_robot',
     'rot_x', 'rot_z', 'trans', 'rpy_matrix', 'xyz_rpy', 'dh_modified', 'dh_standard',
     'quaternion_from_matrix', 'matrix_from_quaternion', 'rotation_vector', 'expm_so3',

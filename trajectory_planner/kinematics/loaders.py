@@ -2,6 +2,7 @@
 builtin robots in ``trajectory_planner/robots``.
 """
 
+import dataclasses
 import os
 
 import numpy as np
@@ -33,13 +34,16 @@ def robot_from_dict(data, where='robot', base_dir=None):
             path = os.path.join(base_dir, path)
         robot = load_urdf(path, data.get('base_link'), data.get('tip_link'), name=name)
         over = data.get('limits') or {}
+        given = {}
         for key in ('velocity', 'acceleration'):
             if key in over:
                 vals = np.asarray(over[key], dtype=float).reshape(-1)
                 if vals.shape != (robot.n,) or not np.all(vals > 0):
                     raise KinematicsError(f'{where}.limits.{key}: expected {robot.n} positive '
                                           f'values, got {over[key]!r}')
-                setattr(robot.limits, key, vals)
+                given[key] = vals
+        if given:
+            robot.limits = dataclasses.replace(robot.limits, **given)
         return robot
     return Robot(str(name), dh_elements(data, where), source=where)
 

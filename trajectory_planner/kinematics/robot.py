@@ -1,5 +1,6 @@
 """The serial chain: :class:`Robot` (FK, frames, Jacobians, batch versions, planar task,
-singularity measures, IK) and its result types :class:`Limits` and :class:`Singularity`.
+singularity measures, IK) and its result type :class:`Singularity`; its limits are a
+:class:`~trajectory_planner.limits.JointLimits`.
 
 A chain is a sequence of fixed transforms and joint motions (revolute or prismatic about/along
 any axis). On construction each joint axis is rotated onto its local z, the fixed transforms
@@ -13,13 +14,14 @@ import math
 import numpy as np
 
 from ..errors import KinematicsError
+from ..limits import JointLimits
 from .codegen import compile_chain
 from .dh import dh_elements
 from .ik import solve_ik
 from .rotations import expm_so3, planar_angle, quaternion_from_matrix
 from .urdf import urdf_elements
 
-__all__ = ['Robot', 'Limits', 'Singularity', 'SINGULAR_TOL', 'BATCH_BLOCK']
+__all__ = ['Robot', 'Singularity', 'SINGULAR_TOL', 'BATCH_BLOCK']
 
 #: Default relative tolerance of the ``singular`` flag: singular when
 #: ``sigma_min <= SINGULAR_TOL * sigma_max`` (condition number >= 1e6).
@@ -51,23 +53,6 @@ def _z_to_axis(u):
     A = np.eye(4)
     A[:3, :3] = expm_so3(k / np.linalg.norm(k) * math.atan2(np.linalg.norm(k), u[2]))
     return _snap(A)
-
-
-class Limits:
-    """Joint limits: ``position`` (n, 2) [lower, upper], ``velocity`` (n,), ``acceleration`` (n,).
-
-    Units rad, rad/s, rad/s^2 (m, m/s, m/s^2 for prismatic joints). ``inf`` means not limited
-    (continuous joints; limits a file does not give).
-    """
-
-    def __init__(self, position, velocity, acceleration):
-        self.position = np.asarray(position, dtype=float).reshape(-1, 2)
-        self.velocity = np.asarray(velocity, dtype=float).reshape(-1)
-        self.acceleration = np.asarray(acceleration, dtype=float).reshape(-1)
-
-    def __repr__(self):
-        return (f'Limits(position={self.position.tolist()}, velocity={self.velocity.tolist()}, '
-                f'acceleration={self.acceleration.tolist()})')
 
 
 class Singularity:
@@ -120,7 +105,7 @@ class Robot:
         if len(set(self.joint_names)) != self.n:
             raise KinematicsError(f'robot {name!r}: duplicate joint names {self.joint_names}')
         self.joint_types = [j[2] for j in joints]
-        self.limits = Limits([j[4] for j in joints], [j[5] for j in joints],
+        self.limits = JointLimits([j[4] for j in joints], [j[5] for j in joints],
                              [j[6] for j in joints])
         pres, post, types, axes_fix = [], [], [], []
         acc = np.eye(4)

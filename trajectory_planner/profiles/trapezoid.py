@@ -26,123 +26,103 @@ __all__ = ['TrapezoidBatch', 'trapezoid_batch', 'trapezoid_min_times', 'trapezoi
 
 # -- the per-joint closed forms (arrays of any common shape) -----------------------------------
 
+_TINY = 1e-300      # guards divisions whose numerator is then zero too (no motion, no phase)
+
+
 def _min_times(D, v0, vmax, amax):
-    """Shortest time to move D from velocity v0 and stop, and that profile's (vc, t1, t3).
+    """Shortest time Tj to move D from velocity v0 and stop, per joint, and the mirrored frame.
 
     The joint moves in direction s = sign(D - d_stop) after a possible stop, d_stop =
-    v0 |v0| / (2 amax); mirrored by s it reaches vpeak = min(vmax, sqrt(amax Dm + vm^2 / 2)),
-    which is >= vm whenever vm <= vmax (Dm >= the mirrored stopping distance).
+    v0 |v0| / (2 amax). Mirrored by s (Dm = s D >= the mirrored stopping distance, vm = s v0) it
+    reaches vpeak = min(vmax, sqrt(amax Dm + vm^2 / 2)) >= vm when vm <= vmax, then cruises and
+    stops. Returns (Tj, frame) with frame = (s, Dm, vm, vm^2/2, 1/amax) for :func:`_cruise`.
     """
-    d_stop = v0 * np.abs(v0) / (2.0 * amax)
-    s = np.where(D < d_stop, -1.0, 1.0)
-    Dm, vm = s * D, s * v0
-    vpeak = np.minimum(vmax, np.sqrt(np.maximum(amax * Dm + 0.5 * vm * vm, 0.0)))
-    t1 = np.abs(vpeak - vm) / amax
-    t3 = vpeak / amax
-    area = 0.5 * (vm + vpeak) * t1 + 0.5 * vpeak * t3
-    with np.errstate(divide='ignore', invalid='ignore'):
-        t2 = np.where(vpeak > 0.0, np.maximum(Dm - area, 0.0) / vpeak, 0.0)
-    return t1 + t2 + t3, s * vpeak, t1, t3
+    ia = 1.0 / amax
+    s = np.copysign(1.0, D - (0.5 * ia) * v0 * np.abs(v0))
+    Dm = s * D
+    vm = s * v0
+    hv2 = 0.5 * vm * vm
+    vpeak = np.minimum(vmax, np.sqrt(np.maximum(amax * Dm + hv2, 0.0)))
+    t1 = np.abs(vpeak - vm) * ia
+    t3 = vpeak * ia
+    t2 = np.maximum(Dm - 0.5 * ((vm + vpeak) * t1 + vpeak * t3), 0.0) / np.maximum(vpeak, _TINY)
+    return t1 + t2 + t3, (s, Dm, vm, hv2, ia)
 
 
-def _stable_root(b, c):
-    """Smaller root of u^2 - b u + c = 0 (b > 0, c >= 0), 2c / (b + sqrt(b^2 - 4c))."""
-    den = b + np.sqrt(np.maximum(b * b - 4.0 * c, 0.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        return np.where(den > 0.0, 2.0 * c / np.where(den > 0.0, den, 1.0), 0.0)
+def _cruise(T, frame, vmax, amax):
+    """Signed cruise velocity vc and phase lengths t1, t3 that cover D in exactly T >= Tj.
 
-
-def _displacement(vc, T, v0, amax):
-    """Distance of accelerate (v0 -> vc) / cruise vc / decelerate (vc -> 0) lasting T."""
-    d1 = vc - v0
-    return vc * T - np.sign(d1) * d1 * d1 / (2.0 * amax) - np.sign(vc) * vc * vc / (2.0 * amax)
-
-
-def _cruise(D, T, v0, vmax, amax):
-    """Cruise velocity vc so that the profile from v0 covers D in exactly T (T >= minimum).
-
-    displacement(vc) is continuous and nondecreasing on the feasible interval [lo, hi]
-    (|vc| <= vmax, t1 + t3 <= T) and a quadratic or linear function between the kinks at
-    vc = 0 and vc = v0; the piece holding D is solved in closed form (cancellation-free roots).
-    The result is kept inside [lo, hi]: near a double root rounding could otherwise put it a few
-    parts in 1e9 over vmax, while displacement is flat there (the cruise lasts ~0 s).
+    In the mirrored frame vc >= 0 and the displacement of accelerate (vm -> vc) / cruise /
+    decelerate (vc -> 0) is linear in vc for 0 <= vc <= vm (Dm = vc (T - vm/a) + vm^2/(2a)) and
+    quadratic above (vc^2 - (aT + vm) vc + vm^2/2 + a Dm = 0, smaller root in the
+    cancellation-free form 2c / (b + sqrt(b^2 - 4c))). vc is kept within [0, min(vmax,
+    (vm + aT)/2)]: near the double root rounding could otherwise put it a few parts in 1e9 over
+    vmax, where the displacement is flat (the cruise lasts ~0 s).
     """
-    aT = amax * T
-    lo = np.maximum(-vmax, 0.5 * (v0 - aT))
-    hi = np.minimum(vmax, 0.5 * (v0 + aT))
-    p1 = np.clip(np.minimum(v0, 0.0), lo, hi)
-    p2 = np.clip(np.maximum(v0, 0.0), lo, hi)
-    neg = D <= _displacement(p1, T, v0, amax)
-    pos = D >= _displacement(p2, T, v0, amax)
-    c = 0.5 * v0 * v0
-    up = _stable_root(aT + v0, c + amax * D)            # vc >= max(v0, 0)
-    down = -_stable_root(aT - v0, c - amax * D)         # vc <= min(v0, 0)
-    den = T - np.abs(v0) / amax                          # vc between 0 and v0: linear
-    with np.errstate(divide='ignore', invalid='ignore'):
-        mid = np.where(den > 0.0, (D - v0 * np.abs(v0) / (2.0 * amax)) / np.where(
-            den > 0.0, den, 1.0), p1)
-    vc = np.where(pos, np.maximum(up, p2), np.where(neg, np.minimum(down, p1),
-                                                    np.clip(mid, p1, p2)))
-    return np.clip(vc, lo, hi)
+    s, Dm, vm, hv2, ia = frame
+    b = amax * T + vm
+    c = hv2 + amax * Dm
+    up = 2.0 * c / np.maximum(b + np.sqrt(np.maximum(b * b - 4.0 * c, 0.0)), _TINY)
+    stop = hv2 * ia
+    linear = Dm < vm * T - stop                      # only when vm > 0: below cruising at vm
+    vc = np.where(linear, (Dm - stop) / np.maximum(T - vm * ia, _TINY), up)
+    vc = np.minimum(np.maximum(vc, 0.0), np.minimum(vmax, 0.5 * b))
+    return s * vc, np.abs(vc - vm) * ia, vc * ia
 
 
-def _profiles(D, v0, vmax, amax, T=None, min_duration=0.0, own_times=None):
-    """Synchronized phases of moves D (N, n) from v0: T (N,), vc, t1, t3, a1, a3 (N, n).
+def _phases(D, v0, vmax, amax, T=None, min_duration=0.0, own=None):
+    """Synchronized phases of moves D ((n,) or (N, n)) from v0: T, Tmin, vc, t1, t3.
 
-    ``own_times``: the joints' :func:`_min_times`, when the caller has them already.
+    T (scalar or (N,)) is the slowest joint's minimum time (at least ``min_duration``) unless
+    given; ``own``: the :func:`_min_times` result when the caller has it already.
     """
-    Tj, vcj, t1j, t3j = _min_times(D, v0, vmax, amax) if own_times is None else own_times
-    Tmin = Tj.max(axis=-1, initial=0.0)
+    Tj, frame = _min_times(D, v0, vmax, amax) if own is None else own
+    Tmin = max(Tj.tolist(), default=0.0) if Tj.ndim == 1 else Tj.max(axis=-1, initial=0.0)
     if T is None:
-        T = np.maximum(Tmin, min_duration)
-    vc = _cruise(D, T[..., None], v0, vmax, amax)
-    # the joints that set T keep their own optimal profile (no equation to solve)
-    own = Tj >= T[..., None]
-    vc = np.where(own, vcj, vc)
-    t1 = np.where(own, t1j, np.abs(vc - v0) / amax)
-    t3 = np.where(own, t3j, np.abs(vc) / amax)
-    a1 = np.sign(vc - v0) * amax
-    a3 = -np.sign(vc) * amax
-    return T, Tmin, vc, t1, t3, a1, a3
+        T = np.maximum(Tmin, min_duration) if Tj.ndim > 1 else max(Tmin, min_duration)
+    vc, t1, t3 = _cruise(T if Tj.ndim == 1 else T[:, None], frame, vmax, amax)
+    return T, Tmin, vc, t1, t3
 
 
-def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax=None):
+def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax):
     """Exact piecewise-quadratic PPoly of one synchronized move (vectors of n joints).
 
-    Breakpoints: t0, every joint's t0 + t1 and t0 + T - t3, and t0 + T (only exact duplicates
-    are dropped). The deceleration pieces are written from qf backwards, so each joint ends at qf
-    with zero velocity to the last bit; the first pieces start at v0 exactly.
+    Each joint has three pieces: accelerate from (q0, v0) on [t0, b1], cruise at vc, decelerate
+    to (qf, 0) on [b2, tf], written from qf backwards so that it ends at qf with zero velocity to
+    the last bit. The switch times are rounded outwards (the represented first and last phases
+    are at least as long as the exact ones) and the accelerations follow from the represented
+    lengths, so |qdd| <= amax and qd is continuous. Breakpoints: the union of all switch times
+    (only exact duplicates dropped: no phase is merged away).
     """
     xe = t0 + T
-    # switch times rounded outwards, so that the represented first and last phases are at least
-    # as long as the exact ones; their accelerations are then set from the represented lengths,
-    # which keeps |qdd| <= amax, v continuous at the switches and the cruise at vc exactly
     b1 = t0 + t1
-    b1 = np.where(b1 - t0 < t1, np.nextafter(b1, np.inf), b1)
+    if t0 != 0.0:
+        b1 = np.minimum(np.where(b1 - t0 < t1, np.nextafter(b1, np.inf), b1), xe)
     b2 = xe - t3
     b2 = np.maximum(np.where(xe - b2 < t3, np.nextafter(b2, -np.inf), b2), b1)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        h1, h3 = b1 - t0, xe - b2
-        a1 = np.where(h1 > 0.0, (vc - v0) / np.where(h1 > 0.0, h1, 1.0), 0.0)
-        a3 = np.where(h3 > 0.0, -vc / np.where(h3 > 0.0, h3, 1.0), 0.0)
-    if amax is not None:                    # the last ulp of the divisions, never over amax
-        a1 = np.clip(a1, -amax, amax)
-        a3 = np.clip(a3, -amax, amax)
-    x = np.sort(np.concatenate(((t0, xe), b1, b2)))
-    x = x[(x[1:] > x[:-1]).nonzero()[0] + 1]            # drop exact duplicates only
-    x = np.concatenate(((t0,), x[x <= xe]))
+    h1 = b1 - t0
+    a1 = np.minimum(np.maximum((vc - v0) / np.maximum(h1, _TINY), -amax), amax)
+    a3 = np.minimum(np.maximum(-vc / np.maximum(xe - b2, _TINY), -amax), amax)
+    q1 = q0 + (v0 + 0.5 * a1 * h1) * h1
+    x = np.concatenate(((t0, xe), b1, b2))
+    x.sort()
+    keep = np.empty(x.size, dtype=bool)
+    keep[0] = True
+    np.greater(x[1:], x[:-1], out=keep[1:])
+    x = x[keep]
     xk = x[:-1, None]
-    acc = xk < b1               # b1, b2 are breakpoints: a piece lies before, between or after
-    dec = xk >= b2
-    tau = xk - t0
-    r = xe - xk
-    t1e = b1 - t0
-    q1 = q0 + (v0 + 0.5 * a1 * t1e) * t1e
-    c2 = np.where(acc, 0.5 * a1, np.where(dec, 0.5 * a3, 0.0))
-    c1 = np.where(acc, v0 + a1 * tau, np.where(dec, -a3 * r, vc))
-    c0 = np.where(acc, q0 + (v0 + 0.5 * a1 * tau) * tau,
-                  np.where(dec, qf + 0.5 * a3 * r * r, q1 + vc * (xk - b1)))
-    return PPoly.construct_fast(np.stack([c2, c1, c0]), x)
+    # piece of every joint on every segment: 0 accelerate, 1 cruise, 2 decelerate; each piece is
+    # the Taylor expansion about its reference time (t0, b1, tf) of (position, velocity, accel)
+    n = q0.size
+    z = np.zeros(n)
+    table = np.array([a1, z, a3, v0, vc, z, q0, q1, qf, z + t0, b1, z + xe]).reshape(4, 3, n)
+    A, V, Q, R = table[:, (xk >= b1) + (xk >= b2).view(np.int8), np.arange(n)]
+    d = xk - R
+    c = np.empty((3,) + d.shape)
+    np.multiply(0.5, A, out=c[0])
+    np.add(V, A * d, out=c[1])
+    np.add(Q, (V + c[0] * d) * d, out=c[2])
+    return PPoly.construct_fast(c, x)
 
 
 class TrapezoidBatch:
@@ -236,8 +216,10 @@ def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
         raise PlanningError(f'plan {i}, joint {j}: q0/qf/v0 must be finite')
     vmax = _batch_limits(vmax, q0.shape, 'vmax')
     amax = _batch_limits(amax, q0.shape, 'amax')
-    T, Tmin, vc, t1, t3, a1, a3 = _profiles(qf - q0, v0, vmax, amax)
+    T, Tmin, vc, t1, t3 = _phases(qf - q0, v0, vmax, amax)
     check_duration(Tmin, 'trapezoid_batch')
+    a1 = np.copysign(amax, vc - v0) * (t1 > 0.0)
+    a3 = np.copysign(amax, -vc) * (t3 > 0.0)
     return TrapezoidBatch(q0, v0, qf, T, vc, t1, t3, a1, a3, t0, amax)
 
 
@@ -263,8 +245,7 @@ def trapezoid_from_state(q0, v0, qf, vmax, amax, t0=0.0, joint_names=None, min_d
     """
     q0, v0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, qf))
     vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
-    T, _, vc, t1, t3, a1, a3 = _profiles(qf - q0, v0, vmax, amax, min_duration=min_duration)
-    T = float(T)
+    T, _, vc, t1, t3 = _phases(qf - q0, v0, vmax, amax, min_duration=min_duration)
     return Trajectory(_ppoly(float(t0), T, q0, v0, qf, vc, t1, t3, amax), joint_names)
 
 
@@ -295,9 +276,9 @@ def trapezoidal(q0, qf, vmax, amax, t0=0.0, tf=None, joint_names=None):
             raise InfeasibleError(f'trapezoidal: tf - t0 = {T:.12g} s is shorter than the '
                                   f'minimum {Tmin:.12g} s for these limits (tf >= '
                                   f'{t0 + Tmin:.12g})')
-        T = np.array(max(T, Tmin))
-    T, _, vc, t1, t3, a1, a3 = _profiles(D, zero, vmax, amax, T, own_times=own)
-    return Trajectory(_ppoly(t0, float(T), q0, zero, qf, vc, t1, t3, amax), joint_names)
+        T = max(T, Tmin)
+    T, _, vc, t1, t3 = _phases(D, zero, vmax, amax, T, own=own)
+    return Trajectory(_ppoly(t0, T, q0, zero, qf, vc, t1, t3, amax), joint_names)
 
 
 def lspb(q0, qf, t0=0.0, tf=None, V=None, vmax=None, amax=None, joint_names=None):
@@ -347,7 +328,8 @@ def lspb(q0, qf, t0=0.0, tf=None, V=None, vmax=None, amax=None, joint_names=None
     tb = np.where(moving, np.minimum(tb, 0.5 * T), 0.0)
     sgn = np.sign(dq)
     vc = sgn * speed
-    traj = Trajectory(_ppoly(t0, T, q0, np.zeros(n), qf, np.where(moving, vc, 0.0), tb, tb),
+    traj = Trajectory(_ppoly(t0, T, q0, np.zeros(n), qf, np.where(moving, vc, 0.0), tb, tb,
+                             np.inf),
                       joint_names)
     if vmax is not None or amax is not None:
         rep = check_limits(traj, vmax, amax)
