@@ -311,7 +311,7 @@ def test_unreachable_path_rejected_with_its_location(robot, p_start):
     assert s_reported == pytest.approx(s_exit, abs=0.01)
 
 
-def test_design_example_circle_is_out_of_reach(robot):
+def test_example_circle_spec_is_out_of_reach(robot):
     # the example centre [0.6, 0.2, 0] with this arm: the circle leaves the workspace
     circ = ts.CirclePath([0.6, 0.2, 0.0], [0, 0, 1], robot.fk(Q_START)[:3, 3], turns=3)
     with pytest.raises(PlanningError, match=r'leaves the workspace at path parameter s = '):
