@@ -16,7 +16,7 @@ def test_every_exported_name_resolves_to_the_module_that_defines_it():
 
 def test_unknown_names_raise_attribute_error():
     try:
-        tp.no_such_function
+        tp.no_such_function  # noqa: B018 -- the attribute access is the test
     except AttributeError as exc:
         assert 'no_such_function' in str(exc)
     else:

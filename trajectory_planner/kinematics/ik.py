@@ -4,6 +4,7 @@ tolerance. :meth:`Robot.ik <.robot.Robot.ik>` calls :func:`solve_ik`.
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -13,6 +14,7 @@ from .rotations import rotation_vector
 __all__ = ['IKResult', 'solve_ik']
 
 
+@dataclass(frozen=True, eq=False, repr=False)
 class IKResult:
     """Outcome of :func:`solve_ik`.
 
@@ -23,17 +25,15 @@ class IKResult:
     is None for position-only IK). ``iterations`` counts iterations over all seeds tried.
     """
 
-    def __init__(self, success, q, residual, iterations, position_error, orientation_error,
-                 seeds, mode, message):
-        self.success = success
-        self.q = q
-        self.residual = residual
-        self.iterations = iterations
-        self.position_error = position_error
-        self.orientation_error = orientation_error
-        self.seeds = seeds
-        self.mode = mode
-        self.message = message
+    success: bool
+    q: np.ndarray
+    residual: float
+    iterations: int
+    position_error: float
+    orientation_error: float
+    seeds: int
+    mode: str
+    message: str
 
     def __repr__(self):
         return (f'IKResult(success={self.success}, q={np.round(self.q, 9).tolist()}, '

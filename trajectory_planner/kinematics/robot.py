@@ -10,6 +10,7 @@ or :meth:`Robot.from_urdf`.
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -55,6 +56,7 @@ def _z_to_axis(u):
     return _snap(A)
 
 
+@dataclass(frozen=True, eq=False, repr=False)
 class Singularity:
     """Singularity measures of the task Jacobian ``Jt`` (rows ``rows`` of the geometric one).
 
@@ -66,15 +68,13 @@ class Singularity:
     - ``singular``: ``sigma_min <= tol * sigma_max`` (``tol`` defaults to ``SINGULAR_TOL``).
     """
 
-    def __init__(self, manipulability, condition, sigma_min, lost_direction, singular, rows,
-                 singular_values):
-        self.manipulability = manipulability
-        self.condition = condition
-        self.sigma_min = sigma_min
-        self.lost_direction = lost_direction
-        self.singular = singular
-        self.rows = rows
-        self.singular_values = singular_values
+    manipulability: float
+    condition: float
+    sigma_min: float
+    lost_direction: np.ndarray
+    singular: bool
+    rows: tuple
+    singular_values: np.ndarray
 
     def __repr__(self):
         return (f'Singularity(manipulability={self.manipulability:.6g}, '
