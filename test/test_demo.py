@@ -1,0 +1,90 @@
+"""`trajectory-planner demo` end to end: the whole graph started by the demo itself.
+
+In a module of its own so that no other graph (test_graph_e2e's shared one) runs beside it: on
+two cores a second graph takes the CPU the demo's arm needs to track in real time.
+"""
+
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip('rclpy')
+
+NAMES = ['joint1', 'joint2', 'joint3']
+STARTUP = 120.0
+
+
+def _cli(args, env, timeout):
+    return subprocess.run([sys.executable, '-m', 'trajectory_planner.cli'] + args, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _demo_env():
+    # without ROS_DOMAIN_ID the demo reserves a free domain of its own (not the one this test
+    # process holds)
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID')
+    return env
+
+
+def test_demo_runs_the_lab_motions_and_writes_bag_and_plot(tmp_path):
+    res = _cli(['demo', '--runs-dir', str(tmp_path), '--startup-timeout', str(STARTUP)],
+               _demo_env(), 2 * STARTUP + 120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = res.stdout
+    for text in ('Task B waypoints: planned 5.000 s', 'limit-timed goal', 'tracking error',
+                 'lost: 0', 'peaks'):
+        assert text in out
+    (run_dir,) = list(tmp_path.iterdir())
+    assert (run_dir / 'plot.png').stat().st_size > 20000
+    from trajectory_planner.bag import bag_info
+    info = bag_info(str(run_dir / 'bag'))
+    counts = {t['name']: t['count'] for t in info['topics']}
+    assert info['complete'] and counts['/waypoints'] == 1 and counts['/goal'] == 1
+    assert counts['/joint_states'] > 500 and counts['/planned_trajectory'] == 2
+
+
+def test_demo_fails_with_a_message_when_a_node_dies(tmp_path):
+    params = tmp_path / 'bad.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    robot: no_such_robot\n')
+    res = _cli(['demo', '--runs-dir', str(tmp_path / 'runs'), '--params-file', str(params),
+                '--startup-timeout', '20'], _demo_env(), 60)
+    assert res.returncode == 1
+    assert 'exited with code' in res.stderr or 'not ready' in res.stderr
+
+
+def test_demo_circle_scenario_runs_three_turns_on_the_circle(tmp_path):
+    # twice the lab's speed (10 s instead of 20 s) to keep the suite short; joint control (the
+    # operational mode loses track when a loaded machine stalls sim_arm and qdd saturates)
+    res = _cli(['demo', '--scenario', 'circle', '--speed', '2', '--control-mode', 'joint',
+                '--runs-dir', str(tmp_path), '--startup-timeout', str(STARTUP)], _demo_env(),
+               2 * STARTUP + 150)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert 'planned 10.000 s' in res.stdout and 'EE tracking' in res.stdout
+    (run_dir,) = list(tmp_path.iterdir())
+    assert (run_dir / 'plot.png').stat().st_size > 20000
+    from trajectory_planner.commands.plot import load_run
+    from trajectory_planner.kinematics import load_robot
+    from trajectory_planner.task_space import LAB_CIRCLE
+    run = load_run(str(run_dir / 'bag'))
+    start, dur, _ = run.plans[-1]
+    assert dur == pytest.approx(10.0, abs=1e-6)
+    robot = load_robot('lab_3dof')
+    on = (run.cmd_t >= start) & (run.cmd_t <= start + dur)
+    order = [run.joint_names.index(n) for n in NAMES]
+    x = robot.fk_batch(run.cmd_q[on][:, order])[:, :3, 3]
+    c = np.array(LAB_CIRCLE['center'])
+    r0 = np.linalg.norm(robot.fk(np.array(LAB_CIRCLE['start']['positions']))[:2, 3] - c[:2])
+    # commanded EE on the circle, and three full turns counter-clockwise (angle 6 pi)
+    np.testing.assert_allclose(np.linalg.norm(x[:, :2] - c[:2], axis=1), r0, atol=1e-5)
+    phi = np.unwrap(np.arctan2(x[:, 1] - c[1], x[:, 0] - c[0]))
+    assert phi[-1] - phi[0] == pytest.approx(6 * math.pi, abs=0.02)
+    assert np.all(np.diff(phi) > -1e-6)
+    # the actual EE (ee_pose) follows: within 5 mm rms of the circle over the motion
+    ee = (run.ee_t >= start) & (run.ee_t <= start + dur)
+    dev = np.linalg.norm(run.ee_xyz[ee][:, :2] - c[:2], axis=1) - r0
+    assert ee.sum() > 500 and np.sqrt(np.mean(dev ** 2)) < 5e-3
