@@ -404,9 +404,10 @@ BAD = [
 def test_bad_input_is_rejected_with_reason_and_the_arm_holds(graph, topic, make, reason):
     if not graph.msgs['planned_trajectory']:
         _go(graph, [0.0, 0.0, 0.0])
-    assert graph.wait_settled(graph.last_state()[0], NAMES, WAIT, tol=1e-3)
     _command_after(graph, _end(graph.msgs['planned_trajectory'][-1]))  # the last plan has ended
     held = np.array(graph.msgs['joint_command'][-1].points[0].positions)
+    # the arm at rest on the held setpoint (not on a snapshot of a state that may still move)
+    assert graph.wait_settled(held, NAMES, WAIT, tol=1e-3)
     n_plan, n_diag = len(graph.msgs['planned_trajectory']), len(graph.msgs['diagnostics'])
     pub = graph.goal_pub if topic == 'goal' else graph.waypoints_pub
     pub.publish(make())
