@@ -188,11 +188,13 @@ class TrapezoidBatch:
 
 
 def _batch_limits(value, shape, name):
-    arr = np.broadcast_to(np.asarray(value, dtype=float), shape)
-    ok = np.isfinite(arr) & (arr > 0)
+    """Positive finite limits that broadcast to ``shape`` (kept unbroadcast: cheaper ufuncs)."""
+    arr = np.asarray(value, dtype=float)
+    full = np.broadcast_to(arr, shape)
+    ok = np.isfinite(full) & (full > 0)
     if not ok.all():
         i, j = np.argwhere(~ok)[0]
-        raise LimitError(f'{name}: limits must be positive and finite, got {arr[i, j]} '
+        raise LimitError(f'{name}: limits must be positive and finite, got {full[i, j]} '
                          f'(plan {i}, joint {j})')
     return arr
 
@@ -220,7 +222,8 @@ def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
     check_duration(Tmin, 'trapezoid_batch')
     a1 = np.copysign(amax, vc - v0) * (t1 > 0.0)
     a3 = np.copysign(amax, -vc) * (t3 > 0.0)
-    return TrapezoidBatch(q0, v0, qf, T, vc, t1, t3, a1, a3, t0, amax)
+    return TrapezoidBatch(q0, v0, qf, T, vc, t1, t3, a1, a3, t0,
+                          np.broadcast_to(amax, q0.shape))
 
 
 def trapezoid_min_times(q0, qf, vmax, amax, v0=0.0):
