@@ -127,7 +127,6 @@ def make_time_law(kind, S, duration=None, velocity=None, acceleration=None, t0=0
                                              'path_acceleration or duration), or give only '
                                              'a duration (blends of a third of it)')
         if A is not None:
-            # TODO(lead): use profiles' trapezoid (lspb_switch_times repeats its tf = S/V + V/a)
             tb, _, tf = lspb_switch_times(S, V, A)
             if T is not None and abs(T - tf) > 1e-9 * max(1.0, tf):
                 raise InfeasibleError(f'lspb: duration {T:g} s contradicts path_velocity {V:g} '
