@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -58,7 +59,15 @@ def spin(node, executor=None, until=None):
     executor.add_node(node)
     try:
         while node.context.ok() and not (until is not None and until()):
-            spin_once(executor, node.context, 0.1)
+            try:
+                spin_once(executor, node.context, 0.1)
+            except RuntimeError:
+                # the Jazzy wheels' EventsExecutor can fail a callback's argument conversion when
+                # SIGINT/SIGTERM interrupts its wait; after a requested stop that is the stop
+                time.sleep(0)                       # let the pending signal handler run
+                if until is not None and until():
+                    break
+                raise
     finally:
         executor.remove_node(node)
         executor.shutdown()
