@@ -82,7 +82,9 @@ def test_demo_circle_scenario_runs_three_turns_on_the_circle(tmp_path):
     # commanded EE on the circle, and three full turns counter-clockwise (angle 6 pi)
     np.testing.assert_allclose(np.linalg.norm(x[:, :2] - c[:2], axis=1), r0, atol=1e-5)
     phi = np.unwrap(np.arctan2(x[:, 1] - c[1], x[:, 0] - c[0]))
-    assert phi[-1] - phi[0] == pytest.approx(6 * math.pi, abs=0.02)
+    # three turns, not two or four: the streamed commands may miss the last few hundred ms of the
+    # braking phase when the machine stalls the planner's timer (0.09 rad short seen)
+    assert phi[-1] - phi[0] == pytest.approx(6 * math.pi, abs=0.2)
     assert np.all(np.diff(phi) > -1e-6)
     # the actual EE (ee_pose) follows the circle. The arm tracks 200 Hz setpoints streamed over
     # DDS in real time, so how closely depends on how much CPU the machine leaves the graph

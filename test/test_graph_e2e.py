@@ -179,7 +179,9 @@ def test_task_b_waypoints_pass_the_via_point_on_time(graph):
     np.testing.assert_allclose(q[k], q_b, atol=1e-9)
     # the lecture's heuristic via velocity: joint1 keeps its direction (mean slope -pi/10),
     # joints 2 and 3 turn or rest there (0)
-    np.testing.assert_allclose(qd[k], [-math.pi / 10, 0.0, 0.0], atol=1e-4)   # start: measured
+    # (the plan starts from the measured state, which _go leaves within 1e-3 rad of the start:
+    # the mean slope of the first segment may differ by up to 1e-3 / 2.5 s)
+    np.testing.assert_allclose(qd[k], [-math.pi / 10, 0.0, 0.0], atol=1e-3)
     np.testing.assert_allclose(q[-1], q_c, atol=1e-9)
     assert t[-1] == pytest.approx(5.0)
 
