@@ -217,7 +217,9 @@ def test_command_timeout_decelerates_within_limits(h):
     h.state_after(t_end)                       # every state up to the stream's end has arrived
     with h.lock:
         at_end = [s for s in h.states if s[0] <= t_end][-1]
-    assert abs(at_end[2][0]) > 0.5             # moving when the stream stopped
+    # moving when the stream stopped (how fast depends on how closely the arm kept up with the
+    # 0.4 s real-time stream: 0.34 rad/s seen on a loaded machine; braking is what is tested)
+    assert abs(at_end[2][0]) > 0.1
     wait_until(lambda: h.statuses('joint_command', 'decelerating to rest'), 10.0,
                what='the command timeout warning')
     wait_until(lambda: h.statuses('joint_command', 'at rest after the command timeout'), 10.0,
