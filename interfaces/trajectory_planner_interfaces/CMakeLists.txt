@@ -1,0 +1,15 @@
+# trajectory_planner's own interfaces. Built by `make` into .venv (interfaces/build.py) and by
+# colcon on a real ROS install.
+cmake_minimum_required(VERSION 3.10)
+project(trajectory_planner_interfaces)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(geometry_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  srv/ComputeFK.srv
+  DEPENDENCIES geometry_msgs
+)
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
