@@ -31,3 +31,12 @@ class KinematicsError(ValueError):
 
 class BagError(ValueError):
     """A bag cannot be written or read as asked (path, topic, type, file contents)."""
+
+
+class TrajectoryRejectedError(PlanningError):
+    """A trajectory the executor refuses; ``code`` is the FollowJointTrajectory error code
+    (``execution.INVALID_GOAL``, ``INVALID_JOINTS``, ``OLD_HEADER_TIMESTAMP``)."""
+
+    def __init__(self, code, message):
+        self.code = int(code)
+        super().__init__(message)
