@@ -364,3 +364,38 @@ class SimArm:
         if steps:
             QDD[-1] = QDD[-2]
         return t, Q, QD, QDD, F
+
+
+class LoopStats:
+    """Rolling record of loop step start times: achieved rate and period jitter."""
+
+    def __init__(self, period, size):
+        self.period = period
+        self.starts = np.zeros(size)
+        self.late = np.zeros(size)
+        self.k = 0
+        self.overruns = 0
+
+    def add(self, start, lateness):
+        """Record one step that started at ``start`` (s), ``lateness`` after its deadline."""
+        i = self.k % self.starts.size
+        self.starts[i] = start
+        self.late[i] = lateness
+        self.k += 1
+
+    def summary(self):
+        """Dict of rate_hz, period_mean_us, period_std_us, period_p99_us, period_max_us,
+        late_max_us, overruns over the window (steps in order)."""
+        m = min(self.k, self.starts.size)
+        if m < 3:
+            return {}
+        i = self.k % self.starts.size
+        s = np.roll(self.starts, -i)[-m:] if self.k > self.starts.size else self.starts[:m]
+        late = self.late[:m] if self.k <= self.late.size else self.late
+        dt = np.diff(s)
+        return {'rate_hz': float((m - 1) / (s[-1] - s[0])),
+                'period_mean_us': float(dt.mean() * 1e6),
+                'period_std_us': float(dt.std() * 1e6),
+                'period_p99_us': float(np.percentile(np.abs(dt - self.period), 99) * 1e6),
+                'period_max_us': float(dt.max() * 1e6), 'late_max_us': float(late.max() * 1e6),
+                'overruns': self.overruns, 'steps': self.k}

@@ -452,3 +452,40 @@ def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, positio
         out.append(a[idx] if idx is not None else a.copy())
     check_position_limits(out[0], out_names, position_limits, f'{where}.position')
     return JointStateArrays(out[0], out[1], out[2], time_to_sec(msg.header.stamp))
+
+
+# -- whole trajectories (the controller side) ----------------------------------------------
+TrajectoryFields = namedtuple('TrajectoryFields', 'names stamp times positions velocities '
+                              'accelerations efforts')
+TrajectoryFields.__doc__ = ('A JointTrajectory message as plain Python for '
+                            'execution.validate_points: names, header stamp (float s, 0 = '
+                            'now), times (N,), and per point the positions, velocities, '
+                            'accelerations and efforts sequences (possibly empty).')
+
+
+def trajectory_fields(msg):
+    """:data:`TrajectoryFields` of a trajectory_msgs/JointTrajectory (no validation: the
+    executor checks every field and says which is wrong)."""
+    pts = msg.points
+    times = np.fromiter((p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts),
+                        dtype=float, count=len(pts))
+    return TrajectoryFields(list(msg.joint_names), time_to_sec(msg.header.stamp), times,
+                            [p.positions for p in pts], [p.velocities for p in pts],
+                            [p.accelerations for p in pts], [p.effort for p in pts])
+
+
+def tolerance_tuples(tolerances):
+    """control_msgs/JointTolerance[] -> [(name, position, velocity, acceleration)]."""
+    return [(t.name, t.position, t.velocity, t.acceleration) for t in tolerances]
+
+
+def trajectory_point(q=None, qd=None, qdd=None):
+    """trajectory_msgs/JointTrajectoryPoint with the given (n,) arrays (None = left empty)."""
+    p = JointTrajectoryPoint()
+    if q is not None:
+        p.positions = array.array('d', np.asarray(q, dtype=float).tobytes())
+    if qd is not None:
+        p.velocities = array.array('d', np.asarray(qd, dtype=float).tobytes())
+    if qdd is not None:
+        p.accelerations = array.array('d', np.asarray(qdd, dtype=float).tobytes())
+    return p

@@ -1,4 +1,5 @@
-"""``sim_arm`` node: a simulated arm that tracks ``joint_command`` and publishes ``joint_states``.
+"""``sim_arm`` node: a simulated arm driven as a joint trajectory controller (ros2_control's JTC),
+or by the ``joint_command`` setpoint stream; it publishes ``joint_states``.
 
 The arm (:class:`trajectory_planner.control.SimArm`, joint-space PD tracking
 ``qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q)`` with the joint limits enforced) is integrated at
@@ -7,9 +8,15 @@ until ``busy_wait_us`` before each deadline and spins the rest (rclpy timers at 
 twice the CPU here and drift). Every ``round(control_rate / publish_rate)``-th step publishes
 ``joint_states`` (position, velocity) from that thread.
 
-Topics: ``joint_command`` (trajectory_msgs/JointTrajectory with one point: positions, optional
-velocities/accelerations, joints in any order) in; ``joint_states`` and ``/diagnostics`` out.
-Service ``~/reset`` (std_srvs/Trigger): back to the initial state.
+Whole trajectories: ``~/follow_joint_trajectory`` (control_msgs/action/FollowJointTrajectory)
+and ``~/joint_trajectory`` (trajectory_msgs/JointTrajectory) in, ``~/controller_state``
+(control_msgs/msg/JointTrajectoryControllerState) out at ``state_publish_rate``; see
+:mod:`trajectory_planner.ros.trajectory_controller` and :mod:`trajectory_planner.execution`.
+The stream: ``joint_command`` (trajectory_msgs/JointTrajectory with one point: positions, optional
+velocities/accelerations, joints in any order), kept for compatibility; a command replaces a
+running trajectory (its goal ends ABORTED, INVALID_GOAL) and a trajectory replaces the stream.
+Out: ``joint_states`` and ``/diagnostics``. Service ``~/reset`` (std_srvs/Trigger): back to the
+initial state.
 
 Diagnostics (``/diagnostics``, name ``'sim_arm: <what>'``):
 
@@ -30,13 +37,24 @@ import time
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
+from .. import execution
+from ..control import (
+    DECELERATE,
+    REST,
+    TRACK,
+    JointPD,
+    JointSetpoint,
+    LoopStats,
+    SimArm,
+    describe_limits,
+)
 from ..errors import PlanningError
 from ..kinematics import load_robot
 from ..opspace import make_controller
@@ -44,6 +62,7 @@ from . import runtime
 from .convert import joint_state_msg, msg_to_command
 from .diagnostics import OK, WARN, Diagnostics
 from .params import Param, as_float_array, check, declare, value
+from .trajectory_controller import TrajectoryInterface
 
 DEFAULT_ROBOT = 'lab_3dof'
 PARAMETERS = (
@@ -84,43 +103,27 @@ PARAMETERS = (
           'the privilege); 0 = normal scheduling', read_only=True, range=(0, 99)),
     Param('busy_wait_us', 100, 'spin this long before each deadline instead of sleeping '
           '(jitter vs CPU)', range=(0, 1000)),
+    # the trajectory controller (JTC's names where JTC has the parameter)
+    Param('state_publish_rate', 50.0, '~/controller_state rate (Hz)', range=(1.0, 1000.0),
+          number=True),
+    Param('action_monitor_rate', 20.0, 'follow_joint_trajectory feedback rate (Hz)',
+          range=(1.0, 1000.0), number=True),
+    Param('interpolation_method', 'splines', "'splines': linear / cubic / quintic from what the "
+          "points carry; 'none': hold each point until the next", read_only=True),
+    Param('allow_partial_joints_goal', False, 'accept goals naming a subset of the joints (the '
+          'others hold)', read_only=True),
+    Param('max_points', 10000, 'most points a trajectory may have', read_only=True,
+          range=(1, 1000000)),
+    Param('path_tolerance', [0.0], 'rad: |reference - position| allowed while the trajectory '
+          'runs, one value or one per joint (0 = not checked)', read_only=True, dynamic=True),
+    Param('goal_tolerance', [0.01], 'rad: |goal - position| for success, one value or one per '
+          'joint (0 = not checked)', read_only=True, dynamic=True),
+    Param('stopped_velocity_tolerance', [0.05], 'rad/s: |velocity| for success, one value or '
+          'one per joint (0 = not checked)', read_only=True, dynamic=True),
+    Param('goal_time', 1.0, 's after the end within which the goal tolerance must be reached '
+          '(0 = no limit)', read_only=True, range=(0.0, 600.0), number=True),
 )
 SWITCH_INTERVAL = 2e-4   # s, sys.setswitchinterval for the control thread
-
-
-class LoopStats:
-    """Rolling record of loop step start times: achieved rate and period jitter."""
-
-    def __init__(self, period, size):
-        self.period = period
-        self.starts = np.zeros(size)
-        self.late = np.zeros(size)
-        self.k = 0
-        self.overruns = 0
-
-    def add(self, start, lateness):
-        """Record one step that started at ``start`` (s), ``lateness`` after its deadline."""
-        i = self.k % self.starts.size
-        self.starts[i] = start
-        self.late[i] = lateness
-        self.k += 1
-
-    def summary(self):
-        """Dict of rate_hz, period_mean_us, period_std_us, period_p99_us, period_max_us,
-        late_max_us, overruns over the window (steps in order)."""
-        m = min(self.k, self.starts.size)
-        if m < 3:
-            return {}
-        i = self.k % self.starts.size
-        s = np.roll(self.starts, -i)[-m:] if self.k > self.starts.size else self.starts[:m]
-        late = self.late[:m] if self.k <= self.late.size else self.late
-        dt = np.diff(s)
-        return {'rate_hz': float((m - 1) / (s[-1] - s[0])),
-                'period_mean_us': float(dt.mean() * 1e6),
-                'period_std_us': float(dt.std() * 1e6),
-                'period_p99_us': float(np.percentile(np.abs(dt - self.period), 99) * 1e6),
-                'period_max_us': float(dt.max() * 1e6), 'late_max_us': float(late.max() * 1e6),
-                'overruns': self.overruns, 'steps': self.k}
 
 
 class SimArmNode(Node):
@@ -151,6 +154,11 @@ class SimArmNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.counts = {'commands': 0, 'rejected': 0, 'limited_steps': 0, 'published': 0}
+        self.trajectories = self._trajectory_executor()
+        self.following = False       # True: the trajectory executor drives the arm
+        # the executor clock: seconds since the loop's origin, ROS time and perf_counter alike
+        self._perf_t0 = time.perf_counter()
+        self._ros_t0 = self.get_clock().now().nanoseconds
         self._last_command = None     # perf_counter time of the last accepted command
         self._command = None          # its JointSetpoint (extrapolated between commands)
         self._timed_out = False
@@ -160,6 +168,10 @@ class SimArmNode(Node):
         self.pub = self.create_publisher(JointState, 'joint_states', 10)
         self.create_subscription(JointTrajectory, 'joint_command', self._on_command, 10)
         self.create_service(Trigger, '~/reset', self._on_reset)
+        self.jtc = TrajectoryInterface(self, self.trajectories, self._follow,
+                                       self._param('action_monitor_rate'))
+        self.state_every = max(1, int(round(self.control_rate /
+                                            self._param('state_publish_rate'))))
         # the control thread must get the GIL back promptly from the executor thread: the
         # default 5 ms switch interval would show up as 5 ms period jitter (process-wide setting)
         if sys.getswitchinterval() > SWITCH_INTERVAL:
@@ -212,6 +224,40 @@ class SimArmNode(Node):
         self.position_limits = p if p is not None else _limits_array(lim_pos, (n, 2))
         self.velocity_limits = v if v is not None else _limits_array(lim_vel, (n,))
         self.acceleration_limits = a if a is not None else _limits_array(lim_acc, (n,))
+
+    def _trajectory_executor(self):
+        n = self.n
+        tol = []
+        for name in ('path_tolerance', 'goal_tolerance', 'stopped_velocity_tolerance'):
+            a = as_float_array(name, self._param(name))
+            if a.size not in (1, n):
+                raise PlanningError(f'{name}: expected 1 or {n} values, got {a.size}')
+            tol.append(np.broadcast_to(a, (n,)))
+        tolerances = execution.default_tolerances(n, path=(tol[0], 0.0, 0.0),
+                                                  goal=(tol[1], tol[2], 0.0),
+                                                  goal_time=self._param('goal_time'))
+        return execution.TrajectoryExecutor(
+            self.joint_names, self.position_limits, self.velocity_limits,
+            self.acceleration_limits, tolerances, self._param('max_points'),
+            self._param('interpolation_method'), self._param('allow_partial_joints_goal'),
+            q0=self._q0)
+
+    # -- the executor clock ---------------------------------------------------------------
+    def clock_now(self):
+        """Now on the executor clock (s)."""
+        return time.perf_counter() - self._perf_t0
+
+    def to_clock(self, stamp_sec):
+        """A ROS time (float s) on the executor clock."""
+        return stamp_sec - self._ros_t0 * 1e-9
+
+    def _follow(self):
+        """Under the lock: a trajectory takes over the arm from the stream."""
+        if not self.following:
+            self.following = True
+            if self.trajectories.active is None:
+                self.arm.command(self.trajectories.reference(self.clock_now()))
+        self._timed_out = False
 
     def _gains(self, kp, kv, mode='joint'):
         """Validated gain arrays: joint mode (n,) (one value = all joints); operational mode as
@@ -321,6 +367,11 @@ class SimArmNode(Node):
             return
         with self._lock:
             resumed = self._timed_out
+            if self.following:
+                self.following = False
+                replaced = [o._replace(message='replaced by the joint_command stream')
+                            for o in self.trajectories.cancel(self.clock_now())]
+                self._events.put(('outcomes', replaced, None))
             self.arm.command(cmd)
             self._command = self.arm.setpoint
             self._last_command = time.perf_counter()
@@ -332,6 +383,11 @@ class SimArmNode(Node):
     def _on_reset(self, request, response):
         with self._lock:
             self.arm.reset()
+            self._events.put(('outcomes', [o._replace(status='aborted', message='reset')
+                                           for o in self.trajectories.cancel(self.clock_now())],
+                              None))
+            self.trajectories.hold(self.arm.q)
+            self.following = False
             self._last_command = None
             self._command = None
             self._timed_out = False
@@ -358,7 +414,8 @@ class SimArmNode(Node):
         # joint_states are stamped with the ideal time of their step (the deadline mapped to ROS
         # time), not the moment the publish call happens: the simulated state belongs to that
         # instant, so finite differences of the stream are exact despite scheduling jitter
-        ros_t0, perf_t0 = self.get_clock().now().nanoseconds, deadline
+        ros_t0, perf_t0 = self._ros_t0, self._perf_t0
+        deadline = perf_t0 + np.ceil((perf() - perf_t0) / self.dt) * self.dt
         next_stats = deadline + self.stats_period
         next_limit_report, last_flags = deadline, b''
         k = 0
@@ -366,11 +423,20 @@ class SimArmNode(Node):
             start = perf()
             self.stats.add(start, start - deadline)
             with self._lock:
-                self._check_timeout(deadline)
-                self._extrapolate(deadline)
+                if self.following:
+                    ref, outcomes = self.trajectories.update(deadline - perf_t0, self.arm.q,
+                                                         self.arm.qd)
+                    self.arm.command(ref)
+                    if outcomes:
+                        self._events.put(('outcomes', outcomes, None))
+                else:
+                    self._check_timeout(deadline)
+                    self._extrapolate(deadline)
+                    ref = self.arm.setpoint
                 result = self.arm.step()     # a failing controller -> result.fault, brakes
-                q, qd = self.arm.q, self.arm.qd
+                q, qd, qdd = self.arm.q, self.arm.qd, self.arm.qdd
                 publish = k % self.publish_every == 0
+                state = k % self.state_every == 0
             k += 1
             # reports go through a queue to the executor thread: rclpy logging (~1 ms a call)
             # and diagnostics publishing stay out of the control loop
@@ -393,6 +459,9 @@ class SimArmNode(Node):
                     stamp = Time(nanoseconds=ros_t0 + round((deadline - perf_t0) * 1e9))
                     self.pub.publish(joint_state_msg(self.joint_names, q, qd, stamp=stamp))
                     self.counts['published'] += 1
+                if state and isinstance(ref, tuple):
+                    stamp = Time(nanoseconds=ros_t0 + round((deadline - perf_t0) * 1e9))
+                    self.jtc.state_pub.publish(self.jtc.state_msg(stamp, ref, q, qd, qdd))
             except Exception as exc:  # noqa: BLE001 - context shut down under the thread
                 if self._stop.is_set() or not rclpy.ok(context=self.context):
                     return
@@ -453,6 +522,8 @@ class SimArmNode(Node):
                 return
             if kind == 'stats':
                 self._report_stats(what)
+            elif kind == 'outcomes':
+                self.jtc.finish(what)
             elif what == 'limits':
                 self.diag.warn('limits', describe_limits(payload, self.joint_names))
             elif kind == 'warn':
@@ -510,7 +581,8 @@ __all__ = ['SimArmNode', 'main', 'DECELERATE', 'REST', 'TRACK']
 
 def main(args=None):
     """Run the sim_arm node until Ctrl-C / SIGTERM; 2 when it cannot start."""
-    return runtime.run_node(SimArmNode, 'sim_arm', args)
+    # rclpy's EventsExecutor (Jazzy wheels) never resumes an action server's execute coroutine
+    return runtime.run_node(SimArmNode, 'sim_arm', args, executor=SingleThreadedExecutor)
 
 
 if __name__ == '__main__':

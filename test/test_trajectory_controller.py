@@ -1,0 +1,190 @@
+"""sim_arm as a joint trajectory controller, over DDS from another process.
+
+sim_arm runs as its own process (as it does in the graph); the test process is a client written
+the way MoveIt's simple controller manager drives a FollowJointTrajectory server: wait for the
+server, send the goal, wait for the goal response, then for the result, and read status and
+error_code. Every wait is for the event asserted on, bounded.
+"""
+import json
+import pathlib
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('control_msgs')
+
+from action_msgs.msg import GoalStatus  # noqa: E402
+from control_msgs.action import FollowJointTrajectory  # noqa: E402
+from control_msgs.msg import JointTolerance, JointTrajectoryControllerState  # noqa: E402
+from helpers import wait_until  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from trajectory_msgs.msg import JointTrajectoryPoint  # noqa: E402
+
+from trajectory_planner.ros.convert import sec_to_duration  # noqa: E402
+from trajectory_planner.ros.graph import Graph  # noqa: E402
+
+NAMES = ['joint1', 'joint2', 'joint3']
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+Q_C = [-np.pi / 2, np.pi / 4, 0.0]       # Task B's end, q_c
+
+
+class Client:
+    """An ActionClient on /sim_arm/follow_joint_trajectory plus joint_states and
+    controller_state subscriptions, spun in a background thread."""
+
+    def __init__(self):
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = rclpy.create_node('fjt_test_client', context=self.ctx)
+        self.action = ActionClient(self.node, FollowJointTrajectory,
+                                   '/sim_arm/follow_joint_trajectory')
+        self.lock = threading.Lock()
+        self.states, self.ctrl = [], []
+        self.node.create_subscription(JointState, '/joint_states', self._on_state, 100)
+        self.node.create_subscription(JointTrajectoryControllerState,
+                                      '/sim_arm/controller_state', self._on_ctrl, 100)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while self.ctx.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.02)
+            except Exception:   # noqa: BLE001 - shutting down
+                if not self.ctx.ok():
+                    return
+                raise
+
+    def _on_state(self, msg):
+        with self.lock:
+            self.states.append((np.array(msg.position), np.array(msg.velocity)))
+
+    def _on_ctrl(self, msg):
+        with self.lock:
+            self.ctrl.append(msg)
+
+    def execute(self, goal, timeout):
+        """Send ``goal``; returns (goal accepted, status, result) once the result is in."""
+        sent = self.action.send_goal_async(goal)
+        handle = wait_until(lambda: sent.done() and sent.result(), 10.0, what='goal response')
+        if not handle.accepted:
+            return False, None, None
+        res = handle.get_result_async()
+        wait_until(res.done, timeout, what='the action result')
+        return True, res.result().status, res.result().result
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+
+
+@pytest.fixture(scope='module')
+def arm(tmp_path_factory):
+    graph = Graph(['sim_arm'], log_dir=tmp_path_factory.mktemp('fjt_logs'))
+    client = None
+    try:
+        graph.start()
+        client = Client()
+        assert client.action.wait_for_server(timeout_sec=30.0), graph.log_tail('sim_arm')
+        wait_until(lambda: client.states and client.ctrl, 20.0, what='joint_states and '
+                   'controller_state')
+        yield client
+    finally:
+        if client is not None:
+            client.close()
+        graph.stop()
+
+
+def goal_from_points(names, points, **kw):
+    goal = FollowJointTrajectory.Goal()
+    goal.trajectory.joint_names = list(names)
+    for p in points:
+        pt = JointTrajectoryPoint()
+        pt.time_from_start = sec_to_duration(p['time_from_start'])
+        for field in ('positions', 'velocities', 'accelerations'):
+            if field in p:
+                setattr(pt, field, [float(x) for x in p[field]])
+        goal.trajectory.points.append(pt)
+    for k, v in kw.items():
+        setattr(goal, k, v)
+    return goal
+
+
+def task_b_points():
+    out = subprocess.run([sys.executable, '-m', 'trajectory_planner.cli', 'plan',
+                          str(ROOT / 'config' / 'task_b.yaml'), '--rate', '20', '--format',
+                          'json'], capture_output=True, text=True, check=True, cwd=ROOT)
+    return json.loads(out.stdout)
+
+
+def test_task_b_succeeds_within_the_goal_tolerance(arm):
+    plan = task_b_points()
+    assert len(plan['points']) == 101 and 'accelerations' in plan['points'][0]
+    tol = [JointTolerance(name=n, position=0.005, velocity=0.05) for n in NAMES]
+    goal = goal_from_points(plan['joint_names'], plan['points'], goal_tolerance=tol)
+    accepted, status, result = arm.execute(goal, 20.0)
+    assert accepted and status == GoalStatus.STATUS_SUCCEEDED, result
+    assert result.error_code == FollowJointTrajectory.Result.SUCCESSFUL
+    with arm.lock:
+        q, _ = arm.states[-1]
+        ctrl = arm.ctrl[-1]
+    assert np.max(np.abs(q - Q_C)) < 0.005
+    # the controller state carries reference, feedback, error and output
+    assert list(ctrl.joint_names) == NAMES
+    np.testing.assert_allclose(ctrl.reference.positions, Q_C, atol=1e-9)
+    np.testing.assert_allclose(np.array(ctrl.error.positions),
+                               np.array(ctrl.reference.positions) - ctrl.feedback.positions)
+    assert len(ctrl.output.accelerations) == 3
+
+
+def test_unknown_joint_is_invalid_joints_and_the_arm_holds(arm):
+    with arm.lock:
+        q_before = arm.states[-1][0]
+    goal = goal_from_points(['joint1', 'elbow', 'joint3'],
+                            [{'time_from_start': 1.0, 'positions': [0, 0, 0]}])
+    accepted, status, result = arm.execute(goal, 10.0)
+    assert accepted and status == GoalStatus.STATUS_ABORTED
+    assert result.error_code == FollowJointTrajectory.Result.INVALID_JOINTS
+    assert "'elbow'" in result.error_string
+    for bad, code in (
+            ({'time_from_start': 1.0, 'positions': [0.0, float('nan'), 0.0]}, 'points[0]'),
+            ({'time_from_start': 1.0, 'positions': [0.0, 9.0, 0.0]}, 'joint2 = 9'),
+            ({'time_from_start': 1.0, 'positions': [0.0, 0.0]}, 'expected 3 values')):
+        accepted, status, result = arm.execute(goal_from_points(NAMES, [bad]), 10.0)
+        assert status == GoalStatus.STATUS_ABORTED and code in result.error_string
+        assert result.error_code == FollowJointTrajectory.Result.INVALID_GOAL
+    # the reference did not move (it holds where the last goal ended), the arm only settles
+    n_ctrl = len(arm.ctrl)
+    wait_until(lambda: len(arm.ctrl) > n_ctrl, 5.0, what='a new controller_state')
+    with arm.lock:
+        q_after = arm.states[-1][0]
+        ref = np.array(arm.ctrl[-1].reference.positions)
+    np.testing.assert_allclose(ref, Q_C, atol=1e-9)
+    np.testing.assert_allclose(q_after, q_before, atol=1e-4)
+
+
+def test_tight_path_tolerance_aborts_naming_the_joint(arm):
+    with arm.lock:
+        q0 = arm.states[-1][0]
+    target = q0 + [0.0, 0.8, 0.0]
+    tol = [JointTolerance(name='joint2', position=1e-4)]
+    goal = goal_from_points(NAMES, [{'time_from_start': 0.6, 'positions': target.tolist()}],
+                            path_tolerance=tol)
+    accepted, status, result = arm.execute(goal, 10.0)
+    assert accepted and status == GoalStatus.STATUS_ABORTED
+    assert result.error_code == FollowJointTrajectory.Result.PATH_TOLERANCE_VIOLATED
+    assert result.error_string.startswith('path tolerance violated: joint2 position error')
+    # it brakes and holds: the arm comes to rest, and a valid goal afterwards still works
+    wait_until(lambda: np.all(np.abs(arm.states[-1][1]) < 1e-6), 5.0, what='rest')
+    goal = goal_from_points(NAMES, [{'time_from_start': 1.0, 'positions': Q_C}])
+    accepted, status, result = arm.execute(goal, 10.0)
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.error_string
