@@ -20,6 +20,10 @@ planner:
     joint_states_timeout: 0.5    # s: no plan without joint_states newer than this
     rest_velocity: 0.001         # rad/s: idle start with every |qd| below this = from rest
     start_tolerance: 0.05        # rad: a waypoint at t=0 must be this close to the start state
+    execution: action            # plans go to sim_arm/follow_joint_trajectory (FollowJointTrajectory
+                                 #   goals) | topic (sim_arm/joint_trajectory) | stream
+                                 #   (joint_command setpoints at command_rate, the old path)
+    switch_lead: 0.05            # s: a new plan starts this long after it is made (header stamp)
 
 sim_arm:
   ros__parameters:
@@ -28,6 +32,12 @@ sim_arm:
     kp: [400.0]                  # 1/s^2, qdd = qdd_d + kv (qd_d - qd) + kp (q_d - q)
     kv: [40.0]                   # 1/s
     command_timeout: 0.5         # s without joint_command -> decelerate to rest
+    state_publish_rate: 50.0     # Hz ~/controller_state (reference, feedback, error, output)
+    action_monitor_rate: 20.0    # Hz follow_joint_trajectory feedback
+    path_tolerance: [0.0]        # rad per joint (or one for all) while a goal runs; 0 = unchecked
+    goal_tolerance: [0.01]       # rad per joint at the end for SUCCEEDED
+    stopped_velocity_tolerance: [0.05]   # rad/s per joint at the end for SUCCEEDED
+    goal_time: 1.0               # s after the end to get within goal_tolerance (0 = no limit)
 
 kinematics:
   ros__parameters:
@@ -39,6 +49,6 @@ kinematics:
 recorder:
   ros__parameters:
     topics: [joint_states, joint_command, planned_trajectory, goal, waypoints, ee_pose,
-             jacobian, robot_markers, /diagnostics]
+             jacobian, robot_markers, /diagnostics, sim_arm/controller_state]
     compression: zstd
     flush_interval: 1.0

@@ -251,3 +251,59 @@ def test_cancel_brakes_within_the_acceleration_limit():
     # stops after |v0| / amax on the joint that needs longest: 1/4 s, at q0 + v0 T / 2
     np.testing.assert_allclose(states[-1][0], q0 + qd0 * 0.25 / 2, atol=1e-9)
     assert e.cancel(1.5) == [] and not e.executing
+
+
+def test_points_for_reproduce_a_trapezoid_and_a_quintic():
+    from trajectory_planner import profiles
+    for traj, with_acc in ((profiles.trapezoidal([0, 0, 0], [1.2, -0.9, 1.0], vmax=[1.8] * 3,
+                                                 amax=[3.6] * 3), False),
+                           (profiles.quintic([0, 0, 0], [1.2, -0.9, 1.0], tf=1.5), True)):
+        t, q, qd, qdd = ex.points_for(traj, 100)
+        assert (qdd is not None) == with_acc
+        assert np.all(np.isin(traj.breakpoints - traj.t0, t))
+        e = ex.TrajectoryExecutor(NAMES, None, None, None)
+        e.submit(e.validate(NAMES, t, q, qd, [] if qdd is None else qdd), 0.0, now=0.0)
+        ts = np.linspace(0, traj.tf, 3001)
+        ref = np.array([e.reference(x) for x in ts])        # (M, 3, n)
+        np.testing.assert_allclose(ref[:, 0], traj.position(ts), atol=1e-9)
+        np.testing.assert_allclose(ref[:, 1], traj.velocity(ts), atol=1e-7)
+        peak = np.abs(traj.acceleration(ts)).max()
+        assert np.abs(ref[:, 2]).max() <= peak * (1 + 1e-6)
+
+
+def test_a_late_trajectory_is_joined_without_a_jump():
+    e = ex.TrajectoryExecutor(NAMES, None, VMAX, np.full(3, 50.0))
+    e.submit(e.validate(NAMES, [0.0, 2.0], [[0, 0, 0], [2, 1, -0.5]], [[0, 0, 0], [0, 0, 0]]),
+             0.0, now=0.0, tag='a')
+    ref = e.reference(1.0)
+    # meant to start at 0.98 from (about) where the first one is; arrives at 1.0
+    t = [0.0, 0.5, 1.0]
+    q = [[1.0, 0.5, -0.25], [0.5, 0.5, 0.0], [0.0, 0.0, 0.0]]
+    v = [[1.5, 0.75, -0.375], [-1.0, 0, 0.5], [0, 0, 0]]
+    e.submit(e.validate(NAMES, t, q, v), start_time=0.98, now=1.0, tag='b')
+    for k in range(3):
+        np.testing.assert_allclose(e.reference(1.0)[k], ref[k], atol=1e-12)
+    # 0.1 s later (the join keeps amax 50) it is on the new trajectory
+    new = ex.TrajectoryExecutor(NAMES, None, VMAX, np.full(3, 50.0))
+    new.submit(new.validate(NAMES, t, q, v), 0.98, now=0.98)
+    for x in (1.1, 1.3, 1.9):
+        np.testing.assert_allclose(e.reference(x)[0], new.reference(x)[0], atol=1e-12)
+        np.testing.assert_allclose(e.reference(x)[1], new.reference(x)[1], atol=1e-12)
+    # with amax 4 the same join takes longer, and keeps the limit
+    slow = ex.TrajectoryExecutor(NAMES, None, VMAX, AMAX)
+    slow.submit(slow.validate(NAMES, [0.0, 2.0], [[0, 0, 0], [2, 1, -0.5]],
+                              [[0, 0, 0], [0, 0, 0]]), 0.0, now=0.0)
+    slow.submit(slow.validate(NAMES, t, q, v), start_time=0.98, now=1.0)
+    h = slow.active.traj.breakpoints[1] - 1.0
+    assert 0.1 < h <= 0.8
+    acc = np.array([slow.reference(x)[2] for x in np.linspace(1.0, 1.0 + h, 401)])
+    assert np.abs(acc).max() <= 4.0 + 1e-9
+
+
+def test_a_late_trajectory_from_rest_is_delayed():
+    e = executor(q0=[0.5, 0.0, 0.0])
+    p = e.validate(NAMES, [0.0, 1.0], [[0.5, 0, 0], [1.0, 0, 0]], [[0, 0, 0], [0, 0, 0]])
+    e.submit(p, start_time=2.0, now=2.03)
+    np.testing.assert_allclose(e.reference(2.03)[0], [0.5, 0, 0])
+    np.testing.assert_allclose(e.reference(3.03)[0], [1.0, 0, 0])
+    np.testing.assert_allclose(e.reference(2.53)[0], [0.75, 0, 0])

@@ -287,3 +287,14 @@ def decode_pose_stamped(data):
     r = CdrReader(data)
     stamp, frame_id = r.header()
     return PoseStampedData(stamp, frame_id, r.f64(3), r.f64(4))
+
+
+def decode_controller_state(data):
+    """The reference of a serialized control_msgs/JointTrajectoryControllerState, as a
+    :data:`JointTrajectoryData` with that one point (header, joint_names, reference; the rest of
+    the message is not read)."""
+    r = CdrReader(data)
+    stamp, frame_id = r.header()
+    names = r.strings()
+    point = TrajectoryPointData(r.f64seq(), r.f64seq(), r.f64seq(), r.f64seq(), r.time())
+    return JointTrajectoryData(stamp, frame_id, names, [point])

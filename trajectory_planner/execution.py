@@ -18,7 +18,10 @@ on arrival). It replaces the running one at that time, not before. If its first 
 than that time, the segment from the current reference (q, qd, qdd) to the first point is a
 quintic, so position, velocity and acceleration are continuous across the switch; a first point
 at time 0 is taken as given (it should equal the current reference, as the planner node sends
-it).
+it). A trajectory that arrives after its start time is delayed to its arrival when it starts at
+rest where the reference rests; otherwise it is joined, not jumped to: a quintic from the
+current reference reaches the trajectory's state ``late_join`` (0.1 s; longer, up to 0.8 s, when
+needed to keep the acceleration limits) later.
 
 Outcomes (:data:`Outcome`): ``SUCCESSFUL`` once the last point's time has passed and every joint
 is within the goal tolerance; ``GOAL_TOLERANCE_VIOLATED`` when that has not happened within
@@ -29,6 +32,7 @@ brakes to rest from its measured state within the acceleration limits and holds)
 :meth:`TrajectoryExecutor.cancel` brakes it to rest within the acceleration limits.
 """
 
+import math
 from collections import namedtuple
 
 import numpy as np
@@ -52,6 +56,7 @@ CODE_NAMES = {SUCCESSFUL: 'SUCCESSFUL', INVALID_GOAL: 'INVALID_GOAL',
               GOAL_TOLERANCE_VIOLATED: 'GOAL_TOLERANCE_VIOLATED'}
 INTERPOLATION_METHODS = ('splines', 'none')
 LIMIT_SLACK = 1e-9          # relative: a point at exactly the limit is accepted
+LATE_JOIN = 0.1             # s: a trajectory arriving after its start is joined over this long
 
 Points = namedtuple('Points', 'times q qd qdd given')
 Points.__doc__ = ('A validated trajectory in the executor\'s joint order: times (N,) s from the '
@@ -276,7 +281,7 @@ class TrajectoryExecutor:
 
     def __init__(self, joint_names, position_limits=None, velocity_limits=None,
                  acceleration_limits=None, tolerances=None, max_points=10000,
-                 interpolation='splines', allow_partial=False, q0=None):
+                 interpolation='splines', allow_partial=False, q0=None, late_join=LATE_JOIN):
         self.joint_names = list(joint_names)
         self.n = n = len(self.joint_names)
         self.position_limits = position_limits
@@ -290,6 +295,7 @@ class TrajectoryExecutor:
                              f'{", ".join(INTERPOLATION_METHODS)}')
         self.interpolation = interpolation
         self.allow_partial = bool(allow_partial)
+        self.late_join = float(late_join)
         self.hold(np.zeros(n) if q0 is None else q0)
 
     # -- input --------------------------------------------------------------------------------
@@ -316,6 +322,8 @@ class TrajectoryExecutor:
             raise Rejected(OLD_HEADER_TIMESTAMP, f'header.stamp: the trajectory ends '
                                      f'{now - start - points.times[-1]:.3f} s in the past')
         tol = tolerances if tolerances is not None else self.tolerances
+        if start < now and self._starts_here(points, now):
+            start = now               # late, but from rest where the arm is: just delayed
         run = _Run(tag, points, start, max(start, now), tol)
         self._build(run, self._reference_at(run.switch))
         replaced = []
@@ -331,6 +339,16 @@ class TrajectoryExecutor:
             if self.active is not None:
                 self.active.tag = None
         return replaced
+
+    def _starts_here(self, points, now):
+        """True when ``points`` begin at time 0, at rest, where the reference rests at now."""
+        q, qd, qdd = self._reference_at(now)
+        if points.times[0] != 0 or np.any(qd) or np.any(qdd):
+            return False
+        g = points.given
+        if points.qd is not None and np.any(points.qd[0][g]):
+            return False
+        return bool(np.all(np.abs(points.q[0][g] - q[g]) <= 1e-9 * (1 + np.abs(q[g]))))
 
     def cancel(self, now, tag=None):
         """Brake the reference to rest within the acceleration limits (all joints together) and
@@ -458,9 +476,36 @@ class TrajectoryExecutor:
             pre = quintic_hermite_coeffs(h, basis[0], basis[1], basis[2], q[0], v1, a1)
             coeffs.insert(0, pre[None])
             breaks.insert(0, run.switch)
-        run.traj = Trajectory.from_power_coeffs(breaks, np.concatenate(coeffs), self.joint_names)
+        coeffs = np.concatenate(coeffs)
+        if T[0] < run.switch and self.late_join > 0:
+            breaks, coeffs = self._join(run.switch, basis, np.asarray(breaks), coeffs)
+        run.traj = Trajectory.from_power_coeffs(breaks, coeffs, self.joint_names)
         run.basis = tuple(np.array(b) for b in basis)
         run.given_mask = p.given
+
+    def _join(self, t0, basis, breaks, coeffs):
+        """A trajectory that started before ``t0`` (it arrived late), joined instead of jumped
+        to: a quintic from the reference ``basis`` at t0 to the trajectory's state a join time
+        later, then the trajectory. The join time is ``late_join``, doubled (up to 8 times)
+        until the quintic keeps the acceleration limits. Returns (breakpoints, coefficients)."""
+        u = np.linspace(0.0, 1.0, 33)
+        for h in self.late_join * 2.0 ** np.arange(4):
+            tb = t0 + h
+            if tb >= breaks[-1]:
+                end = _shift(coeffs[-1], breaks[-1] - breaks[-2])
+                out = ([t0, tb], None)
+            else:
+                k = int(np.searchsorted(breaks, tb, side='right')) - 1
+                end = _shift(coeffs[k], tb - breaks[k])
+                out = (np.concatenate([[t0, tb], breaks[k + 1:]]), k)
+            pre = quintic_hermite_coeffs(h, *basis, end[0], end[1], 2 * end[2])
+            s = (u * h)[:, None]
+            acc = 2 * pre[2] + 6 * pre[3] * s + 12 * pre[4] * s ** 2 + 20 * pre[5] * s ** 3
+            if np.all(np.abs(acc) <= self.acceleration_limits * (1 + 1e-9)):
+                break
+        if out[1] is None:
+            return out[0], pre[None]
+        return out[0], np.concatenate([pre[None], end[None], coeffs[out[1] + 1:]])
 
     def _activate(self, now):
         run = self.pending
@@ -485,3 +530,43 @@ class TrajectoryExecutor:
         self._hold = run.traj.position(run.traj.tf)
         self._stop = None
         self.active = None
+
+
+def _shift(c, s):
+    """Ascending coefficients (6, n) of the polynomial with coefficients ``c`` re-expanded
+    about local time ``s``: p(s + u) as a polynomial in u."""
+    k = c.shape[0]
+    i = np.arange(k)
+    comb = np.array([[math.comb(b, a) if b >= a else 0 for b in range(k)] for a in range(k)])
+    powers = np.where(i[None, :] >= i[:, None], float(s) ** np.maximum(i[None, :] - i[:, None],
+                                                                       0), 0.0)
+    return (comb * powers) @ c
+
+
+def points_for(traj, rate, jump_tol=1e-9):
+    """The points that make a trajectory controller reproduce ``traj``: (t (N,) s from its
+    start, q, qd, qdd or None), at ``rate`` Hz plus every breakpoint of ``traj``, so that no
+    segment between two points contains one.
+
+    Where ``traj``'s acceleration jumps at a breakpoint (a trapezoid's switches) a point cannot
+    carry it (one acceleration per point), so no accelerations are given: the controller's
+    cubic Hermite segments then reproduce piecewise quadratics exactly and cubics closely.
+    Otherwise (C2 plans: quintics, splines) the accelerations are given and the segments are
+    quintics.
+    """
+    t_uni = traj.times(rate)
+    bp = traj.breakpoints
+    t = np.union1d(t_uni, bp)
+    # drop uniform samples closer than 1 us to a breakpoint (the breakpoint stays)
+    near = np.isin(t, t_uni) & ~np.isin(t, bp) & (
+        np.min(np.abs(t[:, None] - bp[None, :]), axis=1) < 1e-6)
+    t = t[~near]
+    _, q, qd, qdd = traj.sample_at(t)
+    inner = bp[1:-1]
+    if inner.size:
+        left = traj.acceleration(inner - 1e-7)
+        right = traj.acceleration(inner)
+        scale = max(float(np.max(np.abs(qdd))), 1.0)
+        if np.max(np.abs(right - left)) > 1e-4 * scale + jump_tol:
+            qdd = None
+    return t - traj.t0, q, qd, qdd

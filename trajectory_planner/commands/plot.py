@@ -1,10 +1,12 @@
 """``trajectory-planner plot BAG [-o PNG]``: the figures of a recorded run.
 
 One PNG (matplotlib, Agg backend): for every joint q, qd and qdd over time, commanded
-(``joint_command``) against actual (``joint_states``; the actual qdd is the finite difference of
-the measured qd), the tracking error q_cmd - q, and the end-effector path in x/y: commanded (FK of
-``joint_command``, with ``--robot``) and actual (``ee_pose``, else FK of ``joint_states``).
-No running ROS graph is needed; messages are decoded by :mod:`trajectory_planner.cdr`.
+(``joint_command``, or when the run has none the controller's reference on
+``<controller>/controller_state``) against actual (``joint_states``; the actual qdd is the
+finite difference of the measured qd), the tracking error q_cmd - q, and the end-effector path
+in x/y: commanded (FK of ``joint_command``, with ``--robot``) and actual (``ee_pose``, else FK of
+``joint_states``). No running ROS graph is needed; messages are decoded by
+:mod:`trajectory_planner.cdr`.
 
 :func:`load_run` and :func:`tracking` are also used by ``demo`` for its summary.
 """
@@ -14,7 +16,12 @@ from collections import namedtuple
 
 import numpy as np
 
-from ..cdr import decode_joint_state, decode_joint_trajectory, decode_pose_stamped
+from ..cdr import (
+    decode_controller_state,
+    decode_joint_state,
+    decode_joint_trajectory,
+    decode_pose_stamped,
+)
 
 Run = namedtuple('Run', 'joint_names cmd_t cmd_q cmd_qd cmd_qdd js_t js_q js_qd ee_t ee_xyz '
                         'plans t0')
@@ -30,7 +37,9 @@ planned_trajectory messages; columns follow ``joint_names`` (the first joint_sta
 _TOPICS = {'joint_states': ('sensor_msgs/msg/JointState', decode_joint_state),
            'joint_command': ('trajectory_msgs/msg/JointTrajectory', decode_joint_trajectory),
            'planned_trajectory': ('trajectory_msgs/msg/JointTrajectory', decode_joint_trajectory),
-           'ee_pose': ('geometry_msgs/msg/PoseStamped', decode_pose_stamped)}
+           'ee_pose': ('geometry_msgs/msg/PoseStamped', decode_pose_stamped),
+           'controller_state': ('control_msgs/msg/JointTrajectoryControllerState',
+                                decode_controller_state)}
 
 
 def _stamp(msg, fallback_ns):
@@ -53,7 +62,7 @@ def load_run(path):
     from ..bag import read_messages
 
     names = None
-    cmd, js, ee, plans = [], [], [], []
+    cmd, js, ee, plans, ref = [], [], [], [], []
     for m in read_messages(path):
         topic = m.topic.rsplit('/', 1)[-1]
         type_name, decode = _TOPICS.get(topic, (None, None))
@@ -69,9 +78,10 @@ def load_run(path):
                 continue
             qd = _ordered(msg.name, msg.velocity, names) if len(msg.velocity) else None
             js.append((t, q, np.full(len(names), np.nan) if qd is None else qd))
-        elif topic == 'joint_command' and len(msg.points) == 1:
+        elif topic in ('joint_command', 'controller_state') and len(msg.points) == 1:
             p = msg.points[0]
-            cmd.append((t, list(msg.joint_names), p.positions, p.velocities, p.accelerations))
+            (cmd if topic == 'joint_command' else ref).append(
+                (t, list(msg.joint_names), p.positions, p.velocities, p.accelerations))
         elif topic == 'ee_pose':
             ee.append((t, tuple(msg.position)))
         elif topic == 'planned_trajectory' and len(msg.points):
@@ -80,7 +90,7 @@ def load_run(path):
         raise ValueError(f'{path}: no joint_states in this bag; nothing to plot')
     n = len(names)
     rows = []
-    for t, cn, q, qd, qdd in cmd:
+    for t, cn, q, qd, qdd in (cmd or ref):     # the stream's setpoints, else the reference
         q = _ordered(cn, q, names)
         if q is None:
             continue

@@ -39,6 +39,20 @@ start from the held setpoint, when idle from ``joint_states`` at rest. Poses out
 a singularity or over the position limits are rejected with task_space's reason (path parameter,
 time, position) on ``/diagnostics``.
 
+Execution (parameter ``execution``): ``action`` (default) sends every plan, sampled at
+``sample_rate`` with positions, velocities and accelerations, as one
+control_msgs/action/FollowJointTrajectory goal to ``<controller>/follow_joint_trajectory``;
+``topic`` publishes it on ``<controller>/joint_trajectory``; ``stream`` is the old setpoint stream
+on ``joint_command`` at ``command_rate``. With the controller, a plan made at time t starts at
+``t + switch_lead`` (its header stamp): the controller keeps running the previous trajectory until
+then and switches there, and the plan starts from the state the controller's reference has at that
+instant: the previous plan evaluated there while it runs (that is what the controller follows),
+else the reference of the latest ``<controller>/controller_state`` (extrapolated with its
+velocity and acceleration), else ``joint_states``. Each goal's result is logged and reported on
+``/diagnostics`` (``planner: execution``: status, error_code, error_string); a goal preempted by
+the next plan ends ABORTED with INVALID_GOAL, which is expected and not an error. Once the
+controller has the trajectory, the planner is no longer needed for it to be completed.
+
 Bad input (NaN/inf, wrong/duplicate/missing names, wrong lengths, empty messages, non-increasing
 times, positions outside the joint limits, more than ``max_points`` points, times that need more
 than the limits) is rejected with the reason in the log and on ``/diagnostics``; the node keeps
@@ -50,10 +64,14 @@ import sys
 import time
 
 import numpy as np
+from action_msgs.msg import GoalStatus
+from control_msgs.action import FollowJointTrajectory
+from control_msgs.msg import JointTrajectoryControllerState
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -69,6 +87,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..cdr import CommandEncoder
 from ..errors import KinematicsError, PlanningError
+from ..execution import points_for
 from ..kinematics import load_robot
 from ..limits import check_position_limits
 from ..multipoint import METHODS as VIA_METHODS
@@ -119,7 +138,15 @@ PARAMETERS = (
           range=(0.0, 1.0)),
     Param('start_tolerance', 0.05, 'largest distance of a waypoints point at t=0 from the start '
           'state', range=(0.0, 10.0)),
+    Param('execution', 'action', "how plans reach the arm: 'action' (FollowJointTrajectory "
+          "goal), 'topic' (<controller>/joint_trajectory), 'stream' (joint_command setpoints)",
+          read_only=True, constraints='one of ' + ', '.join(('action', 'topic', 'stream'))),
+    Param('controller', 'sim_arm', 'namespace of the joint trajectory controller: its '
+          'follow_joint_trajectory, joint_trajectory and controller_state', read_only=True),
+    Param('switch_lead', 0.05, 's from planning to the plan\'s start time (header stamp): the '
+          'time the trajectory has to reach the controller', range=(0.0, 1.0)),
 )
+EXECUTION_MODES = ('action', 'topic', 'stream')
 
 
 class PlannerNode(Node):
@@ -150,7 +177,29 @@ class PlannerNode(Node):
         self.plans = 0
         self.diag = Diagnostics(self, hardware_id=self.robot.name)
         self._pub_plan = self.create_publisher(JointTrajectory, 'planned_trajectory', LATCHED)
-        self._pub_cmd = self.create_publisher(JointTrajectory, 'joint_command', 10)
+        self.execution = self._cfg['execution']
+        if self.execution not in EXECUTION_MODES:
+            raise PlanningError(f'execution: {self.execution!r} is not one of '
+                                f'{", ".join(EXECUTION_MODES)}')
+        ctrl = self._controller_ns = self._cfg['controller'].rstrip('/')
+        self._own = False            # True while the controller runs the plan sent last
+        self._reference = None       # (stamp s, q, qd, qdd) of the latest controller_state
+        self.results = []            # (status, error_code, error_string) of finished goals
+        self._goal = None            # handle of the goal sent last
+        self._pub_cmd = self._pub_traj = self._action = None
+        if self.execution == 'stream':
+            self._pub_cmd = self.create_publisher(JointTrajectory, 'joint_command', 10)
+        elif self.execution == 'topic':
+            self._pub_traj = self.create_publisher(JointTrajectory, f'{ctrl}/joint_trajectory',
+                                                   10)
+        else:
+            self._action = ActionClient(self, FollowJointTrajectory,
+                                        f'{ctrl}/follow_joint_trajectory')
+        if self.execution != 'stream':
+            # best effort, as joint_states: a stalled planner must never hold up the
+            # controller's loop, which publishes this state (a reliable reader can)
+            self.create_subscription(JointTrajectoryControllerState, f'{ctrl}/controller_state',
+                                     self._on_controller_state, qos_profile_sensor_data)
         self._cmd_cdr = CommandEncoder(self.joint_names)      # serialized setpoints
         self.create_subscription(JointState, 'goal', self._on_goal, 10)
         self.create_subscription(JointTrajectory, 'waypoints', self._on_waypoints, 10)
@@ -188,7 +237,8 @@ class PlannerNode(Node):
         return SetParametersResult(successful=True)
 
     def _make_timer(self):
-        self._timer = self.create_timer(1.0 / self._cfg['command_rate'], self._on_command)
+        if self._cfg.get('execution', 'action') == 'stream':
+            self._timer = self.create_timer(1.0 / self._cfg['command_rate'], self._on_command)
 
     def limits(self):
         """Planning limits (vmax, amax) per joint: explicit or the robot's, times the scale."""
@@ -227,15 +277,52 @@ class PlannerNode(Node):
         timeout = self._cfg['joint_states_timeout']
         if self._measured is None:
             raise PlanningError(f'{what}: no joint_states received yet; not planning')
-        age = t - self._measured[0]
+        now = self._now()             # t may be later: the plan's start (switch_lead)
+        age = now - self._measured[0]
         if age > timeout:
             raise PlanningError(f'{what}: the last joint_states is {age:.3f} s old '
                                 f'(joint_states_timeout {timeout:g} s); not planning')
-        if self.moving(t):
+        if self.moving(t) and (self._own or self.execution == 'stream'):
             q, v, a = self.setpoint(t)
             return q, v, a, 'setpoint'
+        if self._reference is not None and now - self._reference[0] <= timeout:
+            ts, q, v, a = self._reference
+            dt = max(t - ts, 0.0)
+            if np.all(np.abs(v) <= self._cfg['rest_velocity']) and not np.any(a):
+                return q, np.zeros_like(v), np.zeros_like(a), 'controller reference'
+            return (q + v * dt + 0.5 * a * dt * dt, v + a * dt, a.copy(),
+                    'controller reference')
         _, q, v = self._measured
-        return (*measured_start(q, v, self._cfg['rest_velocity']), 'joint_states')
+        src = 'joint_states'
+        if self.execution != 'stream':
+            src += (' (no controller_state)' if self._reference is None else
+                    f' (controller_state {now - self._reference[0]:.3f} s old)')
+        return (*measured_start(q, v, self._cfg['rest_velocity']), src)
+
+    def _plan_time(self):
+        """The time a new plan starts: now, or now + switch_lead through a controller."""
+        t = self._now()
+        return t if self.execution == 'stream' else t + self._cfg['switch_lead']
+
+    def _on_controller_state(self, msg):
+        try:
+            ref = msg.reference
+            names = tuple(msg.joint_names)
+            if names != self._names_t:
+                raise PlanningError(f'controller_state.joint_names: {list(names)} are not the '
+                                    f'robot\'s {self.joint_names}')
+            n = len(names)
+            arrays = [np.asarray(v, dtype=float) if len(v) == n else np.zeros(n)
+                      for v in (ref.positions, ref.velocities, ref.accelerations)]
+            if len(ref.positions) != n or not all(np.all(np.isfinite(a)) for a in arrays):
+                raise PlanningError('controller_state.reference: positions missing or not '
+                                    'finite')
+        except PlanningError as exc:
+            self.diag.reject('controller_state', str(exc))
+            return
+        stamp = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                 - self._epoch_ns) * 1e-9
+        self._reference = (stamp, *arrays)
 
     def _ee_start(self, t, what):
         """(q0, src) for a task-space motion: it starts at rest, so refuse while moving."""
@@ -271,7 +358,7 @@ class PlannerNode(Node):
 
     def _on_goal(self, msg):
         t_in = time.perf_counter()
-        t = self._now()
+        t = self._plan_time()
         try:
             js = convert.joint_state_to_arrays(msg, self._names_t, where='goal')
             convert.check_position_limits(js.q, self.joint_names, self._pos_lim,
@@ -290,7 +377,7 @@ class PlannerNode(Node):
 
     def _on_waypoints(self, msg):
         t_in = time.perf_counter()
-        t = self._now()
+        t = self._plan_time()
         try:
             wp = convert.msg_to_waypoints(msg, self._names_t, self._pos_lim,
                                           self._cfg['max_points'])
@@ -307,7 +394,7 @@ class PlannerNode(Node):
     def _on_ee(self, what, poses, t_in):
         """Plan a task-space motion from rest through ``poses()`` (the message's poses, read and
         validated first)."""
-        t = self._now()
+        t = self._plan_time()
         try:
             targets = poses()
             q0, src = self._ee_start(t, what)
@@ -337,12 +424,15 @@ class PlannerNode(Node):
     def _accept(self, traj, what, src, t_in=None):
         self._traj = traj
         self.plans += 1
-        self._on_command()            # the arm gets the new plan's first setpoint first
-        if self._timer is not None:
-            self._timer.reset()
         # sampled once: the message and the reported peaks come from the same samples (the
         # limits were verified exactly when planning; no second check_limits here)
         t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
+        if self.execution == 'stream':
+            self._on_command()        # the arm gets the new plan's first setpoint first
+            if self._timer is not None:
+                self._timer.reset()
+        else:
+            self._execute(*points_for(traj, self._cfg['sample_rate']), self._stamp_ns(traj.t0))
         # published serialized: no Python message object per point (trajectory_planner.cdr)
         self._pub_plan.publish(convert.samples_to_cdr(self.joint_names, t - traj.t0, q, qd,
                                                       qdd, stamp=self._stamp_ns(traj.t0)))
@@ -356,6 +446,52 @@ class PlannerNode(Node):
                          start=src, **({} if handling is None else
                                        {'handling_ms': f'{1e3 * handling:.3f}'}))
 
+    def _execute(self, t, q, qd, qdd, stamp):
+        """Hand the sampled plan to the controller (action goal or topic)."""
+        self._own = True
+        if self._pub_traj is not None:
+            self._pub_traj.publish(convert.samples_to_cdr(self.joint_names, t, q, qd, qdd,
+                                                          stamp=stamp))
+            return
+        goal = FollowJointTrajectory.Goal()
+        goal.trajectory = convert.samples_to_msg(self.joint_names, t, q, qd, qdd)
+        goal.trajectory.header.stamp.sec, goal.trajectory.header.stamp.nanosec = stamp
+        if not self._action.server_is_ready():
+            self._own = False
+            self.diag.reject('execution', f'{self._controller_ns}/follow_joint_trajectory: no '
+                             'action server; the plan was not executed')
+            return
+        sent = self._action.send_goal_async(goal)
+        plan = self.plans
+        sent.add_done_callback(lambda f: self._on_goal_response(f, plan))
+
+    def _on_goal_response(self, future, plan):
+        handle = future.result()
+        if not handle.accepted:
+            self._result(plan, GoalStatus.STATUS_ABORTED, None, 'goal rejected')
+            return
+        if plan == self.plans:
+            self._goal = handle
+        handle.get_result_async().add_done_callback(
+            lambda f: self._result(plan, f.result().status, f.result().result.error_code,
+                                   f.result().result.error_string))
+
+    def _result(self, plan, status, code, text):
+        """A goal ended: log and report it; a goal preempted by a later plan is expected."""
+        preempted = plan != self.plans and code == FollowJointTrajectory.Result.INVALID_GOAL
+        name = {GoalStatus.STATUS_SUCCEEDED: 'SUCCEEDED', GoalStatus.STATUS_ABORTED: 'ABORTED',
+                GoalStatus.STATUS_CANCELED: 'CANCELED'}.get(status, str(status))
+        self.results.append((plan, name, code, text))
+        del self.results[:-100]
+        if plan == self.plans and status != GoalStatus.STATUS_SUCCEEDED:
+            self._own = False         # the controller brakes or holds: plan from its reference
+        level = (DiagnosticStatus.OK if status == GoalStatus.STATUS_SUCCEEDED or preempted
+                 else DiagnosticStatus.WARN)
+        self.diag.report(level, 'execution', f'plan {plan}: {name} ({code}) {text}',
+                         log=level != DiagnosticStatus.OK, throttle=False, plan=plan,
+                         status=name, error_code='' if code is None else code,
+                         error_string=text)
+
     def _on_command(self):
         t = self._now()
         sp = self.setpoint(t)
@@ -366,7 +502,10 @@ class PlannerNode(Node):
 
     def _on_cancel(self, request, response):
         t_in = time.perf_counter()
-        t = self._now()
+        t = self._plan_time()
+        if self.moving(t) and not self._own and self.execution != 'stream':
+            # the controller already left our plan (aborted): it brakes and holds by itself
+            self._traj = None
         if not self.moving(t):
             response.success = True
             response.message = 'not moving; holding the current setpoint'

@@ -581,7 +581,8 @@ __all__ = ['SimArmNode', 'main', 'DECELERATE', 'REST', 'TRACK']
 
 def main(args=None):
     """Run the sim_arm node until Ctrl-C / SIGTERM; 2 when it cannot start."""
-    # rclpy's EventsExecutor (Jazzy wheels) never resumes an action server's execute coroutine
+    # the action server runs goals as executor tasks; the Jazzy wheels' EventsExecutor was seen
+    # never to resume one (an execute coroutine awaiting a Future): the SingleThreadedExecutor
     return runtime.run_node(SimArmNode, 'sim_arm', args, executor=SingleThreadedExecutor)
 
 

@@ -23,12 +23,13 @@ import time
 from control_msgs.action import FollowJointTrajectory
 from control_msgs.msg import JointTrajectoryControllerState
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.task import Future
 from trajectory_msgs.msg import JointTrajectory
 
 from .. import execution
 from ..errors import PlanningError, TrajectoryRejectedError
 from .convert import duration_to_sec, tolerance_tuples, trajectory_fields, trajectory_point
+
+LATE_WARNING = 0.005     # s: a trajectory arriving this long after its start time is reported
 
 
 class TrajectoryInterface:
@@ -44,15 +45,16 @@ class TrajectoryInterface:
         self.node = node
         self.executor = executor
         self.on_trajectory = on_trajectory
-        self._goals = {}             # tag -> (goal_handle, Future of its execution.Outcome)
+        self._goals = {}             # tag -> goal handle of a goal not ended yet
+        self._outcomes = {}          # id(goal handle) -> its execution.Outcome, until executed
         self._tags = itertools.count(1)
         self.counts = {'goals': 0, 'trajectories': 0, 'rejected': 0, 'succeeded': 0,
-                       'aborted': 0, 'canceled': 0}
+                       'aborted': 0, 'canceled': 0, 'late': 0}
         self.accept_latency = []     # s from arrival to accepted by the executor (benchmarks)
         self.server = ActionServer(
             node, FollowJointTrajectory, '~/follow_joint_trajectory',
             execute_callback=self._execute, goal_callback=lambda goal: GoalResponse.ACCEPT,
-            cancel_callback=self._on_cancel)
+            handle_accepted_callback=self._on_accepted, cancel_callback=self._on_cancel)
         node.create_subscription(JointTrajectory, '~/joint_trajectory', self._on_topic, 10)
         self.state_pub = node.create_publisher(JointTrajectoryControllerState,
                                                '~/controller_state', 10)
@@ -82,9 +84,14 @@ class TrajectoryInterface:
                 duration_to_sec(goal.goal_time_tolerance))
         start = self.node.to_clock(f.stamp) if f.stamp > 0 else 0.0
         with self.node._lock:
-            replaced = self.executor.submit(points, start, self.node.clock_now(), tolerances,
-                                            tag)
+            now = self.node.clock_now()
+            replaced = self.executor.submit(points, start, now, tolerances, tag)
             self.on_trajectory()
+        late = now - start if start > 0 else 0.0
+        if late > LATE_WARNING:
+            self.counts['late'] += 1
+            self.node.diag.warn('trajectory', f'arrived {late * 1e3:.1f} ms after its start '
+                                'time (header.stamp): it starts where it is by then', log=True)
         self.accept_latency.append(time.perf_counter() - arrival)
         del self.accept_latency[:-1000]
         return replaced
@@ -105,53 +112,60 @@ class TrajectoryInterface:
             self.node.diag.reject('joint_trajectory', f'{execution.CODE_NAMES[code]}: {exc}',
                                   holding='the running trajectory')
 
-    async def _execute(self, goal_handle):
-        """Execute a FollowJointTrajectory goal: awaits its outcome from the control loop."""
+    def _on_accepted(self, goal_handle):
+        """A goal was accepted: hand its trajectory to the executor now; its result comes with
+        its outcome (:meth:`finish`), when the goal is executed and ended at once. Until then
+        the goal reports ACCEPTED. (Executing it now and waiting would need a thread per goal
+        or a coroutine awaiting a Future, which rclpy's executors poll in a busy loop: either
+        takes the CPU from the control loop.)"""
         self.counts['goals'] += 1
         tag = next(self._tags)
-        done = Future()
-        self._goals[tag] = (goal_handle, done)
+        self._goals[tag] = goal_handle
         try:
             replaced = self._accept(goal_handle.request.trajectory, tag=tag,
                                     goal=goal_handle.request)
         except (TrajectoryRejectedError, PlanningError) as exc:
-            del self._goals[tag]
             self.counts['rejected'] += 1
             code = getattr(exc, 'code', execution.INVALID_GOAL)
             self.node.diag.reject('follow_joint_trajectory',
                                   f'{execution.CODE_NAMES[code]}: {exc}', holding='as before')
-            goal_handle.abort()
-            return _result(code, str(exc))
+            self.finish([execution.Outcome(tag, 'rejected', code, str(exc))])
+            return
         self.finish(replaced)
-        outcome = await done
-        self.counts[outcome.status] += 1
+
+    def _execute(self, goal_handle):
+        """End a goal with the outcome :meth:`finish` stored for it."""
+        outcome = self._outcomes.pop(id(goal_handle))
         if outcome.status == 'succeeded':
             goal_handle.succeed()
         elif outcome.status == 'canceled' and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         else:
             goal_handle.abort()
+        if outcome.status in self.counts:
+            self.counts[outcome.status] += 1
         if outcome.status == 'aborted' and outcome.code != execution.INVALID_GOAL:
             self.node.diag.warn('follow_joint_trajectory', outcome.message)
         return _result(outcome.code, outcome.message)
 
     def _on_cancel(self, goal_handle):
-        tag = next((t for t, (gh, _) in self._goals.items() if gh is goal_handle), None)
+        tag = next((t for t, gh in self._goals.items() if gh is goal_handle), None)
         if tag is None:
             return CancelResponse.REJECT
         with self.node._lock:
             outcomes = self.executor.cancel(self.node.clock_now(), tag)
-        # the goal's task resumes in a later executor iteration, after rclpy has moved the goal
-        # to CANCELING on this ACCEPT
-        self.finish(outcomes)
+        # ended in a later callback (the node's event queue), once rclpy has moved the goal to
+        # CANCELING on this ACCEPT
+        self.node._events.put(('outcomes', outcomes, None))
         return CancelResponse.ACCEPT
 
     def finish(self, outcomes):
         """Deliver :data:`execution.Outcome` s (from the control loop or a replacement)."""
         for o in outcomes:
-            entry = self._goals.pop(o.tag, None)
-            if entry is not None and not entry[1].done():
-                entry[1].set_result(o)
+            goal_handle = self._goals.pop(o.tag, None)
+            if goal_handle is not None:
+                self._outcomes[id(goal_handle)] = o
+                goal_handle.execute()
 
     # -- output -----------------------------------------------------------------------------
     def state_msg(self, stamp, ref, q, qd, qdd_applied):
@@ -169,8 +183,8 @@ class TrajectoryInterface:
 
     def _feedback(self):
         tag = self.executor.active_tag
-        entry = self._goals.get(tag)
-        if entry is None:
+        goal_handle = self._goals.get(tag)
+        if goal_handle is None:
             return
         with self.node._lock:
             ref = self.executor.reference(self.node.clock_now())
@@ -181,7 +195,7 @@ class TrajectoryInterface:
         fb.desired = trajectory_point(*ref)
         fb.actual = trajectory_point(q, qd)
         fb.error = trajectory_point(ref[0] - q, ref[1] - qd)
-        entry[0].publish_feedback(fb)
+        goal_handle.publish_feedback(fb)
 
 
 def _result(code, message):
