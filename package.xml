@@ -17,6 +17,10 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
+  <!-- the real control_msgs on a ROS install; a pip install builds the vendored Jazzy subset in
+       interfaces/control_msgs (skipped by colcon: COLCON_IGNORE) -->
+  <exec_depend>control_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>

@@ -20,10 +20,11 @@ planner:
     joint_states_timeout: 0.5    # s: no plan without joint_states newer than this
     rest_velocity: 0.001         # rad/s: idle start with every |qd| below this = from rest
     start_tolerance: 0.05        # rad: a waypoint at t=0 must be this close to the start state
-    execution: action            # plans go to sim_arm/follow_joint_trajectory (FollowJointTrajectory
-                                 #   goals) | topic (sim_arm/joint_trajectory) | stream
-                                 #   (joint_command setpoints at command_rate, the old path)
-    switch_lead: 0.05            # s: a new plan starts this long after it is made (header stamp)
+    # execution (default action): plans go to sim_arm/follow_joint_trajectory as
+    #   FollowJointTrajectory goals | topic (sim_arm/joint_trajectory) | stream (joint_command
+    #   setpoints at command_rate). switch_lead (default 0.05 s): a new plan starts this long
+    #   after it is made (its header stamp). Not set here so that `-p` can override them (a
+    #   node's entry in this file wins over `-p`).
 
 sim_arm:
   ros__parameters:

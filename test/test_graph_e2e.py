@@ -69,7 +69,9 @@ def graph(tmp_path_factory):
     logs = tmp_path_factory.mktemp('graph_logs')
     nodes = ['planner', 'sim_arm'] + (['kinematics'] if HAVE_KIN else [])
     env = private_env(os.environ['ROS_DOMAIN_ID'])
-    g = Graph(nodes, env=env, log_dir=logs)
+    # these tests follow the planner's setpoint stream (joint_command), which stays supported;
+    # the default path, through sim_arm's follow_joint_trajectory, is test_execution_e2e's
+    g = Graph(nodes, env=env, log_dir=logs, params={'planner': {'execution': 'stream'}})
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     client = None

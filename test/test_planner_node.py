@@ -142,14 +142,16 @@ rclpy = pytest.importorskip('rclpy')
 def ros():
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
     from trajectory_planner.ros.planner import PlannerNode
-
     rclpy.init()
-    planner = PlannerNode()
+    # the setpoint stream: this module checks the planner's joint_command too (the controller
+    # path is test_execution_e2e's)
+    planner = PlannerNode(parameter_overrides=[Parameter('execution', value='stream')])
     client = rclpy.create_node('planner_test_client')
     ex = SingleThreadedExecutor()
     ex.add_node(planner)

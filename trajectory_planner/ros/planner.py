@@ -147,6 +147,7 @@ PARAMETERS = (
           'time the trajectory has to reach the controller', range=(0.0, 1.0)),
 )
 EXECUTION_MODES = ('action', 'topic', 'stream')
+POINT_COST = 2.5e-4     # s per trajectory point from planning to the controller (measured ~0.2)
 
 
 class PlannerNode(Node):
@@ -299,10 +300,14 @@ class PlannerNode(Node):
                     f' (controller_state {now - self._reference[0]:.3f} s old)')
         return (*measured_start(q, v, self._cfg['rest_velocity']), src)
 
-    def _plan_time(self):
-        """The time a new plan starts: now, or now + switch_lead through a controller."""
+    def _plan_time(self, points=0):
+        """The time a new plan starts: now, or through a controller now + switch_lead + the
+        time its ``points`` (an estimate) take to build, send and unpack as a Python message
+        (POINT_COST each), so that it reaches the controller before it starts."""
         t = self._now()
-        return t if self.execution == 'stream' else t + self._cfg['switch_lead']
+        if self.execution == 'stream':
+            return t
+        return t + self._cfg['switch_lead'] + POINT_COST * points
 
     def _on_controller_state(self, msg):
         try:
@@ -377,7 +382,9 @@ class PlannerNode(Node):
 
     def _on_waypoints(self, msg):
         t_in = time.perf_counter()
-        t = self._plan_time()
+        last = msg.points[-1].time_from_start if msg.points else None
+        duration = 0.0 if last is None else convert.duration_to_sec(last)
+        t = self._plan_time(len(msg.points) + duration * self._cfg['sample_rate'])
         try:
             wp = convert.msg_to_waypoints(msg, self._names_t, self._pos_lim,
                                           self._cfg['max_points'])
