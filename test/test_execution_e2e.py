@@ -6,6 +6,8 @@ middle of a motion, the motion completes as planned. Every wait is for the event
 """
 import os
 import signal
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -78,10 +80,14 @@ def move(client, q, timeout=15.0):
 
 
 def test_goal_executes_through_the_action_and_survives_a_killed_planner(graph):
-    plan, duration, n_diag = move(graph, B)
-    assert duration > 1.0
-    graph.wait(lambda: ('SUCCEEDED', '0') in [r[:2] for r in results(graph, n_diag)],
-               duration + 10.0)
+    # `send` goes the same way and reports the controller's result
+    n_diag = len(graph.msgs['diagnostics'])
+    res = subprocess.run([sys.executable, '-m', 'trajectory_planner.cli', 'send', '--goal',
+                          ','.join(map(str, B)), '--tolerance', '0.01'], env=graph.graph.env,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert 'controller: plan 1: SUCCEEDED (0)' in res.stdout, res.stdout
+    graph.wait(lambda: ('SUCCEEDED', '0') in [r[:2] for r in results(graph, n_diag)], 10.0)
     assert ('SUCCEEDED', '0') in [r[:2] for r in results(graph, n_diag)], results(graph)
     assert graph.wait_settled(B, NAMES, 5.0, tol=0.01)
     # the next plan starts from where the controller is; the planner dies 0.3 s into it

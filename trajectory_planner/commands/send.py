@@ -4,9 +4,11 @@ Publishes a goal (``--goal``, on ``goal``) or the waypoints of a plan spec (the 
 command's YAML/JSON format, on ``waypoints``; waypoint times are sent as ``time_from_start``,
 no times = the planner times them from the limits) to the graph on the current ROS_DOMAIN_ID,
 waits for ``planned_trajectory`` and for the arm (``joint_states``) to settle at the last point,
-and prints a summary. The planner's own parameters (profile, via_method, limits) decide how it
-is planned; a spec's ``profile`` and ``limits`` are not sent. Exit code 1 when the planner
-rejects the request (its reason is printed) or nothing answers in time.
+and prints a summary with the controller's result of the goal (``planner: execution`` on
+/diagnostics: SUCCEEDED, or ABORTED with the error code and reason, which exits 1). The
+planner's own parameters (profile, via_method, limits) decide how it is planned; a spec's
+``profile`` and ``limits`` are not sent. Exit code 1 when the planner rejects the request (its
+reason is printed) or nothing answers in time.
 
 Example (with ``trajectory-planner demo``'s graph, or the nodes started by hand)::
 
@@ -114,6 +116,7 @@ def run(args):
                   f'within {args.timeout:g} s (is the graph running, with joint_states?)',
                   file=sys.stderr)
             return 1
+        n_diag = len(client.msgs['diagnostics'])
         if req[0] == 'goal':
             _, names, q_goal = req
             plan, reason, latency = client.send_goal(names, q_goal, timeout=args.timeout)
@@ -149,6 +152,16 @@ def run(args):
                   file=sys.stderr)
             return 1
         print(f'settled after {time.monotonic() - t0:.2f} s: max |q - goal| {err:.2e}')
+        # through the controller (the planner's default), the goal's result
+        results = client.wait(lambda: client.statuses(n_diag, 'execution'), 2.0)
+        if results:
+            st = results[-1][1]
+            print(f'controller: {st.message}')
+            status = {kv.key: kv.value for kv in st.values}.get('status')
+            if status != 'SUCCEEDED':
+                print(f'trajectory-planner send: error: the controller ended the goal {status}',
+                      file=sys.stderr)
+                return 1
         return 0
     finally:
         if client is not None:
