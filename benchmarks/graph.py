@@ -21,6 +21,11 @@
    reference: the same message built point by point through the checked message setters. And
    to the serialized message the planner publishes (``samples_to_cdr``); reference: the Python
    message above plus rclpy's ``serialize_message``.
+5. The controller path (``graph_controller``): FollowJointTrajectory goal -> accepted p50/p99
+   from rest and preempting, a 1000-point goal, sim_arm's loop while tracking goals, the
+   tracking error over a motion without and with a 300 ms planner stall, and goals preempted at
+   20 Hz (velocity steps, lost joint_states), each next to the streaming path (sections 1-2 use
+   ``execution: stream``).
 Targets: latency p99 < 10 ms; loop rate >= 98 % of 1 kHz; zero loss; conversion < 3 ms.
 """
 
@@ -249,6 +254,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--goals', type=int, default=200)
     ap.add_argument('--recorder-seconds', type=float, default=60.0)
+    ap.add_argument('--preempt-seconds', type=float, default=30.0,
+                    help='s of goals preempted at 20 Hz through each execution path')
     ap.add_argument('--robot', default='puma560')
     ap.add_argument('--realtime-priority', type=int, default=0,
                     help='SCHED_FIFO priority for all threads of the planner and sim_arm '
@@ -291,8 +298,9 @@ def main():
 
     robot_param = {'robot': args.robot}
     q_home = (0.5 * (lim[:, 0] + lim[:, 1])).tolist()
+    # the old streaming path (joint_command), the reference of the controller lines below
     graph = Graph(['planner', 'sim_arm'], env=env,
-                  params={'planner': robot_param,
+                  params={'planner': dict(robot_param, execution='stream'),
                           'sim_arm': dict(robot_param, initial_positions=q_home)})
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     client = None
@@ -357,6 +365,8 @@ def main():
               f' overruns {last["overruns"]} ({len(loop)} reports)')
     else:
         line('sim_arm loop at 1 kHz', 'no loop diagnostics received', '')
+    from graph_controller import run as controller_lines
+    controller_lines(env, line, args.preempt_seconds)
     rec = measure_recorder(rate_hz=1000.0, duration_s=args.recorder_seconds, n_joints=6)
     line(f'recorder 1 kHz joint_states, {args.recorder_seconds:g} s',
          f'lost {rec["lost"]} of {rec["published"]}, CPU {rec["cpu_percent"]:.0f} %',
