@@ -289,13 +289,16 @@ def test_a_late_trajectory_is_joined_without_a_jump():
     for x in (1.1, 1.3, 1.9):
         np.testing.assert_allclose(e.reference(x)[0], new.reference(x)[0], atol=1e-12)
         np.testing.assert_allclose(e.reference(x)[1], new.reference(x)[1], atol=1e-12)
-    # with amax 4 the same join takes longer, and keeps the limit
+    # as the planner sends it: the new plan starts from the old one's state at its start
+    # (0.98 s); it arrives 20 ms late, and the join keeps amax 4
     slow = ex.TrajectoryExecutor(NAMES, None, VMAX, AMAX)
     slow.submit(slow.validate(NAMES, [0.0, 2.0], [[0, 0, 0], [2, 1, -0.5]],
                               [[0, 0, 0], [0, 0, 0]]), 0.0, now=0.0)
-    slow.submit(slow.validate(NAMES, t, q, v), start_time=0.98, now=1.0)
+    q0, qd0, _ = slow.reference(0.98)
+    slow.submit(slow.validate(NAMES, [0.0, 1.5], [q0, [2.0, 1.0, -0.5]], [qd0, [0, 0, 0]]),
+                start_time=0.98, now=1.0)
     h = slow.active.traj.breakpoints[1] - 1.0
-    assert 0.1 < h <= 0.8
+    assert 0.1 <= h <= 0.8
     acc = np.array([slow.reference(x)[2] for x in np.linspace(1.0, 1.0 + h, 401)])
     assert np.abs(acc).max() <= 4.0 + 1e-9
 
