@@ -265,3 +265,22 @@ def test_decoder_reads_what_rclpy_writes():
     assert got.stamp == 3.0 and got.frame_id == 'world'
     assert got.position.tolist() == [0.1, -0.2, 0.3]
     assert got.orientation.tolist() == [0.0, 0.0, 0.6, 0.8]
+
+
+def test_decode_diagnostics_reads_what_rclpy_serializes():
+    rclpy_serialization = pytest.importorskip('rclpy.serialization')
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from trajectory_planner.cdr import decode_diagnostics
+    msg = DiagnosticArray()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 500_000_000
+    msg.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, name='planner: execution',
+                                   message='plan 3: ABORTED (-4)', hardware_id='lab',
+                                   values=[KeyValue(key='status', value='ABORTED'),
+                                           KeyValue(key='error_code', value='-4')]),
+                  DiagnosticStatus(level=DiagnosticStatus.OK, name='x', message='', values=[])]
+    stamp, st = decode_diagnostics(rclpy_serialization.serialize_message(msg))
+    assert stamp == pytest.approx(12.5)
+    assert [s.level for s in st] == [1, 0]
+    assert st[0].name == 'planner: execution' and st[0].message == 'plan 3: ABORTED (-4)'
+    assert st[0].values == {'status': 'ABORTED', 'error_code': '-4'} and st[1].values == {}

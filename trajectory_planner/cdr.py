@@ -298,3 +298,25 @@ def decode_controller_state(data):
     names = r.strings()
     point = TrajectoryPointData(r.f64seq(), r.f64seq(), r.f64seq(), r.f64seq(), r.time())
     return JointTrajectoryData(stamp, frame_id, names, [point])
+
+
+DiagnosticStatusData = namedtuple('DiagnosticStatusData', 'level name message hardware_id values')
+DiagnosticStatusData.__doc__ = ('One diagnostic_msgs/DiagnosticStatus, its values as a '
+                                '{key: value} dict.')
+
+
+def decode_diagnostics(data):
+    """(stamp s, [:data:`DiagnosticStatusData`]) of a serialized diagnostic_msgs/DiagnosticArray."""
+    r = CdrReader(data)
+    stamp, _ = r.header()
+    out = []
+    for _ in range(r.u32()):
+        level = r.buf[r.pos]
+        r.pos += 1
+        name, message, hardware_id = r.string(), r.string(), r.string()
+        values = {}
+        for _ in range(r.u32()):
+            key = r.string()
+            values[key] = r.string()
+        out.append(DiagnosticStatusData(level, name, message, hardware_id, values))
+    return stamp, out

@@ -5,8 +5,12 @@ Starts planner, sim_arm, kinematics and recorder as separate processes on a doma
 points on ``waypoints`` (q_a = (0, 0, 0) at 0 s, q_b = (-pi/4, pi/2, 0) at 2.5 s,
 q_c = (-pi/2, pi/4, 0) at 5 s), then a goal timed from the limits, stops everything with SIGINT
 and prints a summary: duration, peak velocity/acceleration against the limits, tracking RMS and
-max error, samples recorded and lost. The bag, the plot and the node logs are written under
-``runs/<UTC timestamp>/``. Every wait is bounded; a graph that fails exits with code 1.
+max error, samples recorded and lost, and WARNING lines for what went wrong: tracking error above
+5 mrad, gaps in joint_states or in the commanded stream, sim_arm's limit hits (actual |qdd| next
+to the commanded), trajectories that reached sim_arm late, and goals the controller did not end
+SUCCEEDED (the results of all goals are counted). The bag, the plot and the node logs are
+written under ``runs/<UTC timestamp>/``. Every wait is bounded; a graph that fails exits with
+code 1.
 
 ``--scenario circle`` runs the lab's Task C circle instead: three turns of the end effector about
 task_space.LAB_CIRCLE's centre, the angle accelerating at 2 pi/25 rad/s^2 to 2 pi/5 rad/s,
@@ -178,6 +182,7 @@ def _summary(bag, run_dir, names, vmax, amax, wall, plot, robot=None, circle=Non
     lines.append('tracking error q_cmd - q: ' + ', '.join(
         f'{n} rms {1e3 * r:.3f} max {1e3 * m:.3f} mrad'
         for n, r, m in zip(run.joint_names, rms, mx)))
+    lines.extend(_warnings(bag, run, mx, amax, names))
     counts = {t['name']: t['count'] for t in info['topics']}
     rec = info.get('recorder') or {}
     lost = rec.get('lost')
@@ -218,6 +223,63 @@ def _summary(bag, run_dir, names, vmax, amax, wall, plot, robot=None, circle=Non
             if pv[j] > vmax[names.index(n)] * (1 + 1e-6) or
             pa[j] > amax[names.index(n)] * (1 + 1e-6)]
     return lines, over, lost, info['complete']
+
+
+TRACKING_WARN = 5e-3    # rad: a tracking error above this is flagged
+GAP_WARN = 3.0          # a stream interval above this many times its median is a gap
+
+
+def _warnings(bag, run, track_max, amax, names):
+    """Summary lines that say what went wrong: tracking error over TRACKING_WARN, gaps in
+    joint_states and in the commanded stream, sim_arm's limit hits (with the actual qdd next to
+    the commanded), late trajectories, and the controller's results of the goals."""
+    import numpy as np
+
+    from ..bag import read_messages
+    from ..cdr import decode_diagnostics
+    out = []
+    for n, m in zip(run.joint_names, track_max):
+        if m > TRACKING_WARN:
+            out.append(f'WARNING: {n} tracked {1e3 * m:.1f} mrad off (above '
+                       f'{1e3 * TRACKING_WARN:g} mrad)')
+    for what, t in (('joint_states', run.js_t), ('commanded', run.cmd_t)):
+        if t.size > 2:
+            dt = np.diff(t)
+            med = float(np.median(dt))
+            if dt.max() > GAP_WARN * med:
+                out.append(f'WARNING: gap of {1e3 * dt.max():.0f} ms in {what} at '
+                           f'{t[int(np.argmax(dt))]:.2f} s (median interval {1e3 * med:.1f} ms)')
+    results, limits, late = {}, [], []
+    for m in read_messages(bag):
+        if m.type_name != 'diagnostic_msgs/msg/DiagnosticArray':
+            continue
+        for st in decode_diagnostics(m.data)[1]:
+            if st.name == 'planner: execution':
+                results.setdefault(st.values.get('status', '?'), []).append(st.message)
+            elif st.name == 'sim_arm: limits' and st.level:
+                limits.append(st.message)
+            elif st.name == 'sim_arm: trajectory' and st.level:
+                late.append(st.message)
+    if results:
+        out.append('controller results: ' + ', '.join(f'{k} {len(v)}'
+                                                      for k, v in sorted(results.items())))
+        for k, v in sorted(results.items()):
+            if k != 'SUCCEEDED' and not all('preempted' in x for x in v):
+                out.append(f'WARNING: {v[-1]}')
+    if limits:
+        ok = np.isfinite(run.js_qd).all(axis=1)
+        t, qd = run.js_t[ok], run.js_qd[ok]
+        qdd = np.abs(np.diff(qd, axis=0) / np.diff(t)[:, None]).max(axis=0) if t.size > 2 \
+            else np.full(len(run.joint_names), np.nan)
+        pa = np.abs(run.cmd_qdd).max(axis=0) if run.cmd_t.size else np.zeros(len(qdd))
+        out.append(f'WARNING: sim_arm limits changed the motion {len(limits)} times (e.g. '
+                   f'{limits[0]}); |qdd| actual vs commanded: ' + ', '.join(
+                       f'{n} {a:.2f} vs {c:.2f} (limit {amax[names.index(n)]:g})'
+                       for n, a, c in zip(run.joint_names, qdd, pa)))
+    if late:
+        out.append(f'WARNING: {len(late)} trajectories reached sim_arm after their start time '
+                   f'(e.g. {late[0]})')
+    return out
 
 
 def run(args):
