@@ -31,7 +31,7 @@ from collections import namedtuple
 import numpy as np
 
 from .errors import LimitError, PlanningError
-from .limits import as_limit, as_vector
+from .limits import as_limit, as_vector, position_violation
 
 POSITION_LIMIT = 1
 VELOCITY_LIMIT = 2
@@ -225,9 +225,9 @@ class SimArm:
         """
         q = self._q0 if q is None else _state(q, self.n, 'q')
         qd = self._qd0 if qd is None else _state(qd, self.n, 'qd')
-        bad = (q < self.q_min) | (q > self.q_max)
-        if bad.any():
-            j = int(np.argmax(bad))
+        bad = position_violation(q, np.column_stack((self.q_min, self.q_max)))
+        if bad is not None:
+            j = bad[1]
             raise LimitError(f'q[{j}]: {q[j]:g} is outside the position limits '
                              f'[{self.q_min[j]:g}, {self.q_max[j]:g}]')
         bad = np.abs(qd) > self.v_max

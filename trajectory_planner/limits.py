@@ -251,17 +251,72 @@ def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):
     return LimitReport(ratio <= 1.0 + tol, pv, pa, ratio, worst)
 
 
-def check_position_limits(traj, position_limits, tol=1e-9):
-    """Raise PlanningError when ``traj`` leaves the position limits (n, 2) anywhere.
+def position_violation(q, position_limits, tol=0.0):
+    """First (i, j) where positions q ((n,) or (N, n)) leave [lo - tol, hi + tol], or None.
 
-    Exact for polynomial trajectories: the extremes of every segment (peaks.position_extremes).
+    ``position_limits``: (n, 2) rows [lo, hi] (rad or m). For points (waypoints, commands,
+    measured states); :func:`trajectory_position_violation` is the check of a whole motion.
     """
     lim = np.asarray(position_limits, dtype=float)
+    Q = np.atleast_2d(q)
+    bad = (Q < lim[:, 0] - tol) | (Q > lim[:, 1] + tol)
+    if not bad.any():
+        return None
+    i, j = np.argwhere(bad)[0]
+    return int(i), int(j)
+
+
+def check_point_limits(q, joint_names, position_limits, where='positions', tol=0.0):
+    """Raise PlanningError naming the point and the joint when q (n,) or (N, n) leaves
+    ``position_limits`` (n, 2); None checks nothing."""
+    if position_limits is None:
+        return
+    bad = position_violation(q, position_limits, tol)
+    if bad is None:
+        return
+    i, j = bad
+    lo, hi = np.asarray(position_limits, dtype=float)[j]
+    at = f'{where}[{i}]' if np.ndim(q) == 2 else where
+    raise PlanningError(f'{at}: {joint_names[j]} = {np.atleast_2d(q)[i, j]:g} is outside its '
+                        f'position limits [{lo:g}, {hi:g}]')
+
+
+def trajectory_position_violation(traj, position_limits, tol=1e-9):
+    """The earliest place where ``traj`` leaves the position limits (n, 2): (t, q, j) or None.
+
+    Exact for polynomial trajectories: the extremes of every segment (peaks.position_extremes),
+    after a cheap screen (|q(t) - q(t_i)| <= sum_k |c_k| h^k on segment i) that settles most
+    motions far from their limits without root finding.
+    """
+    lim = np.asarray(position_limits, dtype=float)
+    lo_lim, hi_lim = lim[:, 0] - tol, lim[:, 1] + tol
+    if traj.is_polynomial:
+        c, h = traj.curve.c, np.diff(traj.curve.x)[:, None]
+        reach = np.abs(c[0])
+        for row in c[1:-1]:
+            reach = reach * h + np.abs(row)
+        reach = reach * h
+        if not np.any((c[-1] - reach < lo_lim) | (c[-1] + reach > hi_lim)):
+            return None
     lo, tlo, hi, thi = position_extremes(traj)
-    q, t = np.concatenate([lo, hi]), np.concatenate([tlo, thi])
-    bad = (q < lim[:, 0] - tol) | (q > lim[:, 1] + tol)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        raise PlanningError(f'the planned motion leaves the position limits: '
-                            f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at '
-                            f'{t[i, j] - traj.t0:.3f} s (limits [{lim[j, 0]:g}, {lim[j, 1]:g}])')
+    below, above = lo_lim - lo, hi - hi_lim                # (segments, n): > 0 is outside
+    bad = (below > 0) | (above > 0)
+    if not bad.any():
+        return None
+    low = below >= above
+    t_at = np.where(low, tlo, thi)
+    i, j = min(np.argwhere(bad).tolist(), key=lambda ij: t_at[ij[0], ij[1]])
+    return float(t_at[i, j]), float(lo[i, j] if low[i, j] else hi[i, j]), j
+
+
+def check_position_limits(traj, position_limits, tol=1e-9):
+    """Raise PlanningError when ``traj`` leaves the position limits (n, 2) anywhere (exactly:
+    see :func:`trajectory_position_violation`), naming the joint, the value and the time."""
+    bad = trajectory_position_violation(traj, position_limits, tol)
+    if bad is None:
+        return
+    t, q, j = bad
+    lo, hi = np.asarray(position_limits, dtype=float)[j]
+    raise PlanningError(f'the planned motion leaves the position limits: '
+                        f'{traj.joint_names[j]} reaches {q:.6g} at {t - traj.t0:.3f} s '
+                        f'(limits [{lo:g}, {hi:g}])')

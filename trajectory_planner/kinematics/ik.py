@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import KinematicsError
+from ..limits import position_violation
 from .rotations import rotation_vector
 
 __all__ = ['IKResult', 'solve_ik']
@@ -123,9 +124,9 @@ def solve_ik(robot, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=50
     q0 = np.asarray(robot.check_q(q0), dtype=float)
     slack = 1e-12 * (1.0 + np.abs(np.where(np.isfinite(lo), lo, 0.0)) +
                      np.abs(np.where(np.isfinite(hi), hi, 0.0)))
-    out = (q0 < lo - slack) | (q0 > hi + slack)
-    if out.any():
-        j = int(np.argmax(out))
+    out = position_violation(q0, np.column_stack((lo, hi)), slack)
+    if out is not None:
+        j = out[1]
         raise KinematicsError(f'{robot.name}: ik q0[{j}] ({robot.joint_names[j]}) = {q0[j]:.6g} '
                               f'is outside its position limits [{lo[j]:.6g}, {hi[j]:.6g}]; '
                               f'give a start inside the limits (IK keeps every iterate '

@@ -31,6 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..cdr import encode_joint_trajectory, split_seconds
 from ..errors import PlanningError
+from ..limits import check_point_limits
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
 Waypoints.__doc__ = """Waypoints read from a JointTrajectory, columns in the robot's joint order.
@@ -296,20 +297,6 @@ def _finite(a, where, names):
         raise PlanningError(f'{where}: {names[bad[0]]} is not finite ({a[bad[0]]})')
 
 
-def check_position_limits(q, joint_names, position_limits, where='positions'):
-    """Raise PlanningError when q (n,) or (N, n) leaves ``position_limits`` (n, 2)."""
-    if position_limits is None:
-        return
-    lim = np.asarray(position_limits, dtype=float)
-    Q = np.atleast_2d(q)
-    bad = (Q < lim[:, 0]) | (Q > lim[:, 1])
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        at = f'{where}[{i}]' if np.ndim(q) == 2 else where
-        raise PlanningError(f'{at}: {joint_names[j]} = {Q[i, j]:g} is outside its position '
-                            f'limits [{lim[j, 0]:g}, {lim[j, 1]:g}]')
-
-
 def convert_pose(pose, where):
     """(position (3,), quaternion x y z w or None) of a geometry_msgs/Pose, validated.
 
@@ -398,7 +385,7 @@ def msg_to_waypoints(msg, joint_names=None, position_limits=None, max_points=Non
         q = q[:, idx]
         qd = qd[:, idx] if qd is not None else None
         qdd = qdd[:, idx] if qdd is not None else None
-    check_position_limits(q, out_names, position_limits, f'{where}.points')
+    check_point_limits(q, out_names, position_limits, f'{where}.points')
     return Waypoints(out_names, times, q, qd, qdd, qd_given, qdd_given)
 
 
@@ -422,7 +409,7 @@ def msg_to_command(msg, joint_names, position_limits=None, where='joint_command'
             np.asarray(v, dtype=float)
         _finite(a, f'{where}.points[0].{field}', names)
         out.append(a[idx] if idx is not None else a.copy())
-    check_position_limits(out[0], list(joint_names), position_limits, f'{where}.points[0]')
+    check_point_limits(out[0], list(joint_names), position_limits, f'{where}.points[0]')
     return Command(*out)
 
 
@@ -450,5 +437,5 @@ def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, positio
             np.asarray(v, dtype=float)
         _finite(a, f'{where}.{field}', names)
         out.append(a[idx] if idx is not None else a.copy())
-    check_position_limits(out[0], out_names, position_limits, f'{where}.position')
+    check_point_limits(out[0], out_names, position_limits, f'{where}.position')
     return JointStateArrays(out[0], out[1], out[2], time_to_sec(msg.header.stamp))

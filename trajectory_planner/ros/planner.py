@@ -70,7 +70,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ..cdr import CommandEncoder
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot
-from ..limits import check_position_limits
+from ..limits import check_point_limits, check_position_limits
 from ..multipoint import METHODS as VIA_METHODS
 from ..online import (
     PROFILES,
@@ -274,8 +274,7 @@ class PlannerNode(Node):
         t = self._now()
         try:
             js = convert.joint_state_to_arrays(msg, self._names_t, where='goal')
-            convert.check_position_limits(js.q, self.joint_names, self._pos_lim,
-                                          'goal.position')
+            check_point_limits(js.q, self.joint_names, self._pos_lim, 'goal.position')
             q0, v0, a0, src = self._start_state(t, 'goal')
             vmax, amax = self.limits()
             traj, note = plan_goal(self._cfg['profile'], q0, v0, a0, js.q, vmax, amax, t,

@@ -39,6 +39,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ..control import DECELERATE, REST, TRACK, JointPD, JointSetpoint, SimArm, describe_limits
 from ..errors import PlanningError
 from ..kinematics import load_robot
+from ..limits import check_point_limits
 from ..opspace import make_controller
 from . import runtime
 from .convert import joint_state_msg, msg_to_command
@@ -257,12 +258,8 @@ class SimArmNode(Node):
                 raise PlanningError(f'{name}: values must be finite, got {a.tolist()}')
             out.append(a)
         if self.position_limits is not None:
-            lim = self.position_limits
-            bad = (out[0] < lim[:, 0]) | (out[0] > lim[:, 1])
-            if bad.any():
-                j = int(np.argmax(bad))
-                raise PlanningError(f'initial_positions: {self.joint_names[j]} = {out[0][j]:g} '
-                                    f'is outside [{lim[j, 0]:g}, {lim[j, 1]:g}]')
+            check_point_limits(out[0], self.joint_names, self.position_limits,
+                               'initial_positions')
         if self.velocity_limits is not None and np.any(np.abs(out[1]) > self.velocity_limits):
             j = int(np.argmax(np.abs(out[1]) > self.velocity_limits))
             raise PlanningError(f'initial_velocities: {self.joint_names[j]} = {out[1][j]:g} is '

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import multipoint, profiles, timing
 from ..errors import InfeasibleError, LimitError, PlanningError, SpecError
-from ..limits import number, vector
+from ..limits import number, position_violation, trajectory_position_violation, vector
 from .parse import PlanResult, Waypoints, check_fields, choice, mapping, parse_waypoints, robot_name
 
 __all__ = [
@@ -407,14 +407,13 @@ def _check_position_limits(ctx, wp):
     pos = _position_limits(ctx)
     if pos is None or pos.shape[0] != wp.q.shape[1]:
         return
-    lo, hi = pos[:, 0], pos[:, 1]
-    bad = (wp.q < lo - 1e-12) | (wp.q > hi + 1e-12)
-    if bad.any():
-        i, j = map(int, np.argwhere(bad)[0])
+    bad = position_violation(wp.q, pos, tol=1e-12)
+    if bad is not None:
+        i, j = bad
         names = list(ctx.robot.joint_names)
         raise SpecError(f'waypoints[{i}].positions[{j}]',
-                        f'{wp.q[i, j]:.6g} is outside the position limits [{lo[j]:.6g}, '
-                        f'{hi[j]:.6g}] of {names[j]} ({robot_name(ctx.robot)})')
+                        f'{wp.q[i, j]:.6g} is outside the position limits [{pos[j, 0]:.6g}, '
+                        f'{pos[j, 1]:.6g}] of {names[j]} ({robot_name(ctx.robot)})')
 
 
 def enforce_limits(ctx, result, hint=''):
@@ -446,14 +445,11 @@ def enforce_limits(ctx, result, hint=''):
                                          f'over its limit {lim:.6g}{where} ({ratio:.4g}x)'))
     pos = _position_limits(ctx)
     if pos is not None and pos.shape[0] == traj.n_joints:
-        lo, tlo, hi, thi = timing.position_extremes(traj)       # exact per segment and joint
-        q = np.concatenate([lo, hi])
-        t = np.concatenate([tlo, thi])
-        over = np.maximum(q - pos[:, 1], pos[:, 0] - q)
-        if over.max() > 1e-9:
-            i, j = np.unravel_index(int(np.argmax(over)), over.shape)
-            problems.append(('waypoints', f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at t = '
-                                          f'{t[i, j]:.6g} s, outside its position limits '
+        bad = trajectory_position_violation(traj, pos, tol=1e-9)    # exact, the earliest
+        if bad is not None:
+            t, q, j = bad
+            problems.append(('waypoints', f'{traj.joint_names[j]} reaches {q:.6g} at t = '
+                                          f'{t:.6g} s, outside its position limits '
                                           f'[{pos[j, 0]:.6g}, {pos[j, 1]:.6g}] '
                                           f'({robot_name(ctx.robot)})'))
     if not problems:

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InfeasibleError, LimitError, PlanningError, SpecError
-from ..timing import LimitReport, as_limit, bernstein_matrix, check_limits, position_extremes
+from ..limits import trajectory_position_violation
+from ..timing import LimitReport, as_limit, bernstein_matrix, check_limits
 from ..trajectory import Trajectory
 from .ik_path import _continuation, _Task, _where
 from .joint_map import _dense_ik, _joint_trajectory, _midpoint_deviation
@@ -312,31 +313,18 @@ def _peak_bounds(traj):
 
 def _check_position_limits(task, traj, law):
     """Refuse a joint trajectory that leaves the robot's position limits anywhere (exact
-    extrema of each polynomial segment, not only its ends)."""
+    extrema of each polynomial segment, not only its ends), in path terms."""
     lim = getattr(task.robot, 'limits', None)
     if lim is None:
         return
     P = np.asarray(lim.position, dtype=float)
     if P.shape != (traj.n_joints, 2):
         return
-    if traj.is_polynomial:
-        # cheap screen: |q(t) - q(t_i)| <= sum_k |c_k| h^k on segment i (Horner on |c|)
-        c, h = traj.curve.c, np.diff(traj.curve.x)[:, None]
-        reach = np.abs(c[0])
-        for row in c[1:-1]:
-            reach = reach * h + np.abs(row)
-        reach = reach * h
-        if not np.any((c[-1] - reach < P[:, 0]) | (c[-1] + reach > P[:, 1])):
-            return
-    lo, tlo, hi, thi = position_extremes(traj)
-    over = np.maximum(P[:, 0] - lo, hi - P[:, 1])     # (segments, n)
-    bad = over > 1e-12
-    if bad.any():
-        t_at = np.where(P[:, 0] - lo >= hi - P[:, 1], tlo, thi)
-        i, j = min(np.argwhere(bad), key=lambda ij: t_at[ij[0], ij[1]])
-        t = float(t_at[i, j])
-        qv = float(lo[i, j] if P[j, 0] - lo[i, j] >= hi[i, j] - P[j, 1] else hi[i, j])
-        s = float(law.position(t)[0])
-        raise LimitError(f'the path leaves the position limits of {task.robot.joint_names[j]} '
-                         f'({qv:.6g} outside [{P[j, 0]:.6g}, {P[j, 1]:.6g}]) at '
-                         f'{_where(task.path, law, s)}')
+    bad = trajectory_position_violation(traj, P, tol=1e-12)
+    if bad is None:
+        return
+    t, qv, j = bad
+    s = float(law.position(t)[0])
+    raise LimitError(f'the path leaves the position limits of {task.robot.joint_names[j]} '
+                     f'({qv:.6g} outside [{P[j, 0]:.6g}, {P[j, 1]:.6g}]) at '
+                     f'{_where(task.path, law, s)}')
