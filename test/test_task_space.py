@@ -374,6 +374,11 @@ def test_ee_goal_and_ee_path_entry_points(robot, p_start):
     for p in pts:
         assert np.linalg.norm(ee - p, axis=1).min() < 2e-3      # passes near each pose
     assert np.allclose(ee[-1], pts[-1], atol=1e-9)
+    # slerp without a goal orientation is refused the same way by both entry points
+    with pytest.raises(SpecError, match=r'goal\.orientation: orientation slerp needs'):
+        ts.plan_ee_goal(robot, Q_START, goal, orientation='slerp')
+    with pytest.raises(SpecError, match=r'poses\[2\]\.orientation: orientation slerp needs'):
+        ts.plan_ee_path(robot, Q_START, pts, orientation='slerp', duration=3.0)
 
 
 def test_ee_goal_full_pose_on_a_6_joint_arm():

@@ -54,6 +54,24 @@ def _default_timing(kw):
     return kw
 
 
+def _orientation_mode(robot, orientation, R, field):
+    """(orientation mode, goal orientation or None) for a goal whose orientation is R (or None).
+
+    'auto' turns the orientation to R (slerp) when one is given and the arm has the freedom,
+    else holds it; 'slerp' needs R (SpecError naming ``field``); other modes pass through.
+    """
+    if orientation == 'auto':
+        _, mode = controlled_rows(robot, 'auto')
+        if R is not None and mode == 'hold':
+            return 'slerp', R
+        return orientation, None
+    if orientation == 'slerp':
+        if R is None:
+            raise SpecError(field, 'orientation slerp needs a goal orientation')
+        return orientation, R
+    return orientation, None
+
+
 def plan_ee_goal(robot, q_start, goal, time_law='quintic', orientation='auto', **kwargs):
     """Straight line of the end effector from FK(q_start) to ``goal`` -> :class:`TaskPlan`.
 
@@ -71,15 +89,7 @@ def plan_ee_goal(robot, q_start, goal, time_law='quintic', orientation='auto', *
     if robot.planar:
         pos = pos.copy()
         pos[2] = p0[2]
-    goal_orientation = None
-    if orientation == 'auto':
-        rows, mode = controlled_rows(robot, 'auto')
-        if R is not None and mode == 'hold':
-            orientation, goal_orientation = 'slerp', R
-    elif orientation == 'slerp':
-        if R is None:
-            raise SpecError('goal.orientation', 'orientation slerp needs a goal orientation')
-        goal_orientation = R
+    orientation, goal_orientation = _orientation_mode(robot, orientation, R, 'goal.orientation')
     kwargs = _default_timing(dict(kwargs, time_law=time_law))
     return plan_path(robot, q_start, LinePath(p0, pos), orientation=orientation,
                      goal_orientation=goal_orientation, **kwargs)
@@ -106,14 +116,8 @@ def plan_ee_path(robot, q_start, poses, time_law='quintic', orientation='auto', 
         P = np.vstack([p0, P])
     else:
         P[0] = p0
-    R = parts[-1][1]
-    goal_orientation = None
-    if orientation == 'auto':
-        _, mode = controlled_rows(robot, 'auto')
-        if R is not None and mode == 'hold':
-            orientation, goal_orientation = 'slerp', R
-    elif orientation == 'slerp':
-        goal_orientation = R
+    orientation, goal_orientation = _orientation_mode(robot, orientation, parts[-1][1],
+                                                      f'poses[{len(parts) - 1}].orientation')
     path = LinePath(P[0], P[1]) if P.shape[0] == 2 else SplinePath(P)
     kwargs = _default_timing(dict(kwargs, time_law=time_law))
     return plan_path(robot, q_start, path, orientation=orientation,
