@@ -218,6 +218,51 @@ def test_peak_abs_matches_dense_sampling_for_random_polynomials(degree):
                 ref[j] = max(ref[j], np.abs(np.polyval(p, np.array(cand))).max())
         t = np.union1d(np.linspace(x[0], x[-1], 200001), x)
         dense = np.abs(traj.curve(t, order)).max(axis=0)
-        exact = timing.peak_abs(traj, order)
+        exact = timing.peak_abs(traj, order, steps=False)
         assert np.all(exact >= dense * (1 - 1e-12))
         assert np.allclose(exact, ref, rtol=1e-9)
+        # the random pieces do not join: every derivative above the position is an impulse
+        if order:
+            assert np.all(np.isinf(timing.peak_abs(traj, order)))
+
+
+def test_jerk_of_a_trapezoid_is_infinite_and_check_limits_says_where():
+    # the trapezoid's acceleration steps from amax to 0 at the end of its first phase: an
+    # impulse of jerk, whatever the finite jmax
+    traj = profiles.trapezoidal([0.0, 0.0], [1.0, 4.0], [1.0, 1.0], [1.0, 1.0])  # joint2: 4 s
+    assert np.all(np.isinf(timing.peak_abs(traj, 3)))
+    assert np.all(np.isfinite(timing.peak_abs(traj, 3, steps=False)))
+    for jmax in (1e-6, 1.0, 1e12):
+        rep = timing.check_limits(traj, [1.0, 1.0], [1.0, 1.0], jmax=jmax)
+        assert not rep.ok and rep.ratio == math.inf
+    # joint1 cruises at vc = 2 d / (T + sqrt(T^2 - 4 d / amax)) (d = 1, T = 5 s): its
+    # acceleration steps from 1 to 0 at t = vc / amax
+    vc = 2.0 / (5.0 + math.sqrt(21.0))
+    worst = timing.check_limits(traj, jmax=[1e9, 1.0]).worst
+    assert worst.startswith('joint1 jerk peak inf')
+    assert f'acceleration steps by 1 at t = {vc:.6g} s' in worst
+    # within vmax/amax the velocity and acceleration checks still pass
+    assert timing.check_limits(traj, [1.0, 1.0], [1.0, 1.0]).ok
+
+
+def test_jerk_of_smooth_laws_is_finite_and_exact():
+    # quintic rest to rest: q''' = dq/T^3 (60 - 360 tau + 360 tau^2), largest 60 dq/T^3 at the ends
+    dq, T = 0.8, 2.0
+    traj = profiles.quintic([0.0], [dq], 0.0, T)
+    assert timing.peak_abs(traj, 3)[0] == pytest.approx(60 * dq / T ** 3, rel=1e-12)
+    assert timing.check_limits(traj, jmax=60 * dq / T ** 3 * (1 + 1e-10)).ok
+    assert not timing.check_limits(traj, jmax=60 * dq / T ** 3 * (1 - 1e-8)).ok
+    # a C2 cubic spline through via points: jerk steps at the knots, but the acceleration is
+    # continuous, so the jerk peak is the pieces' largest value (compare finite differences)
+    from trajectory_planner import multipoint
+    sp = multipoint.cubic_spline([0.0, 1.0, 2.5, 3.0], [[0.0], [0.7], [0.2], [0.5]])
+    jerk = timing.peak_abs(sp, 3)[0]
+    assert np.isfinite(jerk)
+    t = np.linspace(0.0, 3.0, 300001)
+    fd = np.abs(np.diff(sp.acceleration(t)[:, 0]) / np.diff(t)).max()
+    assert fd == pytest.approx(jerk, rel=1e-4)
+    # a velocity step (two lines joined) is an infinite acceleration
+    # q = t on [0, 1], then 1 - (t - 1) on [1, 2] (descending local powers per segment)
+    kink = Trajectory(PPoly(np.array([[[1.0], [-1.0]], [[0.0], [1.0]]]), [0.0, 1.0, 2.0]))
+    assert timing.peak_abs(kink, 1)[0] == 1.0
+    assert timing.peak_abs(kink, 2)[0] == math.inf

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import LimitError, PlanningError, SpecError
-from .peaks import peak_abs, position_extremes
+from .peaks import derivative_jumps, peak_abs, position_extremes
 
 
 def describe_value(value):
@@ -248,6 +248,11 @@ def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):
         if r[j] > ratio:
             ratio = float(r[j])
             worst = (f'{traj.joint_names[j]} {name} peak {peak[j]:.9g} vs limit {lim[j]:.9g}')
+            if np.isinf(peak[j]):
+                step, t = derivative_jumps(traj, order - 1)
+                lower = ('position', 'velocity', 'acceleration')[order - 1]
+                worst += (f' (its {lower} steps by {step[j]:.6g} at t = {t[j]:.6g} s: an '
+                          f'impulse of {name})')
     return LimitReport(ratio <= 1.0 + tol, pv, pa, ratio, worst)
 
 

@@ -87,11 +87,14 @@ def _unit_roots_batch(c):
     return np.concatenate(roots), np.concatenate(owner)
 
 
-def peak_abs(traj, order, dense=20001):
+def peak_abs(traj, order, dense=20001, steps=True):
     """Largest |d^order q / dt^order| over [t0, tf], per joint (array of n).
 
     Exact for polynomial trajectories (segment ends plus the real roots of the next derivative
-    inside each segment). Other curves are sampled at ``dense`` uniform times plus breakpoints.
+    inside each segment). A step of derivative ``order - 1`` at an interior breakpoint (more than
+    JUMP_RTOL of its size) is an impulse: that joint's peak is inf (a trapezoid's jerk), unless
+    ``steps`` is False, which gives the largest value the pieces take. Other curves are sampled
+    at ``dense`` uniform times plus breakpoints.
     """
     if not traj.is_polynomial:
         t = np.union1d(np.linspace(traj.t0, traj.tf, dense), traj.breakpoints)
@@ -119,7 +122,44 @@ def peak_abs(traj, order, dense=20001):
             for i in range(1, k1):
                 val = val * r + cc[i]
             np.maximum.at(best, own % n, np.abs(val))
+    if steps and order >= 1 and m > 1:
+        # a step of the lower derivative is an impulse of this one: infinite, not the largest
+        # polynomial value (a trapezoid's corners have infinite jerk)
+        jump, _, scale = _jumps(pp, order - 1)
+        best[jump > JUMP_RTOL * np.maximum(scale, 1.0)] = np.inf
     return best
+
+
+JUMP_RTOL = 1e-9    # steps below this (relative to the derivative's size, at least 1) are rounding
+
+
+def _jumps(pp, order):
+    """(largest step |f(x_i+) - f(x_i-)| at interior breakpoints, its time, max |f| at the
+    breakpoints) per joint, f the ``order``-th derivative of the PPoly ``pp``."""
+    d = pp.derivative(order) if order else pp
+    c, x = d.c, d.x
+    h = np.diff(x)
+    left = np.einsum('kmn,km->mn', c[:, :-1], h[None, :-1] ** np.arange(c.shape[0] - 1, -1,
+                                                                          -1)[:, None])
+    step = np.abs(c[-1, 1:] - left)                                    # (m-1, n)
+    i = step.argmax(axis=0)
+    n = np.arange(step.shape[1])
+    scale = np.maximum(np.abs(c[-1]).max(axis=0), np.abs(left).max(axis=0))
+    return step[i, n], x[1:-1][i], scale
+
+
+def derivative_jumps(traj, order):
+    """Largest step of the ``order``-th derivative at an interior breakpoint, per joint.
+
+    Returns (step (n,), t (n,) where it happens); zero steps where the derivative is continuous.
+    Exact for polynomial trajectories (one-sided values of adjacent pieces); other curves are
+    taken as smooth.
+    """
+    n = traj.n_joints
+    if not traj.is_polynomial or traj.curve.x.size < 3:
+        return np.zeros(n), np.full(n, traj.t0)
+    step, t, _ = _jumps(traj.curve, order)
+    return step, t
 
 
 def bernstein_matrix(d):
