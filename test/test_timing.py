@@ -266,3 +266,10 @@ def test_jerk_of_smooth_laws_is_finite_and_exact():
     kink = Trajectory(PPoly(np.array([[[1.0], [-1.0]], [[0.0], [1.0]]]), [0.0, 1.0, 2.0]))
     assert timing.peak_abs(kink, 1)[0] == 1.0
     assert timing.peak_abs(kink, 2)[0] == math.inf
+
+
+def test_stretch_refuses_a_jerk_limit_a_trapezoid_cannot_meet():
+    # the triangle (1 rad at vmax = amax = 1) turns from +amax to -amax at t = 1 s
+    traj = profiles.trapezoidal([0.0], [1.0], 1.0, 1.0)
+    with pytest.raises(LimitError, match=r'no slow-down .* acceleration steps by 2 at t = 1 s'):
+        timing.stretch_to_limits(traj, jmax=10.0)

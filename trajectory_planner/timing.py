@@ -105,7 +105,12 @@ def stretch_to_limits(traj, vmax=None, amax=None, jmax=None):
     for _ in range(10):
         s = 1.0
         for lim, order in lims:
-            r = float(np.max(peak_abs(traj, order) / lim))
+            peak = peak_abs(traj, order)
+            if np.isinf(peak).any():
+                rep = check_limits(traj, **{('vmax', 'amax', 'jmax')[order - 1]: lim})
+                raise LimitError(f'stretch_to_limits: no slow-down brings this trajectory within '
+                                 f'its limits: {rep.worst}')
+            r = float(np.max(peak / lim))
             if r > 1.0:
                 s = max(s, r ** (1.0 / order))
         if s == 1.0:
