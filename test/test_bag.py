@@ -7,6 +7,7 @@ installation's .msg files read directly.
 import json
 import os
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -332,3 +333,60 @@ def test_info_command(tmp_path, capsys):
     assert bag.bag_info(tmp_path / 'ok')['complete']
     (tmp_path / 'junk.mcap').write_bytes(b'not an mcap file at all')
     assert main(['info', str(tmp_path / 'junk.mcap')]) == 2
+
+
+_FULL_DISK = r'''
+import resource, signal, sys
+from trajectory_planner.bag import BagWriter, BagWriteError
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)          # a write past the limit raises EFBIG
+resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[2]), resource.RLIM_INFINITY))
+w = BagWriter(sys.argv[1], compression='none', chunk_size=4096, flush_interval=None)
+w.add_topic('/chatter', 'std_msgs/msg/String')
+sent = 0
+try:
+    for i in range(100000):
+        text = f'message {i:06d} '.encode() * 8 + b'\0'
+        w.write('/chatter', bytes([0, 1, 0, 0]) + len(text).to_bytes(4, 'little') + text,
+                10**18 + i * 10**6)
+        sent += 1
+except BagWriteError as exc:
+    print('failed after', sent, exc, flush=True)
+try:
+    w.write('/chatter', b'\0\1\0\0\1\0\0\0\0', 1)
+except BagWriteError:
+    print('refuses further writes', flush=True)
+try:
+    w.close()
+except BagWriteError:
+    print('close says so', flush=True)
+'''
+
+
+def test_disk_full_keeps_every_complete_chunk(tmp_path):
+    # a file-size limit stands in for a full disk: the write past it fails with an OSError
+    out = tmp_path / 'full'
+    res = subprocess.run([sys.executable, '-c', _FULL_DISK, str(out), '60000'],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[0].startswith('failed after') and 'write failed' in lines[0]
+    assert lines[1:] == ['refuses further writes', 'close says so']
+    sent = int(lines[0].split()[2])
+    got = list(bag.read_messages(out))
+    info = bag.bag_info(out)
+    assert not info['complete']
+    # every message up to the last complete chunk reads back, in order, and nothing else
+    assert 0 < len(got) <= sent
+    assert [m.data[8:22] for m in got] == [f'message {i:06d}'.encode() for i in range(len(got))]
+    assert (out / f'{out.name}_0.mcap').stat().st_size <= 60000
+    assert sent - len(got) < 4096 // 100 + 2                  # at most the chunk in progress
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] <= sent
+
+
+def test_too_little_free_space_refuses_to_start(tmp_path):
+    free = shutil.disk_usage(tmp_path).free
+    with pytest.raises(bag.BagError, match=r'MB free on .* need at least'):
+        bag.BagWriter(tmp_path / 'b', min_free_bytes=free * 1000)
+    assert not (tmp_path / 'b').exists()
+    bag.BagWriter(tmp_path / 'c', min_free_bytes=1).close()

@@ -5,6 +5,8 @@ recorded QoS against what the publishers offered, and the file state after SIGIN
 ~/stop and SIGKILL.
 """
 import json
+import re
+import resource
 import signal
 import subprocess
 import sys
@@ -12,6 +14,8 @@ import time
 
 import pytest
 import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from helpers import wait_until
 from mcap.reader import make_reader
 from rclpy.executors import SingleThreadedExecutor
@@ -209,7 +213,10 @@ def test_sigkill_leaves_readable_prefix(node, procs, tmp_path):
     rec_stats = info['recorder']                         # the last periodic report
     assert rec_stats['final'] is False
     assert rec_stats['received'] == rec_stats['written'] == 300
-    assert not (out / 'metadata.yaml').exists()
+    # metadata.yaml, rewritten at every flush, counts what the bag holds (rosbag2 tools read it)
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] == 300
+    assert [t['message_count'] for t in meta['topics_with_message_count']] == [300]
 
 
 def test_stop_service_finishes_and_exits(node, procs, tmp_path):
@@ -295,3 +302,54 @@ def test_bad_output_and_compression_exit_2(tmp_path):
         assert r.returncode == 2
         assert 'exists already' in r.stderr or "'gzip' is not one of" in r.stderr
     assert not (tmp_path / 'x.mcap').exists()
+
+
+def _file_size_limit(limit):
+    """preexec_fn: a per-file size limit (a write past it fails with EFBIG, like a full disk)."""
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)       # inherited through exec
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
+    return apply
+
+
+def test_disk_full_reports_error_keeps_prefix_and_exits_3(node, procs, tmp_path):
+    out = tmp_path / 'full'
+    diags = []
+    node.create_subscription(DiagnosticArray, '/diagnostics',
+                             lambda m: diags.extend(s for s in m.status
+                                                    if s.name == 'recorder: bag'), 10)
+    cmd = [sys.executable, '-m', 'trajectory_planner.ros.recorder', '--ros-args',
+           '-p', f'output:={out}', '-p', 'topics:=[joint_states]', '-p', 'compression:=none',
+           '-p', 'chunk_size:=2048', '-p', 'discovery_period:=0.1']
+    log_path = tmp_path / 'recorder.log'
+    with open(log_path, 'wb') as log:
+        rec = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                               preexec_fn=_file_size_limit(60_000))
+    procs.append(rec)
+    js_pub = node.create_publisher(JointState, 'joint_states', 1000)
+    wait_for(lambda: js_pub.get_subscription_count() > 0, STARTUP, 'recorder subscription')
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        msgs = joint_states(3000)
+        k = 0
+        deadline = time.monotonic() + 60
+        while rec.poll() is None and k < len(msgs) and time.monotonic() < deadline:
+            js_pub.publish(msgs[k])
+            k += 1
+            executor.spin_once(timeout_sec=0.001)
+        assert rec.wait(timeout=30) == 3
+        wait_until(lambda: executor.spin_once(timeout_sec=0.05) or diags, 10,
+                   what='the recorder ERROR on /diagnostics')
+    finally:
+        executor.remove_node(node)
+    text = log_path.read_text()
+    assert 'write failed' in text and 'Traceback' not in text
+    assert diags[0].level == DiagnosticStatus.ERROR and 'write failed' in diags[0].message
+    got = decoded(m.data for m in bag.read_messages(out))
+    assert 0 < len(got) < k and got == msgs[:len(got)]          # a prefix, in order
+    assert not bag.bag_info(out)['complete']
+    # the counts it logs are those of the file: what the failed chunk held is lost, not written
+    m = re.search(r': (\d+) messages on 1 topics, received (\d+), lost (\d+)', text)
+    written, received, lost = map(int, m.groups())
+    assert written == len(got) and lost == received - written > 0

@@ -14,8 +14,9 @@ plugin (Jazzy, metadata version 9) writes, so that ``ros2 bag info/play``, Foxgl
   YAML), then the summary (schemas, channels, statistics, chunk/metadata indexes).
 
 A bag is either a bare ``.mcap`` file or a rosbag2 directory ``NAME/`` holding ``NAME_0.mcap``
-and ``metadata.yaml`` (written on close). Every reader here accepts both forms. Reading
-streams the file front to back and stops quietly at a truncated tail, so a file whose writer
+and ``metadata.yaml`` (written at the start, rewritten at every flush and on close, so that a
+killed writer leaves one that counts what was flushed). Every reader here accepts both forms.
+Reading streams the file front to back and stops quietly at a truncated tail, so a file whose writer
 was killed still yields every chunk flushed before the kill (``complete`` is then False).
 The QoS, YAML and message-definition formats are in :mod:`trajectory_planner.bag_format`
 (its public names are importable from here too).
@@ -43,10 +44,10 @@ from .bag_format import (
     qos_from_yaml,
     qos_to_yaml,
 )
-from .errors import BagError
+from .errors import BagError, BagWriteError
 
 __all__ = [
-    'BagError', 'BagMessage', 'BagWriter', 'TopicInfo', 'RECORDER_METADATA',
+    'BagError', 'BagWriteError', 'BagMessage', 'BagWriter', 'TopicInfo', 'RECORDER_METADATA',
     'default_qos', 'qos_to_yaml', 'qos_from_yaml', 'message_definition', 'resolve_bag',
     'read_messages', 'read_topics', 'read_metadata', 'bag_info', 'format_info', 'recover',
 ]
@@ -70,19 +71,36 @@ TopicInfo.__doc__ = ('A recorded topic: name, type (pkg/msg/Type), offered QoS p
 # Writing
 # --------------------------------------------------------------------------------------------
 
+def _check_free_space(path, min_free_bytes):
+    """Refuse (BagError) to start a bag at ``path`` on a file system with too little room."""
+    probe = Path(path).resolve()
+    while not probe.exists():
+        probe = probe.parent
+    st = os.statvfs(probe)
+    free = st.f_bavail * st.f_frsize
+    if free < min_free_bytes:
+        raise BagError(f'{path}: only {free / 1e6:.3g} MB free on {probe}, need at least '
+                       f'{min_free_bytes / 1e6:.3g} MB to record')
+
+
 class BagWriter:
     """Write serialized messages to a rosbag2-compatible MCAP bag.
 
     ``path``: a ``.mcap`` file, or a directory (created; must not exist) that receives
-    ``<dir name>_0.mcap`` and, on close, ``metadata.yaml``. ``compression``: ``zstd`` (default),
+    ``<dir name>_0.mcap`` and ``metadata.yaml``. ``compression``: ``zstd`` (default),
     ``lz4`` or ``none``, per chunk. Chunks are written when they exceed ``chunk_size`` bytes or
     when ``flush_interval`` seconds have passed since the last write-out (checked on each
     ``write``; call :meth:`flush` from a timer when messages may stop), so a killed writer
     loses at most the chunk in progress.
+
+    ``min_free_bytes``: refuse to start (BagError) when the file system has less space free.
+    A write the file system refuses (disk full, I/O error) raises :class:`BagWriteError`; from
+    then on the writer writes nothing (``failed`` holds the reason), and :meth:`close` leaves
+    the file as it is: every chunk written before the error still reads.
     """
 
     def __init__(self, path, compression='zstd', chunk_size=256 * 1024, flush_interval=1.0,
-                 ros_distro=None):
+                 ros_distro=None, min_free_bytes=0):
         if compression not in _COMPRESSION:
             raise BagError(f'compression: {compression!r} is not one of zstd, lz4, none')
         if chunk_size <= 0:
@@ -90,6 +108,8 @@ class BagWriter:
         if flush_interval is not None and flush_interval <= 0:
             raise BagError(f'flush_interval: must be positive or None, got {flush_interval}')
         path = Path(path)
+        if min_free_bytes > 0:
+            _check_free_space(path, min_free_bytes)
         if path.suffix == '.mcap':
             if path.exists():
                 raise BagError(f'{path}: exists already, not overwriting')
@@ -118,6 +138,27 @@ class BagWriter:
         self._count = 0
         self._last_flush = time.monotonic()
         self.closed = False
+        self.failed = None      # the reason, once the file system refused a write
+        self._guard(self._write_metadata_yaml)
+
+    def _guard(self, fn, *args, **kwargs):
+        """Run a file operation; an OSError marks the writer failed (BagWriteError)."""
+        if self.failed is not None:
+            raise BagWriteError(self.failed)
+        try:
+            return fn(*args, **kwargs)
+        except OSError as exc:
+            self.failed = (f'{self.mcap_path}: write failed ({exc.strerror or exc}); the bag '
+                           f'keeps what was written before')
+            raise BagWriteError(self.failed) from exc
+
+    def _write_metadata_yaml(self):
+        if self.directory is None:
+            return
+        tmp = self.directory / 'metadata.yaml.tmp'
+        tmp.write_text(dump_yaml({'rosbag2_bagfile_information': self.metadata()}) + '\n',
+                       encoding='utf-8')
+        tmp.replace(self.directory / 'metadata.yaml')
 
     # -- topics and messages -------------------------------------------------------------
     def add_topic(self, topic, type_name, qos_profiles=(), type_hash='', definition=None):
@@ -157,10 +198,11 @@ class BagWriter:
             self._check_open()
             raise BagError(f'topic {topic!r}: not added (call add_topic first)')
         log_time_ns = int(log_time_ns)
-        self._writer.add_message(
-            entry['channel_id'], log_time=log_time_ns, data=bytes(data),
-            publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
-            sequence=int(sequence) & 0xFFFFFFFF)
+        self._guard(self._writer.add_message,
+                    entry['channel_id'], log_time=log_time_ns, data=bytes(data),
+                    publish_time=log_time_ns if publish_time_ns is None else
+                    int(publish_time_ns),
+                    sequence=int(sequence) & 0xFFFFFFFF)
         entry['count'] += 1
         self._count += 1
         if self._start is None or log_time_ns < self._start:
@@ -173,18 +215,23 @@ class BagWriter:
                 self.flush()
 
     def flush(self):
-        """Write out the chunk in progress and flush the file to the OS."""
+        """Write out the chunk in progress, flush the file to the OS, refresh metadata.yaml."""
         if self.closed:
             return
-        self._writer.flush()
+        self._guard(self._flush_all)
         self._last_flush = time.monotonic()
+
+    def _flush_all(self):
+        self._writer.flush()
+        self._stream.flush()
+        self._write_metadata_yaml()
 
     def add_metadata(self, name, data):
         """Write a metadata record ``name`` with string keys and values (flushes first)."""
         self._check_open()
-        self._writer.flush()
-        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
-        self._stream.flush()
+        self._guard(self._writer.flush)
+        self._guard(self._writer.add_metadata, name, {str(k): str(v) for k, v in data.items()})
+        self._guard(self._flush_all)
 
     def set_custom_data(self, key, value):
         """Set a ``custom_data`` entry of the rosbag2 metadata (strings)."""
@@ -196,8 +243,18 @@ class BagWriter:
         return self._count
 
     def topic_counts(self):
-        """``{topic: messages written}``."""
+        """``{topic: messages written}`` (handed to the file; see :meth:`durable_counts`)."""
         return {t: e['count'] for t, e in self._topics.items()}
+
+    def durable_counts(self):
+        """``{topic: messages the file holds}``: after a failed write, what reads back (the
+        messages of the chunk that failed are not there); otherwise :meth:`topic_counts`."""
+        if self.failed is None:
+            return self.topic_counts()
+        counts = dict.fromkeys(self._topics, 0)
+        for m in _Scan(self.mcap_path).messages():
+            counts[m.topic] = counts.get(m.topic, 0) + 1
+        return counts
 
     # -- closing -------------------------------------------------------------------------
     def metadata(self):
@@ -229,9 +286,28 @@ class BagWriter:
         }
 
     def close(self):
-        """Finish the file: rosbag2 metadata record, summary, footer; then ``metadata.yaml``."""
+        """Finish the file: rosbag2 metadata record, summary, footer; then ``metadata.yaml``.
+
+        After a failed write the file is only closed (nothing more is written to it; it reads
+        as a truncated bag up to the last complete chunk) and BagWriteError is raised.
+        """
         if self.closed:
             return
+        self.closed = True
+        if self.failed is None:
+            try:
+                self._finish()
+                return
+            except OSError as exc:
+                self.failed = (f'{self.mcap_path}: write failed ({exc.strerror or exc}) while '
+                               f'finishing; the bag keeps what was written before')
+        try:
+            self._stream.close()
+        except OSError:
+            pass        # the buffered tail could not be written either: it is lost already
+        raise BagWriteError(self.failed)
+
+    def _finish(self):
         meta = self.metadata()
         self._writer.flush()
         self._writer.add_metadata('rosbag2', {'serialized_metadata': dump_yaml(meta)})
@@ -239,12 +315,7 @@ class BagWriter:
         self._stream.flush()
         os.fsync(self._stream.fileno())
         self._stream.close()
-        self.closed = True
-        if self.directory is not None:
-            tmp = self.directory / 'metadata.yaml.tmp'
-            tmp.write_text(dump_yaml({'rosbag2_bagfile_information': meta}) + '\n',
-                           encoding='utf-8')
-            tmp.replace(self.directory / 'metadata.yaml')
+        self._write_metadata_yaml()
 
     def _check_open(self):
         if self.closed:

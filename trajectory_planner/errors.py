@@ -31,3 +31,8 @@ class KinematicsError(ValueError):
 
 class BagError(ValueError):
     """A bag cannot be written or read as asked (path, topic, type, file contents)."""
+
+
+class BagWriteError(BagError):
+    """The file system refused a write (disk full, I/O error): the bag keeps what was written
+    before, and the writer writes nothing more."""

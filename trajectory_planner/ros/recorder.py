@@ -16,6 +16,12 @@ several publishers the gaps cannot be attributed and are not counted).
 single publisher had sent before the recorder's subscription matched. The counts go into a
 metadata record (``trajectory_planner.recorder``, refreshed on every flush) and the rosbag2
 ``custom_data``.
+
+The disk: the recorder refuses to start with less than ``min_free_mb`` free. When the file
+system refuses a write (disk full, I/O error) it reports ERROR on ``/diagnostics`` and in its
+log with the reason, stops writing (the bag keeps every chunk written before; ``info`` shows it
+TRUNCATED and ``info --recover`` finishes a copy), logs the counts, the failed message counted
+lost, and exits with status 3.
 """
 
 import importlib
@@ -29,8 +35,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriter
+from trajectory_planner.bag import RECORDER_METADATA, BagError, BagWriteError, BagWriter
 from trajectory_planner.ros import runtime
+from trajectory_planner.ros.diagnostics import Diagnostics
 from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import profile_to_dict, request_for_offers
 
@@ -56,7 +63,12 @@ PARAMETERS = (
           'written).', read_only=True, range=(1, 100000)),
     Param('exit_on_stop', True, 'Exit the process once ~/stop has finished the bag.',
           read_only=True),
+    Param('min_free_mb', 16.0, 'Refuse to start with less free space than this on the bag\'s '
+          'file system [MB].', read_only=True, range=(0.0, 1e6)),
 )
+
+#: Exit status of a recorder whose disk refused a write.
+EXIT_DISK = 3
 
 
 def import_message(type_name):
@@ -105,6 +117,11 @@ class _SafeLogger:
         if not self._fallback('WARN', text):
             self.node.get_logger().warning(text)
 
+    def error(self, text):
+        """Log at ERROR."""
+        if not self._fallback('ERROR', text):
+            self.node.get_logger().error(text)
+
 
 class _TopicState:
     __slots__ = ('name', 'type_name', 'received', 'written', 'gaps', 'last_seq', 'first_seq',
@@ -139,10 +156,15 @@ class Recorder(Node):
         self.exit_on_stop = bool(gp('exit_on_stop').value)
         self.writer = BagWriter(output, compression=compression,
                                 chunk_size=int(gp('chunk_size').value),
-                                flush_interval=float(gp('flush_interval').value))
+                                flush_interval=float(gp('flush_interval').value),
+                                min_free_bytes=int(float(gp('min_free_mb').value) * 1e6))
         self.output = str(self.writer.path)
+        self.diag = Diagnostics(self)
+        self._me = (self.get_name(), self.get_namespace())
         self.topics = {}
         self.stopped = False
+        self.failed = None          # why the disk refused a write, once it has
+        self.exit_status = 0
         self._last_report = None
         self._discovery = self.create_timer(float(gp('discovery_period').value), self._discover)
         self._flusher = self.create_timer(float(gp('flush_interval').value), self._flush)
@@ -159,9 +181,10 @@ class Recorder(Node):
                 continue
             if not (name in self.wanted or (self.all_topics and name not in _SKIP_ALL)):
                 continue
-            infos = self.get_publishers_info_by_topic(name)
+            infos = [i for i in self.get_publishers_info_by_topic(name)
+                     if (i.node_name, i.node_namespace) != self._me]
             if not infos:
-                continue            # only subscribers so far: wait for an offer to match
+                continue            # no one else publishes yet: wait for an offer to match
             type_name = types[0]
             try:
                 msg_type = import_message(type_name)
@@ -214,7 +237,10 @@ class Recorder(Node):
         try:
             writer.write(state.name, data, recv, info.get('source_timestamp') or recv,
                          seq or 0)
-        except (BagError, OSError, ValueError) as exc:
+        except BagWriteError as exc:
+            self._disk_failed(exc)
+            return
+        except (BagError, ValueError) as exc:
             self.get_logger().error(f'{state.name}: write failed: {exc}',
                                     throttle_duration_sec=1.0)
             return
@@ -242,11 +268,28 @@ class Recorder(Node):
             return
         report = self.stats()
         key = (report['received'], report['written'], report['sequence_gaps'])
-        if key != self._last_report:
-            self.writer.add_metadata(RECORDER_METADATA, {'stats': json.dumps(report)})
-            self._last_report = key
-        else:
-            self.writer.flush()
+        try:
+            if key != self._last_report:
+                self.writer.add_metadata(RECORDER_METADATA, {'stats': json.dumps(report)})
+                self._last_report = key
+            else:
+                self.writer.flush()
+        except BagWriteError as exc:
+            self._disk_failed(exc)
+
+    def _disk_failed(self, exc):
+        """The file system refused a write: report it, finish what can be finished, exit 3."""
+        if self.failed is not None:
+            return
+        self.failed = str(exc)
+        self.exit_status = EXIT_DISK
+        self.diag.error('bag', self.failed, throttle=False, bag=self.output)
+        # written = what the file holds: the messages of the chunk that failed count as lost
+        durable = self.writer.durable_counts()
+        for name, state in self.topics.items():
+            if state is not None:
+                state.written = durable.get(name, 0)
+        self.finish()
 
     # -- finishing -----------------------------------------------------------------------
     def finish(self):
@@ -255,11 +298,20 @@ class Recorder(Node):
         if writer is None:
             return None
         report = self.stats(final=True)
-        writer.add_metadata(RECORDER_METADATA, {'stats': json.dumps(report)})
-        for key in ('received', 'written', 'lost'):
-            writer.set_custom_data(f'recorder.{key}', report[key])
-        writer.close()
         logger = _SafeLogger(self)
+        try:
+            writer.add_metadata(RECORDER_METADATA, {'stats': json.dumps(report)})
+            for key in ('received', 'written', 'lost'):
+                writer.set_custom_data(f'recorder.{key}', report[key])
+            writer.close()
+        except BagWriteError as exc:
+            try:
+                writer.close()
+            except BagWriteError:
+                pass
+            self.failed = self.failed or str(exc)
+            self.exit_status = EXIT_DISK
+            logger.error(f'bag {self.output} is truncated: {self.failed}')
         logger.info(f'bag {self.output}: {report["written"]} messages on '
                     f'{len(report["topics"])} topics, received {report["received"]}, '
                     f'lost {report["lost"]}')
@@ -294,7 +346,8 @@ def main(args=None):
     # message callback between counting a message received and counting it written, and the
     # bag's final stats would then report a message lost that was not.
     return runtime.run_node(Recorder, 'recorder', args, executor=SingleThreadedExecutor,
-                            until=lambda node: node.stopped and node.exit_on_stop,
+                            until=lambda node: (node.stopped and node.exit_on_stop) or
+                            node.failed is not None,
                             flag_signals=True, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':

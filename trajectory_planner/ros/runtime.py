@@ -86,7 +86,9 @@ def run_node(make_node, name, args=None, *, executor=make_executor, until=None, 
 
     Returns the exit code: 0, or 2 with ``<name>: cannot start: <reason>`` on stderr when the
     executor or the node cannot be made (:data:`START_ERRORS`), or 2 with ``<name>: error:
-    <reason>`` for one of ``errors`` raised while running. Other errors are bugs and propagate.
+    <reason>`` for one of ``errors`` raised while running, or the node's own ``exit_status``
+    when it sets one (the recorder's 3: the disk refused a write). Other errors are bugs and
+    propagate.
 
     ``executor``: makes the executor (no arguments); the recorder and replay pass rclpy's
     SingleThreadedExecutor (raw subscriptions fail in the EventsExecutor of the Jazzy wheels).
@@ -131,6 +133,7 @@ def run_node(make_node, name, args=None, *, executor=make_executor, until=None, 
             background.stop()
         if node is not None:
             node.destroy_node()
+            status = status or int(getattr(node, 'exit_status', 0) or 0)
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
