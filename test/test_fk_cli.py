@@ -96,7 +96,7 @@ def test_argparse_errors_exit_2():
 
 
 @pytest.mark.parametrize('name, text, message', [
-    ('broken.yaml', 'name: x\njoints: [\n', 'not valid YAML'),
+    ('broken.yaml', 'name: x\njoints: [\n', 'broken.yaml: malformed YAML/JSON at line 3'),
     ('missing.yaml', 'convention: modified\njoints:\n  - {alpha: 0, a: 0}\n',
      "joints[0]: missing field 'd'"),
     ('loop.urdf', '<robot name="l"><link name="a"/><link name="b"/><link name="c"/>'

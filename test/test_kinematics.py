@@ -675,7 +675,7 @@ def test_load_robot_files(tmp_path):
     np.testing.assert_allclose(r.fk([PI / 2])[:3, 3], (0, 1, 0), atol=1e-12)
     bad = tmp_path / 'bad.yaml'
     bad.write_text('name: [unclosed\n')
-    with pytest.raises(KinematicsError, match='bad.yaml: not valid YAML'):
+    with pytest.raises(KinematicsError, match=r'bad\.yaml: malformed YAML/JSON at line 2'):
         load_robot(str(bad))
     u = tmp_path / 'odd.urdf'
     u.write_text(ODD_URDF.replace('<joint name="branch" type="fixed"><parent link="a"/>'

@@ -8,6 +8,7 @@ import is a bug and fails loudly.
 
 import argparse
 import importlib
+import os
 import sys
 
 from .errors import BagError, KinematicsError, PlanningError
@@ -46,12 +47,32 @@ def main(argv=None):
     wanted = [a for a in argv if a in COMMANDS][:1] or None
     args = build_parser(wanted).parse_args(argv)
     try:
-        return int(args._run(args) or 0)
+        code = int(args._run(args) or 0)
+        sys.stdout.flush()
+        return code
     except (PlanningError, KinematicsError, BagError) as exc:
         print(f'trajectory-planner {args.command}: error: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:         # `... | head`: the reader has what it wanted
+        _drop_stdout()
+        return 141
+    except OSError as exc:          # a full disk or a failing device behind stdout or a file
+        _drop_stdout()
+        where = f'{exc.filename}' if exc.filename else 'writing the output'
+        print(f'trajectory-planner {args.command}: error: {where}: {exc.strerror or exc}',
+              file=sys.stderr)
+        return 2
+
+
+def _drop_stdout():
+    """Point stdout at /dev/null so that the interpreter's final flush has nothing to fail on."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == '__main__':

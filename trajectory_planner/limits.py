@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import LimitError, PlanningError, SpecError
+from .inputs import shorten
 from .peaks import derivative_jumps, peak_abs, position_extremes
 
 
@@ -30,8 +31,8 @@ def describe_value(value):
     if isinstance(value, dict):
         return 'a mapping'
     if isinstance(value, str):
-        return f'the text {value!r}'
-    return f'{type(value).__name__} {value!r}'
+        return f'the text {shorten(value)}'
+    return f'{type(value).__name__} {shorten(value)}'
 
 
 _BINOPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
@@ -67,17 +68,19 @@ def number(value, field, positive=False, nonnegative=False):
         text = value.strip()
         low = text.lower().lstrip('+-')
         if low in ('nan', 'inf', 'infinity', '.nan', '.inf'):
-            raise SpecError(field, f'must be finite, got {value!r}')
+            raise SpecError(field, f'must be finite, got {shorten(value)}')
         try:
             if len(text) > 200:
                 raise ValueError('too long')
             x = _eval_expr(ast.parse(_IMPLICIT_PRODUCT.sub(r'\1*\2', text), mode='eval'))
         except (SyntaxError, ValueError, TypeError, ZeroDivisionError, OverflowError):
             raise SpecError(field, f'expected a number (or an expression over pi such as '
-                                   f'"pi/4"), got {value!r}') from None
+                                   f'"pi/4"), got {shorten(value)}') from None
     else:
         try:
             x = float(value)
+        except OverflowError:
+            raise SpecError(field, f'{shorten(value)} is too large for a number') from None
         except (TypeError, ValueError):
             raise SpecError(field, f'expected a number, got {describe_value(value)}') from None
     if not math.isfinite(x):

@@ -6,9 +6,9 @@ import dataclasses
 import os
 
 import numpy as np
-import yaml
 
-from ..errors import KinematicsError
+from ..errors import KinematicsError, SpecError
+from ..inputs import load_document, read_text
 from .dh import dh_elements
 from .robot import Robot
 
@@ -96,16 +96,10 @@ def _load_file(path):
         return load_urdf(path)
     where = os.path.basename(path)
     try:
-        with open(path, encoding='utf-8') as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise KinematicsError(f'{where}: cannot read ({exc.strerror})') from None
-    if text.lstrip().startswith('<'):
-        return load_urdf(path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, 'problem_mark', None), 'line', None)
-        at = f' at line {line + 1}' if line is not None else ''
-        raise KinematicsError(f'{where}: not valid YAML{at}') from None
+        text = read_text(path, where)
+        if text.lstrip().startswith('<'):
+            return load_urdf(path)
+        data = load_document(text, '', where)
+    except SpecError as exc:
+        raise KinematicsError(str(exc)) from None
     return robot_from_dict(data, where=where, base_dir=os.path.dirname(os.path.abspath(path)))

@@ -9,15 +9,14 @@ a typo is never silently ignored. Numbers go through :func:`~trajectory_planner.
 """
 
 import difflib
-import json
 import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..errors import KinematicsError, PlanningError, SpecError
+from ..inputs import MAX_FILE_BYTES, load_document, read_text, shorten
+from ..inputs import key_text as _key_text
 from ..kinematics import load_robot
 from ..limits import describe_value as _kind
 from ..limits import number, vector
@@ -52,75 +51,24 @@ class PlanResult:
 def load_spec(source):
     """Read a spec: a path (YAML or JSON), ``'-'`` for stdin, or an already parsed mapping.
 
-    Returns a dict. Missing files, malformed YAML/JSON and non-mapping documents raise
+    Returns a dict. Missing, unreadable or oversized files, malformed YAML/JSON, documents over
+    the bounds of :mod:`trajectory_planner.inputs` and non-mapping documents raise
     :class:`SpecError` with field ``spec``.
     """
     if isinstance(source, dict):
         return source
     if source == '-' or source is sys.stdin:
-        text, where = sys.stdin.read(), 'stdin'
+        text, where = sys.stdin.read(MAX_FILE_BYTES + 1), 'stdin'
     else:
-        path = Path(source)
-        try:
-            text = path.read_text(encoding='utf-8')
-        except FileNotFoundError:
-            raise SpecError('spec', f'file not found: {source}') from None
-        except IsADirectoryError:
-            raise SpecError('spec', f'is a directory, not a spec file: {source}') from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise SpecError('spec', f'cannot read {source}: {exc}') from None
-        where = str(source)
+        text, where = read_text(source), str(source)
     return parse_spec_text(text, where)
-
-
-def _unique_pairs(pairs):
-    out = {}
-    for key, value in pairs:
-        if key in out:
-            raise SpecError(_key_text(key), 'given twice in the same mapping')
-        out[key] = value
-    return out
-
-
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses a key given twice in one mapping (the later would win silently)."""
-
-    def construct_mapping(self, node, deep=False):
-        """Build a mapping, rejecting duplicate keys with their line numbers."""
-        seen = {}
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            try:
-                hash(key)
-            except TypeError:
-                continue                # let SafeLoader report unhashable keys
-            if key in seen:
-                a, b = seen[key] + 1, key_node.start_mark.line + 1
-                where = f'line {a}' if a == b else f'lines {a} and {b}'
-                raise SpecError(_key_text(key), f'given twice in the same mapping ({where})')
-            seen[key] = key_node.start_mark.line
-        return super().construct_mapping(node, deep=deep)
 
 
 def parse_spec_text(text, where='spec'):
     """Parse YAML or JSON text (JSON is tried first when the text starts with ``{``)."""
-    stripped = text.lstrip()
-    if not stripped:
+    if not text.strip():
         raise SpecError('spec', f'{where} is empty')
-    data = None
-    if stripped.startswith('{'):
-        try:
-            data = json.loads(text, object_pairs_hook=_unique_pairs)
-        except json.JSONDecodeError:
-            data = None                 # YAML flow mappings also start with '{'
-    if data is None:
-        try:
-            data = yaml.load(text, Loader=_UniqueKeyLoader)    # a SafeLoader
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, 'problem_mark', None)
-            problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-            at = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-            raise SpecError('spec', f'malformed YAML/JSON in {where}{at}: {problem}') from None
+    data = load_document(text, where)
     if not isinstance(data, dict):
         raise SpecError('spec', f'{where}: expected a mapping of fields, got '
                                 f'{_kind(data)}')
@@ -137,16 +85,9 @@ def mapping(value, field):
 def choice(value, field, options):
     """Check that ``value`` is one of the strings ``options``."""
     if not isinstance(value, str) or value not in options:
-        raise SpecError(field, f'unknown value {value!r}; expected one of: '
+        raise SpecError(field, f'unknown value {shorten(value)}; expected one of: '
                                f'{", ".join(options)}')
     return value
-
-
-def _key_text(key):
-    """A mapping key as it appears in a field path (quoted when it is not a plain word)."""
-    if isinstance(key, str) and key and key.isprintable() and key.strip() == key:
-        return key
-    return repr(key)
 
 
 def check_fields(mapping_, allowed, where=''):

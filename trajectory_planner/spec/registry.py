@@ -10,6 +10,7 @@ import warnings
 from dataclasses import dataclass
 
 from ..errors import SpecError
+from ..inputs import MAX_ECHO, shorten
 from .fourier import FOURIER_FIELDS, plan_fourier
 from .joint import JOINT_PROFILE_FIELDS, plan_joint
 from .parse import PlanResult, SpecContext, check_fields, load_spec
@@ -103,9 +104,10 @@ def _plan_spec(spec, allow_violations):
         raise SpecError('profile', f'missing; one of: {", ".join(known)}')
     profile = spec['profile']
     if not isinstance(profile, str) or profile not in PROFILES:
-        hint = difflib.get_close_matches(str(profile), known, n=1)
+        hint = difflib.get_close_matches(profile, known, n=1) if isinstance(profile, str) and \
+            len(profile) <= MAX_ECHO else []
         tip = f" (did you mean '{hint[0]}'?)" if hint else ''
-        raise SpecError('profile', f'unknown profile {profile!r}{tip}; known profiles: '
+        raise SpecError('profile', f'unknown profile {shorten(profile)}{tip}; known profiles: '
                                    f'{", ".join(known)}')
     entry = PROFILES[profile]
     check_fields(spec, set(COMMON_FIELDS) | set(entry.fields))
