@@ -5,6 +5,7 @@ plays back with ``trajectory-planner replay``; what a raw subscriber receives mu
 bytes exactly. The other tests play bags written with BagWriter in this process.
 """
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -292,3 +293,61 @@ def test_bad_arguments(tmp_path):
     r = subprocess.run(CLI + ['replay', str(tmp_path / 'missing')], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and 'no such bag' in r.stderr
+
+
+@pytest.mark.parametrize('option, value, match', [
+    ('--rate', 'nan', '--rate: nan is outside'), ('--rate', 'inf', '--rate: inf is outside'),
+    ('--rate', '1e9', '--rate: 1e+09 is outside'),
+    ('--start-offset', '-5', '--start-offset: -5 is outside'),
+    ('--clock-rate', '0', '--clock-rate: 0 is outside'),
+])
+def test_bad_options_are_exit_2_with_one_line(tmp_path, option, value, match):
+    path = tmp_path / 'bag'
+    make_bag(path, n=2)
+    r = subprocess.run(CLI + ['replay', str(path), option, value], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and match in r.stderr and 'Traceback' not in r.stderr
+    assert r.stderr.strip().count('\n') == 0
+
+
+def test_refuses_a_live_graph_unless_namespaced_or_forced(ros, tmp_path):
+    path = tmp_path / 'live'
+    data_a = make_bag(path, n=20, period_ns=2_000_000)
+    ros.node.create_publisher(JointState, '/a', 10)              # a live node publishing /a
+    with pytest.raises(BagError, match=r'live publishers already use .*/a by /replay_test'):
+        player = start_replay(path, topics=['/a'], live_check=20.0)
+        try:
+            player.node.play()
+        finally:
+            player.close()
+    # under a namespace nothing collides, and everything arrives there
+    got = raw_collector(ros.node, '/replayed/a', JointState, best_effort())
+    player = start_replay(path, topics=['/a'], namespace='replayed', wait_for_subscribers=1)
+    try:
+        assert player.node.output_names == {'/a': '/replayed/a'}
+        assert player.node.play() == {'/a': 20}
+        wait_for(lambda: len(got) == 20, 5, 'the namespaced messages', ros.executor)
+        assert [d for d, _ in got] == [d for d, _ in data_a]
+    finally:
+        player.close()
+    player = start_replay(path, topics=['/a'], force=True, live_check=20.0)
+    try:
+        assert player.node.play() == {'/a': 20}             # forced: plays (and warns)
+    finally:
+        player.close()
+
+
+def test_sigterm_reports_an_interrupted_replay(ros, procs, tmp_path):
+    path = tmp_path / 'long'
+    make_bag(path, n=400, period_ns=10_000_000)                 # 4 s
+    got = raw_collector(ros.node, '/b', JointState)
+    play = subprocess.Popen(CLI + ['replay', str(path), '--topics', '/b', '--remap', '/b:=/b',
+                                   '--wait-for-subscribers', '1', '--no-progress'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    procs.append(play)
+    wait_for(lambda: len(got) >= 20, STARTUP, 'the replay to start', ros.executor)
+    play.send_signal(signal.SIGTERM)
+    assert play.wait(timeout=15) == 128 + signal.SIGTERM
+    err = play.stderr.read()
+    assert re.search(r'interrupted by SIGTERM after \d+ of 400 messages', err), err
+    assert 'finished' not in err

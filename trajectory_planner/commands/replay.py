@@ -2,6 +2,10 @@
 
 Runs the ``replay`` node (see :mod:`trajectory_planner.ros.replay`) in this process, with a
 plain-text progress bar on stderr. Needs ROS (rclpy is imported inside ``run``).
+
+It refuses to play into topics that live nodes publish (``--namespace NS`` plays beside them,
+``--force`` plays anyway). Options out of range are exit 2 with one line; SIGINT/SIGTERM stop
+the replay, which then says how far it got and exits 130/143.
 """
 
 import sys
@@ -30,7 +34,19 @@ def add_arguments(parser):
                         help='wait (at most --wait-timeout s) until each topic has N subscribers')
     parser.add_argument('--wait-timeout', type=float, default=10.0, metavar='S',
                         help='longest wait for subscribers (default 10)')
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='publish every topic under /NS (beside a running graph)')
+    parser.add_argument('--live-check', type=float, default=1.5, metavar='S',
+                        help='look S seconds for live publishers on the topics first (0: do '
+                             'not look; default 1.5)')
+    parser.add_argument('--force', action='store_true',
+                        help='play even when live nodes publish on the topics')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+# option -> node parameter whose range applies
+_NUMERIC = {'rate': 'rate', 'start_offset': 'start_offset', 'clock_rate': 'clock_rate',
+            'delay': 'delay', 'wait_for_subscribers': 'wait_for_subscribers',
+            'wait_timeout': 'wait_timeout', 'live_check': 'live_check'}
 
 
 class ProgressBar:
@@ -63,20 +79,29 @@ class ProgressBar:
 
 def run(args):
     """Play the bag; exit code 0 when done, 2 on a bad bag or option."""
+    import signal
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
     from ..bag import BagError
-    from ..ros.replay import Replay, parse_remaps
+    from ..errors import PlanningError
+    from ..ros.params import as_number
+    from ..ros.replay import PARAMETERS, Replay, parse_remaps
     from ..ros.runtime import BackgroundSpin
 
-    if args.rate <= 0:
-        print('trajectory-planner replay: error: --rate must be positive', file=sys.stderr)
-        return 2
+    specs = {p.name: p for p in PARAMETERS}
     try:
+        for option, param in _NUMERIC.items():
+            as_number(param, getattr(args, option), *specs[param].range)
         parse_remaps(args.remap)
+    except PlanningError as exc:
+        option, _, reason = str(exc).partition(': ')
+        print(f'trajectory-planner replay: error: --{option.replace("_", "-")}: {reason}',
+              file=sys.stderr)
+        return 2
     except BagError as exc:
         print(f'trajectory-planner replay: error: {exc}', file=sys.stderr)
         return 2
@@ -92,8 +117,19 @@ def run(args):
         Parameter('delay', value=float(args.delay)),
         Parameter('wait_for_subscribers', value=int(args.wait_for_subscribers)),
         Parameter('wait_timeout', value=float(args.wait_timeout)),
+        Parameter('namespace', value=str(args.namespace)),
+        Parameter('force', value=bool(args.force)),
+        Parameter('live_check', value=float(args.live_check)),
     ]
-    rclpy.init(signal_handler_options=SignalHandlerOptions.ALL)
+    # no CLI arguments reach rcl: `--remap a:=b` is this command's option, not a ROS remap
+    rclpy.init(args=['trajectory-planner'], signal_handler_options=SignalHandlerOptions.NO)
+    signalled = []
+
+    def on_signal(signum, frame):
+        signalled.append(signum)
+        rclpy.try_shutdown()                # the playback loop ends at its next wait
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     node = None
     executor = None
     bar = None
@@ -102,6 +138,14 @@ def run(args):
         executor = BackgroundSpin(node)
         bar = None if args.no_progress else ProgressBar()
         node.play(progress=bar)
+        if signalled or node.interrupted:
+            if bar is not None:
+                bar.close()
+                bar = None
+            sig = signalled[0] if signalled else signal.SIGINT
+            print(f'trajectory-planner replay: interrupted by {signal.Signals(sig).name} after '
+                  f'{sum(node.published.values())} of {node.total} messages', file=sys.stderr)
+            return 128 + sig
         return 0
     except BagError as exc:
         print(f'trajectory-planner replay: error: {exc}', file=sys.stderr)
@@ -116,3 +160,5 @@ def run(args):
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)

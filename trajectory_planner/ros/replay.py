@@ -10,6 +10,13 @@ factor), ``loop``, ``start_offset`` [s into the bag], ``topics`` (subset), ``rem
 subscriptions, at most ``wait_timeout`` s, then ``MATCH_SETTLE`` s more so that the
 subscribers have matched the publishers too). The node ends by itself when the bag is done
 (unless ``loop``).
+
+Into a running graph: before playing, the node looks for ``live_check`` seconds (discovery) for
+other publishers on the topics it would publish. It refuses (BagError) when it finds any, since
+replayed goals, commands and joint states would fight the live nodes, unless ``force`` is set
+(then it warns). ``namespace`` puts every replayed topic (and ``/clock``) under ``/<namespace>``,
+beside the live graph instead of into it. ``interrupted`` tells whether the context went down
+before the bag was done.
 """
 
 import sys
@@ -53,7 +60,28 @@ PARAMETERS = tuple(Param(name, default, text, True, *rest) for name, default, te
     ('wait_for_subscribers', 0, 'Before playing, wait until each publisher has this many '
      'subscribers.', (0, 1000)),
     ('wait_timeout', 10.0, 'Longest wait for subscribers [s].', (0.0, 3600.0)),
+    ('namespace', '', 'Publish every topic under /<namespace> (empty = the recorded names).'),
+    ('force', False, 'Play even when live publishers use the topics (else refuse).'),
+    ('live_check', 1.5, 'How long to look for live publishers on the topics first [s] '
+     '(0 = do not look).', (0.0, 60.0)),
 ))
+
+
+_UNNAMED = 'a node not yet named'
+
+
+def _node_text(info):
+    if info.node_name == '_NODE_NAME_UNKNOWN_':
+        return _UNNAMED
+    return f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+
+
+def in_namespace(namespace, topic):
+    """``topic`` under ``/namespace`` (unchanged when ``namespace`` is empty)."""
+    ns = namespace.strip('/')
+    if not ns:
+        return topic
+    return f'/{ns}/{topic.lstrip("/")}'
 
 
 class Replay(Node):
@@ -73,6 +101,11 @@ class Replay(Node):
         self.delay = float(gp('delay').value)
         self.wait_for_subscribers = int(gp('wait_for_subscribers').value)
         self.wait_timeout = float(gp('wait_timeout').value)
+        self.namespace = str(gp('namespace').value)
+        self.force = bool(gp('force').value)
+        self.live_check = float(gp('live_check').value)
+        self.interrupted = False
+        self.exit_status = 0
         wanted = string_list(self, 'topics')
         remaps = parse_remaps(string_list(self, 'remap'))
         remaps = {self.resolve_topic_name(k): self.resolve_topic_name(v)
@@ -101,14 +134,15 @@ class Replay(Node):
                 self.get_logger().warning(f'skipping {name}: type {tinfo.type_name} is not '
                                           f'available here ({exc})')
                 continue
-            out = remaps.get(name, name)
+            out = in_namespace(self.namespace, remaps.get(name, name))
             qos = offer_for_recorded(tinfo.qos_profiles)
             self.bag_publishers[name] = self.create_publisher(msg_type, out, qos)
             self.output_names[name] = out
         selected = set(self.bag_publishers)
         counts = {t['name']: t['count'] for t in self.info['topics']}
         self.total = sum(counts.get(t, 0) for t in selected)
-        self.clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+        self.clock_pub = (self.create_publisher(Clock, in_namespace(self.namespace, '/clock'),
+                                                QoSProfile(depth=10))
                           if gp('clock').value else None)
         self.published = {name: 0 for name in selected}
         self.done = False
@@ -160,12 +194,50 @@ class Replay(Node):
         self.get_logger().warning('not every topic has its subscribers; playing anyway')
         return False
 
+    def live_publishers(self):
+        """``{topic: [node names]}`` of other nodes publishing on the topics this replay would
+        publish, looked for during ``live_check`` seconds (discovery takes a moment)."""
+        me = (self.get_name(), self.get_namespace())
+        topics = list(self.output_names.values())
+        if self.clock_pub is not None:
+            topics.append(self.clock_pub.topic_name)
+        found = {}
+        deadline = time.monotonic() + self.live_check
+        while self.context.ok():
+            for topic in topics:
+                nodes = sorted({_node_text(i) for i in self.get_publishers_info_by_topic(topic)
+                                if (i.node_name, i.node_namespace) != me})
+                if nodes:
+                    found[topic] = nodes
+            named = all(_UNNAMED not in nodes for nodes in found.values())
+            if (found and named) or time.monotonic() >= deadline:
+                return found            # (names arrive a moment after the endpoints)
+            time.sleep(0.05)
+        return found
+
+    def check_live(self):
+        """Refuse (BagError) to play into topics that live nodes publish, unless ``force``."""
+        if self.live_check <= 0:
+            return
+        found = self.live_publishers()
+        if not found:
+            return
+        text = '; '.join(f'{t} by {", ".join(n[:3])}' for t, n in sorted(found.items())[:5])
+        if self.force:
+            self.get_logger().warning(f'playing into a live graph (force): {text}')
+            return
+        raise BagError(f'live publishers already use the topics this replay would publish '
+                       f'({text}); replayed messages would fight them. Use --namespace NS to '
+                       f'publish under /NS, or --force')
+
     # -- playback ------------------------------------------------------------------------
     def play(self, progress=None):
         """Play the bag (blocking); ``progress(done, total, bag_elapsed_s, bag_duration_s)``.
 
-        Returns ``{topic: messages published}``.
+        Returns ``{topic: messages published}``. Raises BagError when live publishers use the
+        topics (see :meth:`check_live`).
         """
+        self.check_live()
         self.wait_for_matches()
         if self.delay > 0:
             self._wait_until(time.perf_counter() + self.delay, lambda _: 0)
@@ -199,7 +271,12 @@ class Replay(Node):
             if not self.loop:
                 break
         self.done = True
-        self.get_logger().info(f'replay finished: {sum(self.published.values())} messages')
+        sent = sum(self.published.values())
+        if not self.context.ok():
+            self.interrupted = True             # the caller says so: the logger is down
+            self.exit_status = 130
+        else:
+            self.get_logger().info(f'replay finished: {sent} messages')
         return dict(self.published)
 
 
