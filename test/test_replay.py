@@ -340,8 +340,9 @@ def test_refuses_a_live_graph_unless_namespaced_or_forced(ros, tmp_path):
 def test_sigterm_reports_an_interrupted_replay(ros, procs, tmp_path):
     path = tmp_path / 'long'
     make_bag(path, n=400, period_ns=10_000_000)                 # 4 s
-    got = raw_collector(ros.node, '/b', JointState)
-    play = subprocess.Popen(CLI + ['replay', str(path), '--topics', '/b', '--remap', '/b:=/b',
+    # (--topics with --remap of the same topic: the remap is this command's, not rcl's)
+    got = raw_collector(ros.node, '/b_out', JointState)
+    play = subprocess.Popen(CLI + ['replay', str(path), '--topics', '/b', '--remap', '/b:=/b_out',
                                    '--wait-for-subscribers', '1', '--no-progress'],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     procs.append(play)
