@@ -8,6 +8,7 @@ acceleration)`` and ``('frame',)`` elements (see :class:`~.robot.Robot`).
 import math
 
 from ..errors import KinematicsError
+from ..inputs import shorten
 from .rotations import dh_modified, dh_standard, rot_z, xyz_rpy
 
 __all__ = ['dh_elements', 'joint_limits']
@@ -16,11 +17,11 @@ __all__ = ['dh_elements', 'joint_limits']
 def _num(d, key, where, default=None):
     if key not in d:
         if default is None:
-            raise KinematicsError(f'{where}: missing field {key!r}')
+            raise KinematicsError(f'{where}: missing field {shorten(key)}')
         return default
     v = d[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise KinematicsError(f'{where}.{key}: expected a finite number, got {v!r}')
+        raise KinematicsError(f'{where}.{key}: expected a finite number, got {shorten(v)}')
     return float(v)
 
 
@@ -41,14 +42,15 @@ def joint_limits(d, where, jtype):
         lo, hi = (float(x) for x in pos)
     except (TypeError, ValueError):
         raise KinematicsError(f'{where}.limits.position: expected [lower, upper], '
-                              f'got {pos!r}') from None
+                              f'got {shorten(pos)}') from None
     if math.isnan(lo) or math.isnan(hi) or not lo < hi:
-        raise KinematicsError(f'{where}.limits.position: need lower < upper, got {pos!r}')
+        raise KinematicsError(f'{where}.limits.position: need lower < upper, got {shorten(pos)}')
     out = [(lo, hi)]
     for key in ('velocity', 'acceleration'):
         v = lim.get(key, math.inf)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-            raise KinematicsError(f'{where}.limits.{key}: expected a positive number, got {v!r}')
+            raise KinematicsError(f'{where}.limits.{key}: expected a positive number, '
+                                  f'got {shorten(v)}')
         out.append(float(v))
     return out
 
@@ -84,7 +86,7 @@ def dh_elements(data, where='robot'):
     conv = data.get('convention')
     if conv not in ('modified', 'standard'):
         raise KinematicsError(f"{where}.convention: expected 'modified' or 'standard', "
-                              f'got {conv!r}')
+                              f'got {shorten(conv)}')
     joints = data.get('joints')
     if not isinstance(joints, list) or not joints:
         raise KinematicsError(f'{where}.joints: expected a non-empty list of joints')
@@ -100,7 +102,7 @@ def dh_elements(data, where='robot'):
         jtype = j.get('type', 'revolute')
         if jtype not in _DH_KEYS:
             raise KinematicsError(f'{w}.type: expected revolute, continuous or prismatic, got '
-                                  f'{jtype!r}')
+                                  f'{shorten(jtype)}')
         for key in j:
             if key in _DH_KEYS[jtype]:
                 continue

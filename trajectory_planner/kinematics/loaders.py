@@ -5,10 +5,9 @@ builtin robots in ``trajectory_planner/robots``.
 import dataclasses
 import os
 
-import numpy as np
-
 from ..errors import KinematicsError, SpecError
-from ..inputs import load_document, read_text
+from ..inputs import load_document, read_text, shorten
+from ..limits import vector
 from .dh import dh_elements
 from .robot import Robot
 
@@ -28,20 +27,33 @@ def robot_from_dict(data, where='robot', base_dir=None):
     if not isinstance(data, dict):
         raise KinematicsError(f'{where}: robot file must be a mapping, got {type(data).__name__}')
     name = data.get('name', 'robot')
+    if not isinstance(name, str) or not name:
+        raise KinematicsError(f'{where}.name: expected a text, got {shorten(name)}')
     if 'urdf' in data:
         path = data['urdf']
+        for key in ('urdf', 'base_link', 'tip_link'):
+            v = data.get(key)
+            if not (isinstance(v, str) and v) and (key == 'urdf' or v is not None):
+                raise KinematicsError(f'{where}.{key}: expected a text, got {shorten(v)}')
+        if not isinstance(data.get('limits') or {}, dict):
+            raise KinematicsError(f'{where}.limits: expected a mapping, got '
+                                  f'{shorten(data["limits"])}')
         if base_dir and not os.path.isabs(path):
             path = os.path.join(base_dir, path)
         robot = load_urdf(path, data.get('base_link'), data.get('tip_link'), name=name)
         over = data.get('limits') or {}
         given = {}
+        unknown = sorted(map(str, set(over) - {'velocity', 'acceleration'}))
+        if unknown:
+            raise KinematicsError(f'{where}.limits: unknown field(s) {shorten(unknown)} '
+                                  f'(a URDF robot file may give velocity and acceleration)')
         for key in ('velocity', 'acceleration'):
             if key in over:
-                vals = np.asarray(over[key], dtype=float).reshape(-1)
-                if vals.shape != (robot.n,) or not np.all(vals > 0):
-                    raise KinematicsError(f'{where}.limits.{key}: expected {robot.n} positive '
-                                          f'values, got {over[key]!r}')
-                given[key] = vals
+                try:
+                    given[key] = vector(over[key], f'{where}.limits.{key}', robot.n,
+                                        positive=True)
+                except SpecError as exc:
+                    raise KinematicsError(str(exc)) from None
         if given:
             robot.limits = dataclasses.replace(robot.limits, **given)
         return robot
@@ -87,8 +99,8 @@ def load_robot(name_or_path):
         return _CACHE[key]
     if os.path.isfile(key):
         return _load_file(key)
-    raise KinematicsError(f'unknown robot {key!r}: not a builtin ({", ".join(builtin_robots())}) '
-                          'and no such file')
+    raise KinematicsError(f'unknown robot {shorten(key)}: not a builtin '
+                          f'({", ".join(builtin_robots())}) and no such file')
 
 
 def _load_file(path):
