@@ -398,6 +398,9 @@ BAD = [
     ('waypoints', lambda: _wp(NAMES, None, n_points=1001), 'more than the maximum'),
     ('waypoints', lambda: _wp(NAMES, [[0.1, 0.1, 0.1], [2.0, 0.2, 0.2]], times=[0.5, 0.6]),
      'exceeds its limit'),
+    # one point at time_from_start.sec = 2^31 - 1: once 1.56 TiB asked of the sampler
+    ('waypoints', lambda: _wp(NAMES, [[0.1, 0.0, 0.0]], times=[2147483647.0]),
+     'more than a plan may have'),
 ]
 
 

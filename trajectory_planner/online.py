@@ -281,8 +281,23 @@ def plan_ee(robot, q0, poses, vmax, amax, t0, joint_names, position_limits, path
     return traj
 
 
+#: Most samples a plan published by the planner may have (duration x sample_rate): 100,000 are
+#: 500 s at 200 Hz, a JointTrajectory of about 15 MB for 6 joints.
+MAX_PLAN_SAMPLES = 100_000
+
+
 def sample_plan(traj, rate):
-    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included."""
+    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included.
+
+    A plan that would need more than MAX_PLAN_SAMPLES samples is refused (PlanningError)
+    before anything is allocated.
+    """
+    count = traj.duration * rate + 1
+    if not count <= MAX_PLAN_SAMPLES:
+        raise PlanningError(f'the plan lasts {traj.duration:.6g} s: at {rate:g} Hz that is '
+                            f'{count:.3g} samples, more than a plan may have '
+                            f'({MAX_PLAN_SAMPLES:,}); give earlier times or a lower '
+                            f'sample_rate')
     t = traj.times(rate)
     if hasattr(traj, 'sample_at'):              # q, qd, qdd in one pass
         _, q, qd, qdd = traj.sample_at(t)

@@ -334,14 +334,19 @@ class PlannerNode(Node):
         self._on_ee('ee_path', poses, time.perf_counter())
 
     def _accept(self, traj, what, src, t_in=None):
+        # sampled once: the message and the reported peaks come from the same samples (the
+        # limits were verified exactly when planning; no second check_limits here). A plan
+        # too long to sample is refused before it replaces the running one.
+        try:
+            t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
+        except PlanningError as exc:
+            self.diag.reject(what, str(exc))
+            return
         self._traj = traj
         self.plans += 1
         self._on_command()            # the arm gets the new plan's first setpoint first
         if self._timer is not None:
             self._timer.reset()
-        # sampled once: the message and the reported peaks come from the same samples (the
-        # limits were verified exactly when planning; no second check_limits here)
-        t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
         # published serialized: no Python message object per point (trajectory_planner.cdr)
         self._pub_plan.publish(convert.samples_to_cdr(self.joint_names, t - traj.t0, q, qd,
                                                       qdd, stamp=self._stamp_ns(traj.t0)))
