@@ -215,3 +215,14 @@ if given is not None:
         assert wp.qdd is None
         if N > 1:
             assert wp.times == pytest.approx(t, abs=1e-9)   # nanosecond resolution
+
+
+def test_rejections_echo_a_bounded_share_of_the_names():
+    # a message with 100,000 unknown names once gave a 988,979-character diagnostic
+    names = [f'n{i}' for i in range(100_000)] + ['x' * 10_000]
+    msg = JointState(name=names, position=[0.0] * len(names))
+    with pytest.raises(PlanningError) as err:
+        convert.joint_state_to_arrays(msg, ['joint1', 'joint2', 'joint3'], where='goal')
+    text = str(err.value)
+    assert len(text) < 300
+    assert "unknown joint name(s) ['n0', 'n1', 'n2', 'n3', 'n4', ... and 99,996 more]" in text

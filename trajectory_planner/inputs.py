@@ -22,7 +22,7 @@ from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from .errors import SpecError
 
 __all__ = ['MAX_FILE_BYTES', 'MAX_DEPTH', 'MAX_NODES', 'MAX_INT_DIGITS', 'MAX_ECHO',
-           'read_text', 'load_document', 'shorten', 'key_text']
+           'read_text', 'load_document', 'shorten', 'shorten_items', 'key_text']
 
 MAX_FILE_BYTES = 16 * 1024 * 1024   #: largest spec or robot file read (bytes)
 MAX_DEPTH = 32                      #: deepest nesting of mappings/lists
@@ -40,6 +40,14 @@ def shorten(value, limit=MAX_ECHO):
     if len(out) > limit + 2:
         return f'{out[:limit]}... ({len(out)} characters)'
     return out
+
+
+def shorten_items(items, most=5):
+    """The first ``most`` items, each :func:`shorten`-ed, and how many more there are."""
+    items = list(items)
+    text = ', '.join(shorten(x) for x in items[:most])
+    more = len(items) - most
+    return f'[{text}]' if more <= 0 else f'[{text}, ... and {more:,} more]'
 
 
 def read_text(path, field='spec'):

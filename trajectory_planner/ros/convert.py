@@ -31,6 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ..cdr import encode_joint_trajectory, split_seconds
 from ..errors import PlanningError
+from ..inputs import shorten, shorten_items
 from ..limits import check_point_limits
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
@@ -272,17 +273,17 @@ def _order(msg_names, robot_names, where):
     seen = set()
     for name in msg_names:
         if name in seen:
-            raise PlanningError(f'{where}: duplicate joint name {name!r}')
+            raise PlanningError(f'{where}: duplicate joint name {shorten(name)}')
         seen.add(name)
     if robot_names is None:
         return None
     unknown = [x for x in msg_names if x not in robot_names]
     if unknown:
-        raise PlanningError(f'{where}: unknown joint name(s) {unknown}; the robot has '
-                            f'{list(robot_names)}')
+        raise PlanningError(f'{where}: unknown joint name(s) {shorten_items(unknown)}; the '
+                            f'robot has {shorten_items(robot_names, 12)}')
     missing = [x for x in robot_names if x not in seen]
     if missing:
-        raise PlanningError(f'{where}: missing joint(s) {missing}')
+        raise PlanningError(f'{where}: missing joint(s) {shorten_items(missing, 12)}')
     pos = {name: i for i, name in enumerate(msg_names)}
     idx = np.array([pos[name] for name in robot_names], dtype=np.intp)
     return None if np.array_equal(idx, np.arange(idx.size)) else idx
