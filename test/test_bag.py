@@ -390,3 +390,57 @@ def test_too_little_free_space_refuses_to_start(tmp_path):
         bag.BagWriter(tmp_path / 'b', min_free_bytes=free * 1000)
     assert not (tmp_path / 'b').exists()
     bag.BagWriter(tmp_path / 'c', min_free_bytes=1).close()
+
+
+def _sqlite_bag(path, n=20):
+    """A rosbag2 sqlite3 bag written by rosbags (an independent writer): /joint_states at 100 Hz
+    and one latched /planned_trajectory."""
+    from rosbags.rosbag2 import Writer as Rosbag2Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    JointState = store.types['sensor_msgs/msg/JointState']
+    Header = store.types['std_msgs/msg/Header']
+    Time = store.types['builtin_interfaces/msg/Time']
+    t0 = 1_700_000_000_000_000_000
+    sent = []
+    with Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        js = w.add_connection('/joint_states', JointState.__msgtype__, typestore=store)
+        for k in range(n):
+            msg = JointState(header=Header(stamp=Time(sec=k, nanosec=0), frame_id=''),
+                             name=['joint1'], position=np.array([0.1 * k]),
+                             velocity=np.array([0.0]), effort=np.array([], dtype=float))
+            data = store.serialize_cdr(msg, JointState.__msgtype__)
+            w.write(js, t0 + k * 10_000_000, data)
+            sent.append(bytes(data))
+    return sent, t0
+
+
+def test_sqlite3_bags_read_inspect_and_convert(tmp_path):
+    path = tmp_path / 'sq'
+    sent, t0 = _sqlite_bag(path)
+    assert list(path.glob('*.db3'))
+    got = list(bag.read_messages(path))
+    assert [m.data for m in got] == sent
+    assert [m.log_time for m in got] == [t0 + k * 10_000_000 for k in range(20)]
+    assert {m.type_name for m in got} == {'sensor_msgs/msg/JointState'}
+    info = bag.bag_info(path)
+    assert info['profile'] == 'rosbag2 sqlite3' and info['complete']
+    assert info['message_count'] == 20 and info['topics'][0]['rate_hz'] == pytest.approx(100.0)
+    assert info['duration_s'] == pytest.approx(0.19)
+    # converted to MCAP, every message survives and rosbags reads the result
+    out = tmp_path / 'converted'
+    new = bag.recover(path, out)
+    assert new['complete'] and new['message_count'] == 20
+    assert [m.data for m in bag.read_messages(out)] == sent
+    with AnyReader([out]) as reader:
+        assert sum(1 for _ in reader.messages()) == 20
+
+
+def test_a_sqlite_file_that_is_not_a_bag_is_refused(tmp_path):
+    import sqlite3
+    f = tmp_path / 'other.db3'
+    with sqlite3.connect(f) as db:
+        db.execute('CREATE TABLE x (a)')
+    with pytest.raises(BagError, match=r"a sqlite3 file without rosbag2's topics table"):
+        bag.bag_info(f)

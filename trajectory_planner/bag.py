@@ -15,25 +15,20 @@ plugin (Jazzy, metadata version 9) writes, so that ``ros2 bag info/play``, Foxgl
 
 A bag is either a bare ``.mcap`` file or a rosbag2 directory ``NAME/`` holding ``NAME_0.mcap``
 and ``metadata.yaml`` (written at the start, rewritten at every flush and on close, so that a
-killed writer leaves one that counts what was flushed). Every reader here accepts both forms.
-Reading streams the file front to back and stops quietly at a truncated tail, so a file whose writer
-was killed still yields every chunk flushed before the kill (``complete`` is then False).
-The QoS, YAML and message-definition formats are in :mod:`trajectory_planner.bag_format`
-(its public names are importable from here too).
+killed writer leaves one that counts what was flushed). Reading (MCAP, truncated MCAP and
+rosbag2 sqlite3 bags) is :mod:`trajectory_planner.bag_reader`; the QoS, YAML and
+message-definition formats are :mod:`trajectory_planner.bag_format`. The public names of both
+are importable from here too. :func:`recover` rewrites a killed writer's bag, or a sqlite3 bag,
+as a complete MCAP bag.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import time
-from collections import namedtuple
 from pathlib import Path
 
-import yaml
-from mcap.exceptions import McapError
-from mcap.records import Channel, Footer, Message, Metadata, Schema, Statistics
-from mcap.stream_reader import StreamReader
+from mcap.records import Message
 from mcap.writer import CompressionType, Writer
 
 from .bag_format import (
@@ -44,6 +39,19 @@ from .bag_format import (
     qos_from_yaml,
     qos_to_yaml,
 )
+from .bag_reader import (
+    RECORDER_METADATA,
+    BagMessage,
+    TopicInfo,
+    _scan,
+    _SqliteScan,
+    bag_info,
+    format_info,
+    read_messages,
+    read_metadata,
+    read_topics,
+    resolve_bag,
+)
 from .errors import BagError, BagWriteError
 
 __all__ = [
@@ -52,19 +60,8 @@ __all__ = [
     'read_messages', 'read_topics', 'read_metadata', 'bag_info', 'format_info', 'recover',
 ]
 
-#: Name of the metadata record in which the recorder stores its received/written/lost counts.
-RECORDER_METADATA = 'trajectory_planner.recorder'
-
 _COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE, '': CompressionType.NONE}
-
-
-BagMessage = namedtuple('BagMessage', 'topic type_name data log_time')
-BagMessage.__doc__ = 'One recorded message: topic, type name, CDR bytes, log time [ns].'
-
-TopicInfo = namedtuple('TopicInfo', 'name type_name qos_profiles type_hash definition encoding')
-TopicInfo.__doc__ = ('A recorded topic: name, type (pkg/msg/Type), offered QoS profiles '
-                     '(list of dicts), RIHS01 type hash, schema text, message encoding.')
 
 
 # --------------------------------------------------------------------------------------------
@@ -252,7 +249,7 @@ class BagWriter:
         if self.failed is None:
             return self.topic_counts()
         counts = dict.fromkeys(self._topics, 0)
-        for m in _Scan(self.mcap_path).messages():
+        for m in _scan(self.mcap_path).messages():
             counts[m.topic] = counts.get(m.topic, 0) + 1
         return counts
 
@@ -328,190 +325,6 @@ class BagWriter:
         self.close()
 
 
-# --------------------------------------------------------------------------------------------
-# Reading
-# --------------------------------------------------------------------------------------------
-
-def resolve_bag(path):
-    """The ``.mcap`` file of a bag given as a file or a rosbag2 directory."""
-    path = Path(path)
-    if path.is_file():
-        return path
-    if path.is_dir():
-        meta = path / 'metadata.yaml'
-        if meta.is_file():
-            try:
-                info = yaml.safe_load(meta.read_text(encoding='utf-8'))
-                files = info['rosbag2_bagfile_information']['relative_file_paths']
-                candidate = path / Path(files[0]).name
-                if candidate.is_file():
-                    return candidate
-            except (yaml.YAMLError, KeyError, IndexError, TypeError):
-                pass
-        found = sorted(path.glob('*.mcap'))
-        if len(found) == 1:
-            return found[0]
-        if not found:
-            raise BagError(f'{path}: no .mcap file in this directory')
-        raise BagError(f'{path}: several .mcap files ({[f.name for f in found]}); give one')
-    raise BagError(f'{path}: no such bag (file or directory)')
-
-
-class _Scan:
-    """One streaming pass over an MCAP file that tolerates a truncated tail."""
-
-    def __init__(self, path):
-        self.path = resolve_bag(path)
-        self.schemas = {}
-        self.channels = {}
-        self.metadata = []          # (name, dict) in file order
-        self.statistics = None
-        self.complete = False
-        self.truncated = False
-        self.error = None
-        self.profile = None
-
-    def records(self):
-        with open(self.path, 'rb') as stream:
-            reader = StreamReader(stream, skip_magic=False)
-            try:
-                for record in reader.records:
-                    if isinstance(record, Schema):
-                        self.schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        self.channels[record.id] = record
-                    elif isinstance(record, Metadata):
-                        self.metadata.append((record.name, dict(record.metadata)))
-                    elif isinstance(record, Statistics):
-                        self.statistics = record
-                    elif isinstance(record, Footer):
-                        self.complete = True
-                    elif type(record).__name__ == 'Header':
-                        self.profile = record.profile
-                    yield record
-            except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
-                # A killed writer leaves a partial record at the end: everything before it is
-                # good. (zstd/lz4 errors on a half-written chunk land here too.)
-                self.truncated = True
-                self.error = f'{type(exc).__name__}: {exc}'
-            except Exception as exc:  # noqa: BLE001 - decompressors raise their own types
-                self.truncated = True
-                self.error = f'{type(exc).__name__}: {exc}'
-
-    def messages(self, topics=None):
-        wanted = None if topics is None else set(topics)
-        for record in self.records():
-            if isinstance(record, Message):
-                channel = self.channels.get(record.channel_id)
-                if channel is None:
-                    continue
-                if wanted is not None and channel.topic not in wanted:
-                    continue
-                schema = self.schemas.get(channel.schema_id)
-                yield BagMessage(channel.topic, schema.name if schema else '', record.data,
-                                 record.log_time)
-
-    def topic_info(self):
-        out = {}
-        for channel in sorted(self.channels.values(), key=lambda c: c.id):
-            schema = self.schemas.get(channel.schema_id)
-            out[channel.topic] = TopicInfo(
-                channel.topic, schema.name if schema else '',
-                qos_from_yaml(channel.metadata.get('offered_qos_profiles')),
-                channel.metadata.get('topic_type_hash', ''),
-                schema.data.decode('utf-8', 'replace') if schema else '',
-                channel.message_encoding)
-        return out
-
-
-def read_messages(path, topics=None):
-    """Iterate a bag's messages in file order as ``BagMessage(topic, type_name, data, log_time)``.
-
-    ``topics``: optional collection of topic names to keep. Works on truncated files.
-    """
-    yield from _Scan(path).messages(topics)
-
-
-def read_topics(path):
-    """``{topic: TopicInfo}`` of a bag (from its channel records; works on truncated files)."""
-    scan = _Scan(path)
-    for _ in scan.records():
-        pass
-    return scan.topic_info()
-
-
-def read_metadata(path):
-    """``{name: dict}`` of the bag's metadata records (the last one of each name wins)."""
-    scan = _Scan(path)
-    for _ in scan.records():
-        pass
-    return dict(scan.metadata)
-
-
-def bag_info(path):
-    """Summary of a bag as a JSON-ready dict.
-
-    Keys: ``path``, ``profile``, ``complete`` (summary and footer present), ``truncated``,
-    ``message_count``, ``start_ns``, ``end_ns``, ``duration_s``, ``topics`` (list of dicts with
-    ``name``, ``type``, ``count``, ``rate_hz`` = (count - 1) / (last - first), ``first_ns``,
-    ``last_ns``, ``max_gap_s``, ``qos``), ``rosbag2`` (the serialized metadata, or None) and
-    ``recorder`` (received/written/lost per topic and in total, from the recorder's metadata
-    record, or None when the bag was not written by our recorder).
-    """
-    scan = _Scan(path)
-    stats = {}
-    for record in scan.records():
-        if isinstance(record, Message):
-            s = stats.get(record.channel_id)
-            t = record.log_time
-            if s is None:
-                stats[record.channel_id] = [1, t, t, t, 0]
-            else:
-                s[0] += 1
-                gap = t - s[3]
-                if gap > s[4]:
-                    s[4] = gap
-                s[1] = min(s[1], t)
-                s[2] = max(s[2], t)
-                s[3] = t
-    topics = []
-    for topic, tinfo in scan.topic_info().items():
-        cid = next(c.id for c in scan.channels.values() if c.topic == topic)
-        count, first, last, _, gap = stats.get(cid, [0, None, None, None, 0])
-        span = (last - first) / 1e9 if count > 1 else 0.0
-        topics.append({
-            'name': topic, 'type': tinfo.type_name, 'count': count,
-            'rate_hz': (count - 1) / span if span > 0 else 0.0,
-            'first_ns': first, 'last_ns': last, 'max_gap_s': gap / 1e9,
-            'qos': tinfo.qos_profiles, 'type_hash': tinfo.type_hash,
-            'encoding': tinfo.encoding})
-    firsts = [t['first_ns'] for t in topics if t['count']]
-    lasts = [t['last_ns'] for t in topics if t['count']]
-    meta = dict(scan.metadata)
-    rosbag2 = None
-    if 'rosbag2' in meta and 'serialized_metadata' in meta['rosbag2']:
-        try:
-            rosbag2 = yaml.safe_load(meta['rosbag2']['serialized_metadata'])
-        except yaml.YAMLError:
-            rosbag2 = None
-    recorder = None
-    if RECORDER_METADATA in meta:
-        try:
-            recorder = json.loads(meta[RECORDER_METADATA].get('stats', 'null'))
-        except json.JSONDecodeError:
-            recorder = None
-    start = min(firsts) if firsts else None
-    end = max(lasts) if lasts else None
-    return {
-        'path': str(scan.path), 'profile': scan.profile, 'complete': scan.complete,
-        'truncated': scan.truncated, 'error': scan.error,
-        'message_count': sum(t['count'] for t in topics),
-        'start_ns': start, 'end_ns': end,
-        'duration_s': (end - start) / 1e9 if start is not None else 0.0,
-        'topics': topics, 'rosbag2': rosbag2, 'recorder': recorder,
-    }
-
-
 def recover(src, dst, compression='zstd'):
     """Rewrite a bag (typically one whose writer was killed) as a complete bag at ``dst``.
 
@@ -519,7 +332,9 @@ def recover(src, dst, compression='zstd'):
     every channel with its QoS metadata, type hash and schema; metadata records other than
     ``rosbag2`` are carried over too. Returns :func:`bag_info` of the new bag.
     """
-    scan = _Scan(src)
+    scan = _scan(src)
+    if isinstance(scan, _SqliteScan):
+        return _convert(scan, dst, compression)
     writer = BagWriter(dst, compression=compression, flush_interval=None)
     try:
         added = {}
@@ -549,40 +364,16 @@ def recover(src, dst, compression='zstd'):
     return bag_info(dst)
 
 
-def _qos_summary(profiles):
-    if not profiles:
-        return '-'
-    p = profiles[0]
-    text = f"{p['reliability']}/{p['durability']}"
-    if len(profiles) > 1:
-        text += f' (+{len(profiles) - 1})'
-    return text
+def _convert(scan, dst, compression):
+    """A rosbag2 sqlite3 bag rewritten as MCAP (definitions from the installed .msg files)."""
+    writer = BagWriter(dst, compression=compression, flush_interval=None)
+    try:
+        for topic, info in scan.topic_info().items():
+            writer.add_topic(topic, info.type_name, info.qos_profiles, info.type_hash)
+        for m in scan.messages():
+            writer.write(m.topic, m.data, m.log_time)
+        writer.set_custom_data('converted_from', str(scan.path))
+    finally:
+        writer.close()
+    return bag_info(dst)
 
-
-def format_info(info):
-    """Human-readable text of :func:`bag_info` (like ``ros2 bag info``)."""
-    lines = [f"Bag:        {info['path']}"]
-    state = 'complete' if info['complete'] else (
-        'TRUNCATED (writer did not finish; every chunk before the cut was read)')
-    lines.append(f'State:      {state}')
-    lines.append(f"Duration:   {info['duration_s']:.3f} s")
-    if info['start_ns'] is not None:
-        start = time.strftime('%Y-%m-%d %H:%M:%S', time.gmtime(info['start_ns'] / 1e9))
-        lines.append(f'Start:      {start} UTC ({info["start_ns"]} ns)')
-    lines.append(f"Messages:   {info['message_count']}")
-    rec = info.get('recorder')
-    if rec:
-        lines.append(f"Recorder:   received {rec.get('received', 0)}, written "
-                     f"{rec.get('written', 0)}, lost {rec.get('lost', 0)}"
-                     + ('' if rec.get('final', True) else ' (last periodic report)'))
-    lines.append('Topics:')
-    width = max([len(t['name']) for t in info['topics']] + [5])
-    twidth = max([len(t['type']) for t in info['topics']] + [4])
-    lines.append(f"  {'topic':<{width}}  {'type':<{twidth}}  {'count':>8}  {'rate Hz':>9}  "
-                 f"{'lost':>5}  qos")
-    per_topic = (rec or {}).get('topics', {})
-    for t in info['topics']:
-        lost = per_topic.get(t['name'], {}).get('lost', '-') if rec else '-'
-        lines.append(f"  {t['name']:<{width}}  {t['type']:<{twidth}}  {t['count']:>8}  "
-                     f"{t['rate_hz']:>9.2f}  {lost!s:>5}  {_qos_summary(t['qos'])}")
-    return '\n'.join(lines)
