@@ -1,0 +1,272 @@
+"""The phase-plane method: time-optimal x = sd^2 on a grid of the path parameter s.
+
+One home for the forward/backward integration used by every time-optimal parameterization in
+the package (joint-space paths: :mod:`.multipoint.topp`; Cartesian paths:
+:mod:`.task_space.topp`). On each grid interval [s_k, s_{k+1}] the path acceleration u = sdd is
+constant, so x is linear in s (x_{k+1} = x_k + 2 ds u) and s(t) is quadratic in t.
+
+- :func:`integrate`: the backward pass (the largest x from which the end can still be reached)
+  and the forward pass (accelerate as hard as allowed, never above it); the constraints come in
+  as two small scalar step functions, so the sequential passes stay tiny per grid point.
+- :func:`box_steps` / :func:`box_max_velocity`: those step functions and the maximum velocity
+  curve, vectorized, for per-component constraints |a u + b x| <= c (joint accelerations
+  q' sdd + q'' sd^2, both ends of every interval).
+- :func:`time_optimal_grid`: general constraints (boxes and Euclidean norms, e.g. Cartesian
+  acceleration), rest to rest.
+- :func:`interval_durations`, :func:`law_from_grid`: the time law s(t) that results.
+"""
+
+import math
+
+import numpy as np
+
+from .errors import InfeasibleError
+from .trajectory import Trajectory
+
+__all__ = ['box_max_velocity', 'box_steps', 'integrate', 'interval_durations', 'law_from_grid',
+           'time_optimal_grid']
+
+
+def integrate(xcap, brake, accelerate, x_start=0.0, x_end=0.0):
+    """Time-optimal x = sd^2 (G,) on a grid under the cap ``xcap`` (G,) (maximum velocity curve).
+
+    ``brake(k, x1)``: the largest x_k from which interval k can brake to x_{k+1} = x1 (inf: no
+    bound); ``accelerate(k, x0)``: the largest x_{k+1} reachable from x_k = x0. Returns
+    (x (G,) array, x0_max): the backward pass bounds x_0 by ``x0_max``; x[0] is ``x_start``, and
+    a start above ``x0_max`` (cannot reach ``x_end``) is left for the caller to refuse.
+    """
+    x = [float(v) for v in xcap]
+    G = len(x)
+    x[-1] = float(x_end)
+    for k in range(G - 2, -1, -1):
+        b = brake(k, x[k + 1])
+        if b < x[k]:
+            x[k] = b
+    x0_max = x[0]
+    x[0] = float(x_start)
+    for k in range(G - 1):
+        a = accelerate(k, x[k])
+        if a < x[k + 1]:
+            x[k + 1] = a if a > 0.0 else 0.0
+    return np.array(x), x0_max
+
+
+# -- per-component (box) constraints |a u + b x| <= c ----------------------------------------
+def box_steps(ds, a, b, c, eps=1e-12):
+    """Step functions for :func:`integrate` under |a u + b x| <= c at both ends of every interval.
+
+    ``ds`` (M,) interval lengths; ``a``, ``b`` (M+1, n) the coefficients of u and x at the grid
+    points (joint space: q'(s) and q''(s)); ``c`` (M, n) the bound of each interval (it may be
+    tightened interval by interval). The constant u of interval k must satisfy the constraint at
+    s_k with x_k and at s_{k+1} with x_{k+1} = x_k + 2 ds u; each end gives u <= c/|A| - (b/A) x
+    (>= -c/|A| - (b/A) x) with A the coefficient of u once x at that end is written through the
+    known one. The largest reachable x_{k+1} (smallest x_k when braking) is then a minimum of
+    affine functions of the known x, precomputed here for all intervals at once.
+    """
+    g = 2.0 * np.asarray(ds, dtype=float)[:, None]
+    a0, a1, b0, b1 = a[:-1], a[1:], b[:-1], b[1:]
+
+    def rows(A, B):
+        big = np.abs(A) > eps
+        Aw = np.where(big, A, 1.0)
+        alpha = np.where(big, g * c / np.abs(Aw), np.inf)
+        beta = np.where(big, B / Aw, 0.0)
+        return alpha, beta
+
+    # forward: x_{k+1} = x_k + g u, u <= c/|A| - (B/A) x_k
+    fa0, fb0 = rows(a0, b0)
+    fa1, fb1 = rows(a1 + g * b1, b1)
+    fwd_a = np.concatenate([fa0, fa1], axis=1)
+    fwd_b = 1.0 - g * np.concatenate([fb0, fb1], axis=1)
+    # backward: x_k = x_{k+1} - g u, u >= -c/|A| - (B/A) x_{k+1}
+    ba1, bb1 = rows(a1, b1)
+    ba0, bb0 = rows(a0 - g * b0, b0)
+    bwd_a = np.concatenate([ba1, ba0], axis=1)
+    bwd_b = 1.0 + g * np.concatenate([bb1, bb0], axis=1)
+    fwd = [list(zip(p, q)) for p, q in zip(fwd_a.tolist(), fwd_b.tolist())]
+    bwd = [list(zip(p, q)) for p, q in zip(bwd_a.tolist(), bwd_b.tolist())]
+
+    def accelerate(k, x0):
+        return min([p + q * x0 for p, q in fwd[k]])
+
+    def brake(k, x1):
+        return min([p + q * x1 for p, q in bwd[k]])
+
+    return brake, accelerate
+
+
+def box_max_velocity(a, b, c, eps=1e-12):
+    """Largest x (G,) for which some u satisfies |a_j u + b_j x| <= c_j for every j, in closed
+    form: with r = b/a, the u-intervals of j and i meet iff (r_i - r_j) x <= c_i/|a_i| +
+    c_j/|a_j|; a component with a ~ 0 bounds x by c/|b| alone. ``a``, ``b``, ``c``: (G, n)."""
+    big = np.abs(a) > eps
+    aw = np.where(big, a, 1.0)
+    r = np.where(big, b / aw, 0.0)
+    w = np.where(big, c / np.abs(aw), np.inf)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = r[:, :, None] - r[:, None, :]
+        lim = np.where(d > 0, (w[:, :, None] + w[:, None, :]) / d, np.inf)
+        pair = np.where(big[:, :, None] & big[:, None, :], lim, np.inf)
+        alone = np.where(~big & (np.abs(b) > 0), c / np.abs(b), np.inf)
+    return np.minimum(pair.min(axis=(1, 2)), alone.min(axis=1))
+
+
+# -- general constraints (boxes and norms) ---------------------------------------------------
+def _u_bounds(x, lin, norms):
+    """Bounds on sdd (u) at squared speeds x (G,) under box and norm constraints.
+
+    ``lin``: list of (a (G, m), b (G, m), c (m,)) meaning |a u + b x| <= c per component;
+    ``norms``: list of (a (G, 3), b (G, 3), c) meaning ||a u + b x|| <= c. Returns (lo, hi, ok).
+    """
+    lo = np.full(x.shape, -np.inf)
+    hi = np.full(x.shape, np.inf)
+    ok = np.ones(x.shape, dtype=bool)
+    for a, b, c in lin:
+        bx = b * x[:, None]
+        big = np.abs(a) > 1e-12
+        with np.errstate(divide='ignore', invalid='ignore'):
+            l1 = (-c - bx) / a
+            h1 = (c - bx) / a
+        lo_i = np.where(big, np.minimum(l1, h1), -np.inf)
+        hi_i = np.where(big, np.maximum(l1, h1), np.inf)
+        ok &= np.all(big | (np.abs(bx) <= c), axis=1)
+        lo = np.maximum(lo, lo_i.max(axis=1))
+        hi = np.minimum(hi, hi_i.min(axis=1))
+    for a, b, c in norms:
+        aa = np.einsum('gi,gi->g', a, a)
+        ab = np.einsum('gi,gi->g', a, b) * x
+        bb = np.einsum('gi,gi->g', b, b) * x * x
+        big = aa > 1e-24
+        disc = ab * ab - aa * (bb - c * c)
+        ok &= np.where(big, disc >= 0, bb <= c * c)
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        with np.errstate(divide='ignore', invalid='ignore'):
+            lo = np.maximum(lo, np.where(big, (-ab - sq) / aa, -np.inf))
+            hi = np.minimum(hi, np.where(big, (-ab + sq) / aa, np.inf))
+    return lo, hi, ok & (lo <= hi)
+
+
+def _max_velocity_curve(xcap, lin, norms):
+    """Largest feasible x = sd^2 per grid point (<= xcap), by bisection (vectorized)."""
+    lo = np.zeros_like(xcap)
+    hi = xcap.copy()
+    inf = ~np.isfinite(hi)
+    if inf.any():
+        # expand until infeasible (or a very large number)
+        h = np.ones(int(inf.sum()))
+        for _ in range(200):
+            sub = [(a[inf], b[inf], c) for a, b, c in lin]
+            subn = [(a[inf], b[inf], c) for a, b, c in norms]
+            feas = _u_bounds(h, sub, subn)[2]
+            if not feas.any() or h.max() > 1e30:
+                break
+            h = np.where(feas, h * 4.0, h)
+        hi[inf] = h
+    feas = _u_bounds(hi, lin, norms)[2]
+    lo = np.where(feas, hi, lo)
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        f = _u_bounds(mid, lin, norms)[2]
+        lo = np.where(f, mid, lo)
+        hi = np.where(f, hi, mid)
+        if np.all(hi - lo <= 1e-13 * np.maximum(hi, 1e-300)):
+            break
+    return lo
+
+
+def time_optimal_grid(s, xcap, lin, norms, free_ends=(False, False)):
+    """Time-optimal x = sd^2 on the grid s (rest to rest) under box and norm constraints.
+
+    ``lin``/``norms`` as in :func:`_u_bounds`; ``xcap`` (G,) caps x (velocity limits).
+    ``free_ends``: at an end where the path is stationary (dp/ds = 0 and q' = 0: the end
+    effector and the joints are at rest whatever sd is) x starts/ends on the maximum velocity
+    curve instead of 0 (e.g. sinusoid_path: there sd is only bounded by |p''| sd^2 <= a_max).
+    """
+    G = s.size
+    ds = np.diff(s)
+    mvc = _max_velocity_curve(xcap, lin, norms)
+    x0_end = float(mvc[0]) if free_ends[0] else 0.0
+    x1_end = float(mvc[-1]) if free_ends[1] else 0.0
+
+    # per grid point, plain floats: the passes are sequential, numpy per point is overhead
+    rows = [[] for _ in range(G)]
+    for a, b, c in lin:
+        cc = np.broadcast_to(np.asarray(c, dtype=float), a.shape[1:]).tolist()
+        for k, (ak, bk) in enumerate(zip(a.tolist(), b.tolist())):
+            rows[k].extend((0, ai, bi, ci) for ai, bi, ci in zip(ak, bk, cc))
+    for a, b, c in norms:
+        aa = np.einsum('gi,gi->g', a, a).tolist()
+        ab = np.einsum('gi,gi->g', a, b).tolist()
+        bb = np.einsum('gi,gi->g', b, b).tolist()
+        for k in range(G):
+            rows[k].append((1, aa[k], ab[k], bb[k], float(c)))
+    inf = float('inf')
+    sqrt = math.sqrt
+
+    def bounds(k, x0, g=0.0):
+        """[lo, hi] of u = sdd over an interval whose end k has x_k = x0 + g u (g = 0: x_k = x0
+        fixed; g = +-2 ds: the other end's x is x0, the interval's x is linear in s).
+        An empty norm constraint contributes its least-violating u (lo = hi) and clears ok."""
+        lo, hi, ok = -inf, inf, True
+        for r in rows[k]:
+            if r[0] == 0:
+                _, ai, bi, ci = r
+                a_ = ai + g * bi                   # |a_ u + bi x0| <= ci
+                if abs(a_) > 1e-12:
+                    l1, h1 = (-ci - bi * x0) / a_, (ci - bi * x0) / a_
+                    if a_ < 0:
+                        l1, h1 = h1, l1
+                    lo, hi = max(lo, l1), min(hi, h1)
+            else:
+                _, aa_, ab_, bb_, ci = r
+                aa2 = aa_ + g * (2.0 * ab_ + g * bb_)  # ||(a + g b) u + b x0|| <= c
+                if aa2 > 1e-24 * max(aa_, bb_, 1e-300):
+                    abx = (ab_ + g * bb_) * x0
+                    disc = abx * abx - aa2 * (bb_ * x0 * x0 - ci * ci)
+                    ok = ok and disc >= 0
+                    sq = sqrt(disc) if disc > 0 else 0.0
+                    lo, hi = max(lo, (-abx - sq) / aa2), min(hi, (-abx + sq) / aa2)
+        return lo, hi, ok
+
+    # The acceleration u is constant on each grid interval (x = sd^2 linear in s) and must be
+    # admissible at both of its ends: with x_{k+1} = x_k + 2 ds u that is a bound on u at k
+    # (x_k known) and at k+1 (x_{k+1} depending on u). Both sides matter where one end is
+    # degenerate (p'(s) = 0 at the ends of sinusoid_path: any u is admissible there).
+    # Braking: where no u is admissible at k for the given x_{k+1}, or every admissible u
+    # accelerates, the interval is left to the forward pass.
+    def brake(k, x1):
+        g = 2.0 * ds[k]
+        lo1 = bounds(k + 1, x1)[0]
+        lo0, _, ok0 = bounds(k, x1, -g)
+        lo = max(lo0, lo1) if ok0 else lo1
+        return x1 - g * lo if lo < 0 else inf
+
+    def accelerate(k, x0):
+        g = 2.0 * ds[k]
+        return x0 + g * min(bounds(k, x0)[1], bounds(k + 1, x0, g)[1])
+
+    cap = mvc.copy()
+    cap[0] = max(cap[0], x0_end)
+    x, _ = integrate(cap, brake, accelerate, x0_end, x1_end)
+    if not np.all(x[1:-1] > 0):
+        k = int(np.argmax(~(x[1:-1] > 0))) + 1
+        raise InfeasibleError(f'time_optimal: the path cannot be traversed at s = {s[k]:.6g} '
+                              f'(zero admissible speed under the limits)')
+    return x
+
+
+# -- the resulting time law ------------------------------------------------------------------
+def interval_durations(s, x):
+    """Duration (s) of every grid interval: 2 ds / (sd_k + sd_{k+1}) (u constant on it)."""
+    v = np.sqrt(x)
+    return 2.0 * np.diff(s) / (v[:-1] + v[1:])
+
+
+def law_from_grid(s, x, t0=0.0):
+    """Piecewise-quadratic s(t) (one-joint Trajectory) from sd^2 = x on the grid s."""
+    v = np.sqrt(x)
+    dt = interval_durations(s, x)
+    u = (x[1:] - x[:-1]) / (2.0 * np.diff(s))
+    tb = t0 + np.concatenate([[0.0], np.cumsum(dt)])
+    coeffs = np.stack([s[:-1], v[:-1], 0.5 * u], axis=1)[:, :, None]
+    return Trajectory.from_power_coeffs(tb, coeffs, ['s'])
