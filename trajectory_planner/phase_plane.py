@@ -8,9 +8,11 @@ constant, so x is linear in s (x_{k+1} = x_k + 2 ds u) and s(t) is quadratic in 
 - :func:`integrate`: the backward pass (the largest x from which the end can still be reached)
   and the forward pass (accelerate as hard as allowed, never above it); the constraints come in
   as two small scalar step functions, so the sequential passes stay tiny per grid point.
-- :func:`box_steps` / :func:`box_max_velocity`: those step functions and the maximum velocity
-  curve, vectorized, for per-component constraints |a u + b x| <= c (joint accelerations
-  q' sdd + q'' sd^2, both ends of every interval).
+- :func:`box_rows`, :func:`integrate_box`, :func:`box_max_velocity`: the same passes,
+  vectorized over the grid, and the maximum velocity curve, for constraints linear in (u, x)
+  on every interval, |a u + b x_k| <= c (joint accelerations q' sdd + q'' sd^2 over the whole
+  interval): every step is then a minimum of affine maps, and compositions of such maps are
+  evaluated by a doubling scan instead of a loop.
 - :func:`time_optimal_grid`: general constraints (boxes and Euclidean norms, e.g. Cartesian
   acceleration), rest to rest.
 - :func:`interval_durations`, :func:`law_from_grid`: the time law s(t) that results.
@@ -23,7 +25,7 @@ import numpy as np
 from .errors import InfeasibleError
 from .trajectory import Trajectory
 
-__all__ = ['box_max_velocity', 'box_steps', 'integrate', 'interval_durations', 'law_from_grid',
+__all__ = ['box_max_velocity', 'box_rows', 'integrate', 'integrate_box', 'interval_durations', 'law_from_grid',
            'time_optimal_grid']
 
 
@@ -41,7 +43,7 @@ def integrate(xcap, brake, accelerate, x_start=0.0, x_end=0.0):
     for k in range(G - 2, -1, -1):
         b = brake(k, x[k + 1])
         if b < x[k]:
-            x[k] = b
+            x[k] = b if b > 0.0 else 0.0
     x0_max = x[0]
     x[0] = float(x_start)
     for k in range(G - 1):
@@ -52,53 +54,120 @@ def integrate(xcap, brake, accelerate, x_start=0.0, x_end=0.0):
 
 
 # -- per-component (box) constraints |a u + b x| <= c ----------------------------------------
-def box_steps(ds, a, b, c, eps=1e-12):
-    """Step functions for :func:`integrate` under |a u + b x| <= c at both ends of every interval.
+def box_rows(ds, a, b, c, eps=1e-12):
+    """The passes' steps under interval constraints |a u + b x_k| <= c, as affine rows.
 
-    ``ds`` (M,) interval lengths; ``a``, ``b`` (M+1, n) the coefficients of u and x at the grid
-    points (joint space: q'(s) and q''(s)); ``c`` (M, n) the bound of each interval (it may be
-    tightened interval by interval). The constant u of interval k must satisfy the constraint at
-    s_k with x_k and at s_{k+1} with x_{k+1} = x_k + 2 ds u; each end gives u <= c/|A| - (b/A) x
-    (>= -c/|A| - (b/A) x) with A the coefficient of u once x at that end is written through the
-    known one. The largest reachable x_{k+1} (smallest x_k when braking) is then a minimum of
-    affine functions of the known x, precomputed here for all intervals at once.
+    ``ds`` (M,) interval lengths; ``a``, ``b``, ``c`` (M, R): R rows per interval, linear in the
+    interval's constant u and its start value x_k (joint space: the Bernstein coefficients of
+    q'(s) u + q''(s) x(s) over the interval, see :mod:`.multipoint.topp`). Forward (x_k known):
+    u <= c/|a| - (b/a) x_k, so the largest x_{k+1} = x_k + 2 ds u is min_r (alpha_r + beta_r x_k).
+    Backward (x_{k+1} known, x_k = x_{k+1} - 2 ds u): the rows read |(a - 2 ds b) u + b x_{k+1}|
+    <= c and the largest x_k is again a minimum of affine functions, of x_{k+1}. Returns
+    ((alpha, beta) forward, (alpha, beta) backward), each (M, R).
     """
     g = 2.0 * np.asarray(ds, dtype=float)[:, None]
-    a0, a1, b0, b1 = a[:-1], a[1:], b[:-1], b[1:]
 
-    def rows(A, B):
+    def rows(A, B, sign):
         big = np.abs(A) > eps
         Aw = np.where(big, A, 1.0)
-        alpha = np.where(big, g * c / np.abs(Aw), np.inf)
-        beta = np.where(big, B / Aw, 0.0)
+        return (np.where(big, g * c / np.abs(Aw), np.inf),
+                1.0 + sign * np.where(big, g * B / Aw, 0.0))
+    return rows(a, b, -1.0), rows(a - g * b, b, 1.0)
+
+
+def _monotone(alpha, beta, iters=60):
+    """Backward rows with a negative slope (a joint's q' changes sign inside the interval) made
+    monotone, so that every step is increasing in the known x_{k+1}.
+
+    Landing below the known x_{k+1} is allowed, so the best x_k for a landing bound X is
+    F(min(X, y*)) with F(y) = min_r (alpha_r + beta_r y) concave and y* its maximizer: the
+    negative rows become the constant max_y F, found by bisection on the sign of F's slope.
+    """
+    neg = beta < 0
+    if not neg.any():
         return alpha, beta
+    rows = np.nonzero(neg.any(axis=1))[0]
+    al, be, ng = alpha[rows], beta[rows], neg[rows]
+    up = np.where(ng, np.inf, al)                     # increasing part L(y)
+    down = np.where(ng, al, np.inf)                   # decreasing part D(y)
+    lo = np.zeros(rows.size)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        hi = np.nanmax(np.where(ng, np.abs(al / be), 0.0), axis=1) + 1.0
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        rising = np.min(up + be * mid[:, None], axis=1) < np.min(down + be * mid[:, None], axis=1)
+        lo, hi = np.where(rising, mid, lo), np.where(rising, hi, mid)
+    fmax = np.min(al + be * lo[:, None], axis=1)
+    alpha, beta = alpha.copy(), beta.copy()
+    alpha[rows] = np.where(ng, fmax[:, None], al)
+    beta[rows] = np.where(ng, 0.0, be)
+    return alpha, beta
 
-    # forward: x_{k+1} = x_k + g u, u <= c/|A| - (B/A) x_k
-    fa0, fb0 = rows(a0, b0)
-    fa1, fb1 = rows(a1 + g * b1, b1)
-    fwd_a = np.concatenate([fa0, fa1], axis=1)
-    fwd_b = 1.0 - g * np.concatenate([fb0, fb1], axis=1)
-    # backward: x_k = x_{k+1} - g u, u >= -c/|A| - (B/A) x_{k+1}
-    ba1, bb1 = rows(a1, b1)
-    ba0, bb0 = rows(a0 - g * b0, b0)
-    bwd_a = np.concatenate([ba1, ba0], axis=1)
-    bwd_b = 1.0 + g * np.concatenate([bb1, bb0], axis=1)
-    fwd = [list(zip(p, q)) for p, q in zip(fwd_a.tolist(), fwd_b.tolist())]
-    bwd = [list(zip(p, q)) for p, q in zip(bwd_a.tolist(), bwd_b.tolist())]
 
-    def accelerate(k, x0):
-        return min([p + q * x0 for p, q in fwd[k]])
+def _compose_scan(A, B, C):
+    """Prefix compositions P_k = m_k o ... o m_0 of the maps m_k(x) = min(C_k, A_k + B_k x)
+    (B_k >= 0; closed under composition), in log2(L) vectorized doubling steps."""
+    A, B, C = A.copy(), B.copy(), C.copy()
+    d = 1
+    while d < A.size:
+        Ad, Bd = A[d:], B[d:]
+        with np.errstate(invalid='ignore'):
+            C2 = np.minimum(C[d:], np.where(Bd > 0, Ad + Bd * C[:-d], Ad))
+        A[d:], B[d:], C[d:] = Ad + Bd * A[:-d], Bd * B[:-d], C2
+        d *= 2
+    return A, B, C
 
-    def brake(k, x1):
-        return min([p + q * x1 for p, q in bwd[k]])
 
-    return brake, accelerate
+def _sweep(alpha, beta, cap, x0, rounds=24):
+    """x_{k+1} = min(cap_k, min_r (alpha_kr + beta_kr x_k)), k = 0..M-1, from x_0 = ``x0``.
+
+    Vectorized: guess the active row of every step, solve the recurrence with those rows by a
+    composition scan, re-pick the rows at the result; when they no longer change, the result
+    solves the recurrence exactly (up to rounding). Steps after the first one still
+    inconsistent after ``rounds`` rounds are finished by the plain sequential loop.
+    """
+    M = alpha.shape[0]
+    idx = np.arange(M)
+    x = np.concatenate([[x0], cap])
+    for _ in range(rounds):
+        r = np.argmin(alpha + beta * x[:-1, None], axis=1)
+        A, B = alpha[idx, r], beta[idx, r]
+        # an active row that decreases in x: its value at the guess, as a constant
+        A, B = np.where(B < 0, A + B * x[:-1], A), np.maximum(B, 0.0)
+        PA, PB, PC = _compose_scan(A, B, cap)
+        x = np.concatenate([[x0], np.minimum(PC, PA + PB * x0)])
+        step = np.minimum(cap, np.min(alpha + beta * x[:-1, None], axis=1))
+        bad = np.abs(step - x[1:]) > 1e-12 * np.maximum(np.abs(step), 1e-300)
+        if not bad.any():
+            return x
+    first = int(np.argmax(bad))
+    al, be = alpha[first:].tolist(), beta[first:].tolist()
+    xs = x[:first + 1].tolist() + [0.0] * (M - first)
+    for j, (cl, a_, b_) in enumerate(zip(cap[first:].tolist(), al, be)):
+        v = min([p + q * xs[first + j] for p, q in zip(a_, b_)])
+        xs[first + j + 1] = v if v < cl else cl
+    return np.array(xs)
+
+
+def integrate_box(cap, rows, x_start=0.0, x_end=0.0):
+    """:func:`integrate` for affine rows (from :func:`box_rows`), vectorized over the grid.
+
+    Returns (x (G,), x0_max) as :func:`integrate` does; negative-slope backward rows are made
+    monotone first (:func:`_monotone`).
+    """
+    (fa, fb), (ba, bb) = rows
+    cap = np.asarray(cap, dtype=float)
+    ba, bb = _monotone(ba, bb)
+    back = _sweep(ba[::-1], bb[::-1], cap[:-1][::-1], float(x_end))[::-1]
+    x = _sweep(fa, fb, back[1:], float(x_start))
+    return np.maximum(x, 0.0), float(back[0])
 
 
 def box_max_velocity(a, b, c, eps=1e-12):
-    """Largest x (G,) for which some u satisfies |a_j u + b_j x| <= c_j for every j, in closed
-    form: with r = b/a, the u-intervals of j and i meet iff (r_i - r_j) x <= c_i/|a_i| +
-    c_j/|a_j|; a component with a ~ 0 bounds x by c/|b| alone. ``a``, ``b``, ``c``: (G, n)."""
+    """Largest x (M,) for which some u satisfies |a_r u + b_r x| <= c_r for every row r, in
+    closed form: with r = b/a, the u-intervals of rows i and j meet iff (r_i - r_j) x <=
+    c_i/|a_i| + c_j/|a_j|; a row with a ~ 0 bounds x by c/|b| alone. ``a``, ``b``, ``c``:
+    (M, R)."""
     big = np.abs(a) > eps
     aw = np.where(big, a, 1.0)
     r = np.where(big, b / aw, 0.0)
