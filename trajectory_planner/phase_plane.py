@@ -75,7 +75,7 @@ def box_rows(ds, a, b, c, eps=1e-12):
     return rows(a, b, -1.0), rows(a - g * b, b, 1.0)
 
 
-def _monotone(alpha, beta, iters=60):
+def _monotone(alpha, beta, iters=32):
     """Backward rows with a negative slope (a joint's q' changes sign inside the interval) made
     monotone, so that every step is increasing in the known x_{k+1}.
 
@@ -121,25 +121,29 @@ def _compose_scan(A, B, C):
 def _sweep(alpha, beta, cap, x0, rounds=24):
     """x_{k+1} = min(cap_k, min_r (alpha_kr + beta_kr x_k)), k = 0..M-1, from x_0 = ``x0``.
 
-    Vectorized: guess the active row of every step, solve the recurrence with those rows by a
-    composition scan, re-pick the rows at the result; when they no longer change, the result
-    solves the recurrence exactly (up to rounding). Steps after the first one still
-    inconsistent after ``rounds`` rounds are finished by the plain sequential loop.
+    Vectorized: pick the active row of every step at a guess of x, solve the recurrence with
+    those rows by a composition scan, and repeat at the result until it is consistent (every
+    step equal to its minimum over all rows): it then solves the recurrence exactly (up to
+    rounding). Steps after the first one still inconsistent after ``rounds`` rounds are
+    finished by the plain sequential loop.
     """
     M = alpha.shape[0]
     idx = np.arange(M)
     x = np.concatenate([[x0], cap])
+    vals = np.empty_like(alpha)
     for _ in range(rounds):
-        r = np.argmin(alpha + beta * x[:-1, None], axis=1)
+        np.multiply(beta, x[:-1, None], out=vals)
+        vals += alpha
+        r = np.argmin(vals, axis=1)
+        step = np.minimum(cap, vals[idx, r])
+        bad = np.abs(step - x[1:]) > 1e-12 * np.abs(step)
+        if not bad.any():
+            return x
         A, B = alpha[idx, r], beta[idx, r]
         # an active row that decreases in x: its value at the guess, as a constant
         A, B = np.where(B < 0, A + B * x[:-1], A), np.maximum(B, 0.0)
         PA, PB, PC = _compose_scan(A, B, cap)
         x = np.concatenate([[x0], np.minimum(PC, PA + PB * x0)])
-        step = np.minimum(cap, np.min(alpha + beta * x[:-1, None], axis=1))
-        bad = np.abs(step - x[1:]) > 1e-12 * np.maximum(np.abs(step), 1e-300)
-        if not bad.any():
-            return x
     first = int(np.argmax(bad))
     al, be = alpha[first:].tolist(), beta[first:].tolist()
     xs = x[:first + 1].tolist() + [0.0] * (M - first)

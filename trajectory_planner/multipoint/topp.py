@@ -89,6 +89,25 @@ def _interval_rows(tay, ds):
     return a, b, vb
 
 
+def _interval_caps(a, b, c, g, cap):
+    """``cap`` (G,) lowered where an interval's rows admit no u at its end's cap: the nodes' own
+    maximum velocity curve misses the rows inside the interval. Only those intervals get the
+    closed form over all their rows (start form, and end form x_k = x_{k+1} - g u)."""
+    cap = cap.copy()
+    for A, at in ((a, slice(None, -1)), (a - g * b, slice(1, None))):
+        x = cap[at]
+        with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
+            w = c / np.abs(A)
+            r = b / A
+            lo = np.max(-w - r * x[:, None], axis=1)
+            hi = np.min(w - r * x[:, None], axis=1)
+        bad = np.nonzero(lo > hi)[0]
+        if bad.size:
+            x[bad] = np.minimum(x[bad], box_max_velocity(A[bad], b[bad], c[bad]))
+            cap[at] = x
+    return cap
+
+
 def _compose(tay, grid, x, t0, names):
     """q(t) = q(s(t)) on every interval (s = s_k + v t + w t^2, v = sd_k, w = sdd/2): degree 6."""
     ds = np.diff(grid)
@@ -155,7 +174,7 @@ def time_optimal_via(q, vmax=None, amax=None, v0=0.0, t0=0.0, joint_names=None,
         rows = box_rows(ds, a, b, c)
         cn = np.minimum(np.append(c[:, :n], c[-1:, 2 * n:], axis=0),
                         np.insert(c[:, 2 * n:], 0, c[0, :n], axis=0))
-        cap = np.minimum(vcap * fv, box_max_velocity(q1n, q2n, cn))
+        cap = _interval_caps(a, b, c, g, np.minimum(vcap * fv, box_max_velocity(q1n, q2n, cn)))
         cap[0] = max(cap[0], x_start)
         x, x0_max = integrate_box(cap, rows, x_start, 0.0)
         if x_start > x0_max * (1 + 1e-12):
