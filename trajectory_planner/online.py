@@ -135,6 +135,8 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     """
     n = Q.shape[1]
     zeros = np.zeros(n)
+    if method == 'time_optimal':              # starts along v0; its start acceleration is free
+        return plan_via(Q, None, method, vmax, amax, v0=v0, t0=t0, joint_names=joint_names)
     if method not in A0_METHODS:              # cubic/spline/lspb cannot impose a0
         a0 = zeros
     moving = bool(np.any(v0) or np.any(a0))

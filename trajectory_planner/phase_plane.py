@@ -25,8 +25,8 @@ import numpy as np
 from .errors import InfeasibleError
 from .trajectory import Trajectory
 
-__all__ = ['box_max_velocity', 'box_rows', 'integrate', 'integrate_box', 'interval_durations', 'law_from_grid',
-           'time_optimal_grid']
+__all__ = ['box_max_velocity', 'box_rows', 'integrate', 'integrate_box', 'interval_durations',
+           'law_from_grid', 'time_optimal_grid']
 
 
 def integrate(xcap, brake, accelerate, x_start=0.0, x_end=0.0):

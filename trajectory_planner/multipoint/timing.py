@@ -24,8 +24,9 @@ from .methods import (
     polynomial,
 )
 from .peaks import _hermite_ratios, segment_peaks
+from .topp import time_optimal_via
 
-METHODS = ('polynomial', 'cubic', 'spline', 'quintic', 'lspb')
+METHODS = ('polynomial', 'cubic', 'spline', 'quintic', 'lspb', 'time_optimal')
 
 
 def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
@@ -137,7 +138,10 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
-    default ``amax``, and ``through``; rest to rest). ``a0``/``af`` are imposed by 'polynomial'
+    default ``amax``, and ``through``; rest to rest), 'time_optimal'
+    (:func:`~trajectory_planner.multipoint.topp.time_optimal_via`: the fastest motion along the
+    C2 path through the waypoints, times never given, from rest or ``v0`` to rest; kwargs
+    ``resolution``, ``turn``). ``a0``/``af`` are imposed by 'polynomial'
     and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations, so
     a non-zero ``a0``/``af`` with them is refused rather than dropped.
 
@@ -156,6 +160,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     (a smaller ``rtol``, e.g. 1e-6, iterates closer to it).
     """
     who = 'plan_via'
+    if method == 'time_optimal':
+        return _plan_time_optimal(q, times, vmax, amax, v0, vf, a0, af, t0, joint_names,
+                                  method_kwargs)
     given, qq = _as_waypoints(times, q, who=who)
     N, n = qq.shape
     v0, vf, a0, af = (as_vector(v, n, name, who=who)
@@ -259,6 +266,22 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     if not rep.ok:
         raise InfeasibleError(f'{who}: could not meet the limits: {rep.worst}')
     return traj
+
+
+def _plan_time_optimal(q, times, vmax, amax, v0, vf, a0, af, t0, joint_names, kwargs):
+    """plan_via(method='time_optimal'): refuses what the method cannot honour."""
+    who = "plan_via(method='time_optimal')"
+    if times is not None:
+        raise PlanningError(f'{who}: the time law along the path sets the times; omit them '
+                            f'(or use another method on given times)')
+    for name, val in (('vf', vf), ('a0', a0), ('af', af)):
+        if np.any(val):
+            raise PlanningError(f'{who}: {name} must be zero: the motion ends at rest and its '
+                                f'start acceleration follows from the path; got {name}={val}')
+    unknown = sorted(set(kwargs) - {'resolution', 'turn'})
+    if unknown:
+        raise PlanningError(f'{who}: unexpected arguments: {", ".join(unknown)}')
+    return time_optimal_via(q, vmax, amax, v0=v0, t0=t0, joint_names=joint_names, **kwargs)
 
 
 def limit_ratio_function(q, method, vmax=None, amax=None, v0=0.0, vf=0.0, **method_kwargs):

@@ -193,8 +193,6 @@ def time_optimal_via(q, vmax=None, amax=None, v0=0.0, t0=0.0, joint_names=None,
         rv = np.zeros(ds.size)
         if vmax is not None:
             rv = np.sqrt(np.maximum(x[:-1], x[1:]) / xv)
-        import os
-        if os.environ.get("DBG"): print(ra.max(), (ra > 1 + TOL).sum(), np.argmax(ra), rv.max(), (rv > 1 + TOL).sum(), np.argmax(rv))
         if ra.max() <= 1 + TOL and rv.max() <= 1 + TOL:
             break
         over = ra > 1 + TOL

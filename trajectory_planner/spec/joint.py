@@ -38,8 +38,9 @@ __all__ = [
     'parse_joint_request', 'plan_joint_request', 'plan_joint', 'check_finite', 'enforce_limits',
 ]
 
-JOINT_PROFILE_FIELDS = ('waypoints', 'via_velocities', 'cruise_velocity', 'guarded')
+JOINT_PROFILE_FIELDS = ('waypoints', 'via_velocities', 'cruise_velocity', 'guarded', 'timing')
 VIA_VELOCITY_MODES = ('heuristic', 'zero', 'continuous', 'given')
+TIMINGS = ('knots', 'optimal')
 GUARDED_FIELDS = ('lift_off', 'set_down', 'fraction', 'slow')
 
 # per profile: (nonzero end velocities ok, end accelerations ok, via points ok)
@@ -91,7 +92,25 @@ def _check_ends(profile, wp, rules):
 
 
 def _via_method(profile, spec, wp, v0, vf, a0, af, ctx):
-    """The plan_via method and its kwargs for the via points (validates via_velocities)."""
+    """The plan_via method and its kwargs for the via points (validates via_velocities and
+    timing)."""
+    law = spec.get('timing')
+    if law is not None:
+        choice(law, 'timing', TIMINGS)
+    if law == 'optimal':
+        if profile != 'spline':
+            raise SpecError('timing', f'optimal: the time-optimal law runs along the C2 spline '
+                                      f'path through the waypoints; use profile: spline, not '
+                                      f'{profile}')
+        if wp.times is not None:
+            raise SpecError('timing', 'optimal: the time law along the path sets the times; '
+                                      'omit the waypoint times')
+        if np.any(vf):
+            raise SpecError(f'waypoints[{wp.m - 1}].velocities',
+                            'timing optimal ends at rest; give zero end velocities')
+        if spec.get('via_velocities') is not None:
+            raise SpecError('via_velocities', 'timing optimal follows the path; remove it')
+        return 'time_optimal', {}
     mode = spec.get('via_velocities')
     if mode is not None:
         choice(mode, 'via_velocities', VIA_VELOCITY_MODES)
