@@ -4,7 +4,9 @@
   rest-to-rest ``profiles.trapezoidal``, per call, next to Ruckig's per-call time on the same
   moves (second order: max_jerk = inf) and their durations' largest relative difference;
 - via points timed from the limits, next to TOPP-RA and scipy (``bench_splines`` (a), (b));
-- 10,000 rest-to-rest plans as one batch, next to Ruckig (``bench_p2p`` (c)).
+- 10,000 rest-to-rest plans as one batch, next to Ruckig (``bench_p2p`` (c));
+- the time-optimal motion along via points next to TOPP-RA (``topp``): durations, planning
+  times and exact/sampled peaks on random walks and one smooth path sampled ever more densely.
 
 Run: ``.venv/bin/python benchmarks/planning.py`` (Ruckig comes with the ``test`` extra, TOPP-RA
 with ``bench``). Figures are medians of several runs; the machine is shared, so compare ratios.
@@ -26,6 +28,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 import bench_p2p  # noqa: E402
 import bench_splines  # noqa: E402
+import topp as topp_bench  # noqa: E402
 
 from trajectory_planner import profiles  # noqa: E402
 
@@ -124,6 +127,7 @@ def main():
     _section('single plans, next to Ruckig', single_plans)
     _section('splines (a) and (b)', bench_splines.run)
     _section('p2p (c)', bench_p2p.run)
+    _section('time-optimal along via points, next to TOPP-RA', topp_bench.run)
     return 0
 
 
