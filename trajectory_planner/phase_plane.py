@@ -167,21 +167,45 @@ def integrate_box(cap, rows, x_start=0.0, x_end=0.0):
     return np.maximum(x, 0.0), float(back[0])
 
 
-def box_max_velocity(a, b, c, eps=1e-12):
-    """Largest x (M,) for which some u satisfies |a_r u + b_r x| <= c_r for every row r, in
-    closed form: with r = b/a, the u-intervals of rows i and j meet iff (r_i - r_j) x <=
-    c_i/|a_i| + c_j/|a_j|; a row with a ~ 0 bounds x by c/|b| alone. ``a``, ``b``, ``c``:
-    (M, R)."""
+def box_max_velocity(a, b, c, x_hi, eps=1e-12, iters=50):
+    """Largest x <= ``x_hi`` (M,) for which some u satisfies |a_r u + b_r x| <= c_r for every
+    row r; ``a``, ``b``, ``c``: (M, R).
+
+    With w = c/|a| and r = b/a, row r admits u in [-w_r - r_r x, w_r - r_r x]; the rows meet iff
+    F(x) = min_r (w_r - r_r x) - max_r (-w_r - r_r x) >= 0. F is concave and piecewise linear,
+    positive at x = 0, so Newton's method from x_hi (where F < 0) moves left monotonically and
+    lands exactly on the root after a few pieces. A row with a ~ 0 bounds x by c/|b| alone.
+    Where ``x_hi`` is infinite, the closed form over all pairs of rows starts it.
+    """
     big = np.abs(a) > eps
     aw = np.where(big, a, 1.0)
     r = np.where(big, b / aw, 0.0)
     w = np.where(big, c / np.abs(aw), np.inf)
     with np.errstate(divide='ignore', invalid='ignore'):
-        d = r[:, :, None] - r[:, None, :]
-        lim = np.where(d > 0, (w[:, :, None] + w[:, None, :]) / d, np.inf)
-        pair = np.where(big[:, :, None] & big[:, None, :], lim, np.inf)
-        alone = np.where(~big & (np.abs(b) > 0), c / np.abs(b), np.inf)
-    return np.minimum(pair.min(axis=(1, 2)), alone.min(axis=1))
+        alone = np.where(~big & (np.abs(b) > 0), c / np.abs(b), np.inf).min(axis=1)
+    x = np.minimum(np.asarray(x_hi, dtype=float), alone)
+    inf = ~np.isfinite(x)
+    if inf.any():
+        ri, wi = r[inf], w[inf]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            d = ri[:, :, None] - ri[:, None, :]
+            pair = np.where(d > 0, (wi[:, :, None] + wi[:, None, :]) / d, np.inf)
+        x[inf] = np.minimum(x[inf], pair.min(axis=(1, 2)))
+    todo = np.nonzero(np.isfinite(x))[0]
+    for _ in range(iters):
+        rr, ww, xx = r[todo], w[todo], x[todo]
+        up = ww - rr * xx[:, None]
+        low = -ww - rr * xx[:, None]
+        jh, jl = np.argmin(up, axis=1), np.argmax(low, axis=1)
+        k = np.arange(todo.size)
+        F = up[k, jh] - low[k, jl]
+        neg = F < -1e-13 * np.maximum(np.abs(up[k, jh]), 1e-300)
+        if not neg.any():
+            break
+        slope = rr[k, jl] - rr[k, jh]                 # F'(x) < 0 wherever F < 0
+        todo, F, slope = todo[neg], F[neg], slope[neg]
+        x[todo] = x[todo] - F / slope
+    return np.maximum(x, 0.0)
 
 
 # -- general constraints (boxes and norms) ---------------------------------------------------

@@ -103,7 +103,7 @@ def _interval_caps(a, b, c, g, cap):
             hi = np.min(w - r * x[:, None], axis=1)
         bad = np.nonzero(lo > hi)[0]
         if bad.size:
-            x[bad] = np.minimum(x[bad], box_max_velocity(A[bad], b[bad], c[bad]))
+            x[bad] = box_max_velocity(A[bad], b[bad], c[bad], x[bad])
             cap[at] = x
     return cap
 
@@ -174,7 +174,7 @@ def time_optimal_via(q, vmax=None, amax=None, v0=0.0, t0=0.0, joint_names=None,
         rows = box_rows(ds, a, b, c)
         cn = np.minimum(np.append(c[:, :n], c[-1:, 2 * n:], axis=0),
                         np.insert(c[:, 2 * n:], 0, c[0, :n], axis=0))
-        cap = _interval_caps(a, b, c, g, np.minimum(vcap * fv, box_max_velocity(q1n, q2n, cn)))
+        cap = _interval_caps(a, b, c, g, box_max_velocity(q1n, q2n, cn, vcap * fv))
         cap[0] = max(cap[0], x_start)
         x, x0_max = integrate_box(cap, rows, x_start, 0.0)
         if x_start > x0_max * (1 + 1e-12):
