@@ -10,6 +10,8 @@ planner:
     profile: trapezoidal         # goal law: trapezoidal (time-optimal) | quintic (C2) | cubic
     via_method: cubic            # waypoints: cubic (heuristic via velocities, the lab's Task B)
                                  #   | spline (C2) | quintic | polynomial | lspb
+    untimed_via_method: time_optimal  # waypoints with all times 0: the fastest motion along
+                                      #   the path through them (or any via_method value)
     velocity_scale: 0.9          # fraction of the robot's velocity limits used for planning:
                                  #   headroom for sim_arm's tracking feedback (cf. MoveIt's
                                  #   scaling factors); 1.0 plans exactly at the limits

@@ -297,3 +297,28 @@ def test_plan_position_check_is_exact_between_samples():
     with pytest.raises(PlanningError, match=r'reaches 1\.* at 0\.00[23] s'):
         check_position_limits(traj, [[-L, L]])
     check_position_limits(traj, [[-L, L + 2e-6]])          # within a wider limit: accepted
+
+
+def test_untimed_waypoints_take_the_fastest_motion_along_their_path(ros):
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from trajectory_planner import multipoint
+    JS = ros['JointState']
+    names = ['joint1', 'joint2', 'joint3']
+    ros['js'].publish(JS(name=names, position=[0.0, 0.0, 0.0]))
+    assert ros['spin_until'](lambda: ros['planner']._measured is not None)
+    Q = np.array([[0.8, -0.4, 0.6], [1.2, 0.3, -0.2], [0.5, 0.9, 0.1]])
+    n_plans = len(ros['plan'])
+    ros['wp'].publish(JointTrajectory(joint_names=names, points=[
+        JointTrajectoryPoint(positions=q.tolist()) for q in Q]))
+    assert ros['spin_until'](lambda: len(ros['plan']) > n_plans)
+    msg = ros['plan'][-1]
+    q0 = np.array(msg.points[0].positions)
+    v0 = np.array(msg.points[0].velocities)
+    vmax, amax = ros['planner'].limits()
+    # the plan starts at the node's start state (running setpoint or measured state)
+    ref = multipoint.plan_via(np.vstack([q0, Q]), method='time_optimal', vmax=vmax, amax=amax,
+                              v0=v0)
+    t_end = msg.points[-1].time_from_start
+    assert t_end.sec + t_end.nanosec * 1e-9 == pytest.approx(ref.duration, abs=2e-9)
+    np.testing.assert_allclose(msg.points[-1].positions, Q[-1], atol=1e-9)

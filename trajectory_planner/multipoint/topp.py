@@ -121,7 +121,7 @@ def _compose(tay, grid, x, t0, names):
 
 
 def time_optimal_via(q, vmax=None, amax=None, v0=0.0, t0=0.0, joint_names=None,
-                     resolution=2e-3, turn=0.05, max_refine=12):
+                     resolution=1e-3, turn=0.08, max_refine=12):
     """The fastest motion along the path through the waypoints ``q`` (N, n) within the limits.
 
     Per-joint ``vmax`` (units/s, optional) and ``amax`` (units/s^2, required) hold everywhere,

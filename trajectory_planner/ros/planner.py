@@ -99,6 +99,9 @@ PARAMETERS = (
           constraints='one of ' + ', '.join(PROFILES)),
     Param('via_method', 'cubic', 'via-point method for waypoints: ' + ' | '.join(VIA_METHODS),
           constraints='one of ' + ', '.join(VIA_METHODS)),
+    Param('untimed_via_method', 'time_optimal', 'via-point method for waypoints whose times '
+          'are all zero (timed from the limits): ' + ' | '.join(VIA_METHODS),
+          constraints='one of ' + ', '.join(VIA_METHODS)),
     Param('velocity_scale', 1.0, 'fraction of the velocity limits used for planning',
           range=(0.001, 1.0)),
     Param('acceleration_scale', 1.0, 'fraction of the acceleration limits used for planning',
@@ -170,8 +173,8 @@ class PlannerNode(Node):
             try:
                 if p.name == 'profile' and v not in PROFILES:
                     raise PlanningError(f'profile: {v!r} is not one of {", ".join(PROFILES)}')
-                if p.name == 'via_method' and v not in VIA_METHODS:
-                    raise PlanningError(f'via_method: {v!r} is not one of '
+                if p.name in ('via_method', 'untimed_via_method') and v not in VIA_METHODS:
+                    raise PlanningError(f'{p.name}: {v!r} is not one of '
                                         f'{", ".join(VIA_METHODS)}')
                 if p.name in ('max_velocity', 'max_acceleration') and v is not None:
                     robot = self._robot_v if p.name == 'max_velocity' else self._robot_a
@@ -296,7 +299,8 @@ class PlannerNode(Node):
                                           self._cfg['max_points'])
             q0, v0, a0, src = self._start_state(t, 'waypoints')
             vmax, amax = self.limits()
-            traj = plan_waypoints(wp, q0, v0, a0, src, self._cfg['via_method'], vmax, amax, t,
+            method = self._cfg['via_method' if wp.times is not None else 'untimed_via_method']
+            traj = plan_waypoints(wp, q0, v0, a0, src, method, vmax, amax, t,
                                   self.joint_names, self._cfg['start_tolerance'])
             check_position_limits(traj, self._pos_lim)
         except PlanningError as exc:
