@@ -184,3 +184,27 @@ def test_spec_timing_optimal():
         plan_spec(timed)
     with pytest.raises(PlanningError, match='use profile: spline'):
         plan_spec({**spec, 'profile': 'cubic'})
+
+
+def test_cartesian_path_under_joint_limits_is_exact_and_faster_than_a_uniform_slow_down():
+    from trajectory_planner import load_robot
+    from trajectory_planner import task_space as ts
+    robot = load_robot('lab_3dof')
+    q0 = np.array([0.0, 1.2, 0.3])
+    p0 = robot.fk(q0)[:3, 3]
+    center = np.array([0.55, -0.48, 0.0])
+    circle = ts.CirclePath(center, [0, 0, 1], p0, turns=1)
+    plan = ts.plan_path(robot, q0, circle, time_law='time_optimal')
+    traj, vlim, alim = plan.trajectory, robot.limits.velocity, robot.limits.acceleration
+    rep = check_limits(traj, vlim, alim)
+    assert rep.ok
+    assert rep.ratio == pytest.approx(1.0, abs=1e-9)          # some limit is reached
+    # on the circle, once around, ending where it started
+    t = np.linspace(traj.t0, traj.tf, 4001)
+    p = robot.fk_batch(traj.position(t))[:, :3, 3]
+    radius = np.linalg.norm(p0 - center)
+    assert np.abs(np.linalg.norm(p - center, axis=1) - radius).max() < 1e-6
+    np.testing.assert_allclose(p[-1], p0, atol=1e-9)
+    # the best uniformly scaled quintic law over the same circle takes longer
+    quint = ts.plan_path(robot, q0, circle, time_law='quintic', duration=1.0, fit_to_limits=True)
+    assert traj.duration < quint.trajectory.duration

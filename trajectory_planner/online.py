@@ -271,12 +271,14 @@ def plan_waypoints(wp, q0, v0, a0, src, method, vmax, amax, t0, joint_names, sta
 
 def plan_ee(robot, q0, poses, vmax, amax, t0, joint_names, position_limits, path=False):
     """Task-space plan from rest at q0: a straight line to ``poses[0]`` (ee_goal), or with
-    ``path`` a C2 spline through ``poses`` (ee_path); poses are (position, quaternion or None).
-    Returns the joint Trajectory, checked against ``position_limits``."""
+    ``path`` a C2 spline through ``poses`` (ee_path, timed by the fastest motion along it within
+    the joint limits); poses are (position, quaternion or None). Returns the joint Trajectory,
+    checked against ``position_limits``."""
     if not path:
         plan = task_space.plan_ee_goal(robot, q0, poses[0], vmax=vmax, amax=amax, t0=t0)
     else:
-        plan = task_space.plan_ee_path(robot, q0, poses, vmax=vmax, amax=amax, t0=t0)
+        plan = task_space.plan_ee_path(robot, q0, poses, time_law='time_optimal', vmax=vmax,
+                                       amax=amax, t0=t0)
     traj = plan.trajectory
     traj.joint_names = list(joint_names)
     check_position_limits(traj, position_limits)

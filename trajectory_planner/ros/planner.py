@@ -31,9 +31,10 @@ Goal profiles (parameter ``profile``):
 End-effector motions: ``ee_goal`` (geometry_msgs/PoseStamped) is a straight line of the end
 effector from the current pose to the goal (:func:`~trajectory_planner.task_space.plan_ee_goal`),
 ``ee_path`` (nav_msgs/Path) a C2 spline through its poses
-(:func:`~trajectory_planner.task_space.plan_ee_path`), both with a quintic time law fitted to the
-joint limits. An all-zero quaternion means "orientation not given" (held); a unit quaternion is
-slerped to where the arm has the freedom (on the planar lab arm: its yaw). They start at rest:
+(:func:`~trajectory_planner.task_space.plan_ee_path`); the line with a quintic time law fitted to
+the joint limits, the path with the fastest motion along it within them (time_optimal). An
+all-zero quaternion means "orientation not given" (held); a unit quaternion is slerped to where
+the arm has the freedom (on the planar lab arm: its yaw). They start at rest:
 while a plan runs they are refused (send them after it or ``~/cancel`` first); when holding they
 start from the held setpoint, when idle from ``joint_states`` at rest. Poses out of reach, through
 a singularity or over the position limits are rejected with task_space's reason (path parameter,

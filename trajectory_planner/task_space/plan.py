@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InfeasibleError, LimitError, PlanningError, SpecError
+from ..multipoint import cubic_spline
+from ..multipoint.topp import time_optimal_via
 from ..timing import LimitReport, as_limit, bernstein_matrix, check_limits, position_extremes
 from ..trajectory import Trajectory
 from .ik_path import _continuation, _Task, _where
@@ -160,6 +162,9 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
                 raise type(exc)(msg) from None
         raise
     info['ik_knots'] = int(ks.size)
+    if joint_topp and law is None:
+        return _joint_time_optimal(task, ks, kq, kqp, vlim, alim, t0, duration, ik_tol,
+                                   jump_tol, path_tol, info)
     if time_law == 'time_optimal' and vlim is not None and alim is not None:
         # joint limits enter the phase-plane problem: q'(s) and q''(s) at a fine grid
         g = np.linspace(0.0, path.length, max(400, 4 * ks.size))
@@ -236,6 +241,46 @@ def plan_path(robot, q_start, path, time_law='quintic', duration=None, path_velo
     info['switch_times'] = [float(x) for x in law.breakpoints] if law.breakpoints.size <= 8 \
         else [law.t0, law.tf]
     return TaskPlan(traj, law, path, robot, task, slowdown, report, info, warnings)
+
+
+def _joint_time_optimal(task, ks, kq, kqp, vlim, alim, t0, duration, ik_tol, jump_tol,
+                        path_tol, info, samples=400, most=16):
+    """time_optimal under joint limits only: the fastest joint motion along IK samples of the
+    path (:func:`~trajectory_planner.multipoint.topp.time_optimal_via`), exactly within the
+    limits, instead of a grid law slowed down uniformly.
+
+    The joint path is the C2 spline through ``samples`` (at least 4 per continuation knot) IK
+    solutions evenly spread in s; while the EE strays more than ``path_tol`` from the path
+    between them, the samples are doubled (at most ``most`` times as many). The law s(t) is the
+    C2 spline through (time, s) at the samples.
+    """
+    path, robot = task.path, task.robot
+    n = max(samples, 4 * ks.size)
+    while True:
+        g = np.linspace(0.0, path.length, n)
+        qg = _dense_ik(task, ks, kq, kqp, g, ik_tol, jump_tol, None)[0]
+        traj = time_optimal_via(qg, vlim, alim, t0=t0, joint_names=robot.joint_names)
+        law = cubic_spline(traj.waypoint_times, g)
+        dev = _midpoint_deviation(task, traj, law)
+        if dev <= path_tol or n >= most * max(samples, 4 * ks.size):
+            break
+        n = 2 * n - 1
+    warnings = []
+    if dev > path_tol:
+        warnings.append(f'the end effector stays up to {dev:.3g} m off the path between the '
+                        f'{n} IK samples (tolerance {path_tol:g} m)')
+    if duration is not None:
+        if duration < law.duration * (1 - 1e-9):
+            raise InfeasibleError(f'time_optimal: duration {duration:g} s is shorter than '
+                                  f'the minimum {law.duration:.6g} s under the limits')
+        traj, law = traj.scaled(duration / law.duration), law.scaled(duration / law.duration)
+    _check_position_limits(task, traj, law)
+    report = check_limits(traj, vlim, alim)
+    if not report.ok:
+        raise LimitError(f'time_optimal: joint limits broken: {report.worst}')
+    info.update(ik_samples=n, path_deviation=dev, duration=law.duration,
+                switch_times=[law.t0, law.tf])
+    return TaskPlan(traj, law, path, robot, task, 1.0, report, info, warnings)
 
 
 def _time_to_failure(task, exc, V, A, vc, ac, vlim, alim, ik_tol, jump_tol):
