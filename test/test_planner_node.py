@@ -305,13 +305,16 @@ def test_untimed_waypoints_take_the_fastest_motion_along_their_path(ros):
     from trajectory_planner import multipoint
     JS = ros['JointState']
     names = ['joint1', 'joint2', 'joint3']
+    before = ros['planner']._measured
     ros['js'].publish(JS(name=names, position=[0.0, 0.0, 0.0]))
-    assert ros['spin_until'](lambda: ros['planner']._measured is not None)
+    assert ros['spin_until'](lambda: ros['planner']._measured is not before)   # fresh state
     Q = np.array([[0.8, -0.4, 0.6], [1.2, 0.3, -0.2], [0.5, 0.9, 0.1]])
-    n_plans = len(ros['plan'])
+    n_plans, n_diag = len(ros['plan']), len(ros['diag'])
     ros['wp'].publish(JointTrajectory(joint_names=names, points=[
         JointTrajectoryPoint(positions=q.tolist()) for q in Q]))
-    assert ros['spin_until'](lambda: len(ros['plan']) > n_plans)
+    assert ros['spin_until'](lambda: len(ros['plan']) > n_plans
+                             or _reason(ros, 'waypoints', n_diag))
+    assert len(ros['plan']) > n_plans, _reason(ros, 'waypoints', n_diag)
     msg = ros['plan'][-1]
     q0 = np.array(msg.points[0].positions)
     v0 = np.array(msg.points[0].velocities)
