@@ -9,7 +9,8 @@ Per row: both durations and their ratio (target <= 1.00), both planning times (m
 their ratio (target: ours at least 10x faster), and each side's peak |qd|/vmax and |qdd|/amax,
 from the exact pieces (our degree-6 pieces; TOPP-RA's output spline, both through
 ``peaks.peak_abs``) and from 10 kHz samples (target for ours: never above 1 + 1e-9). The last
-line compares the smooth path's durations across samplings (target: within 1%). TOPP-RA gets
+line compares the smooth path's durations across samplings (target: within 1%); the row "fine
+grid" plans the 50 samples with ``resolution=1e-4, turn=0.01``. TOPP-RA gets
 its usual set-up: ``SplineInterpolator`` on a uniform path parameter, its own grid, and its
 spline parametrizer. Nothing here asserts timings.
 
@@ -78,10 +79,11 @@ def _toppra_plan(q):
     return inst.compute_trajectory()
 
 
-def row(label, q, repeats):
-    """One row's figures (dict); TOPP-RA's are None when it is not installed."""
+def row(label, q, repeats, **grid):
+    """One row's figures (dict); TOPP-RA's are None when it is not installed. ``grid``:
+    ``resolution``/``turn`` for plan_via (default: its defaults)."""
     def ours():
-        return multipoint.plan_via(q, method='time_optimal', vmax=VMAX, amax=AMAX)
+        return multipoint.plan_via(q, method='time_optimal', vmax=VMAX, amax=AMAX, **grid)
 
     ours()
     t_ours, traj = _timed(ours, max(3, repeats))
@@ -108,13 +110,16 @@ def _fmt(pair):
 def run():
     """Print one line per row and the density check; returns the rows (dicts)."""
     rows = []
-    cases = [(f'random walk, {n}', random_walk(n), reps)
+    cases = [(f'random walk, {n}', random_walk(n), reps, {})
              for n, reps in ((10, 7), (200, 3), (1000, 1))]
-    cases += [(f'smooth path sampled at {n}', smooth_path(n), 5) for n in (50, 200, 1000, 5000)]
+    cases += [(f'smooth path sampled at {n}', smooth_path(n), 5, {})
+              for n in (50, 200, 1000, 5000)]
+    # the same 50 samples on a 10x finer grid: what a finer grid buys in duration, at what cost
+    cases += [('smooth 50, fine grid', smooth_path(50), 5, {'resolution': 1e-4, 'turn': 0.01})]
     print('peaks are max |qd|/vmax / max |qdd|/amax over all joints; targets: duration ratio '
           '<= 1.00, planning ratio <= 0.1, our peaks <= 1 + 1e-9')
-    for label, q, reps in cases:
-        r = row(label, q, reps)
+    for label, q, reps, grid in cases:
+        r = row(label, q, reps, **grid)
         rows.append(r)
         line = (f"{label:28s} ours {r['T']:9.3f} s in {r['t_plan'] * 1e3:9.2f} ms, peaks exact "
                 f"{_fmt(r['exact'])}, 10 kHz {_fmt(r['sampled'])}")
@@ -126,7 +131,7 @@ def run():
                   f"ours/TOPP-RA {r['t_plan'] / r['t_ref']:.4f}", flush=True)
         else:
             print(f"{'':28s} TOPP-RA: not installed (pip install toppra)")
-    smooth = [r['T'] for r in rows if r['label'].startswith('smooth')]
+    smooth = [r['T'] for r in rows if r['label'].startswith('smooth path')]
     spread = (max(smooth) - min(smooth)) / min(smooth)
     print(f'smooth path, durations over the 4 samplings: {min(smooth):.4f} .. {max(smooth):.4f} s, '
           f'spread {spread * 100:.2f}% [target <= 1%: {"met" if spread <= 0.01 else "NOT met"}]')

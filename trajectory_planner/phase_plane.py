@@ -107,14 +107,15 @@ def _monotone(alpha, beta, iters=32):
 def _compose_scan(A, B, C):
     """Prefix compositions P_k = m_k o ... o m_0 of the maps m_k(x) = min(C_k, A_k + B_k x)
     (B_k >= 0; closed under composition), in log2(L) vectorized doubling steps."""
-    A, B, C = A.copy(), B.copy(), C.copy()
+    A, B = A.copy(), B.copy()
+    C = np.minimum(C, 1e300)              # finite, so that 0 * C is 0 (no caps: no bound)
     d = 1
-    while d < A.size:
-        Ad, Bd = A[d:], B[d:]
-        with np.errstate(invalid='ignore'):
-            C2 = np.minimum(C[d:], np.where(Bd > 0, Ad + Bd * C[:-d], Ad))
-        A[d:], B[d:], C[d:] = Ad + Bd * A[:-d], Bd * B[:-d], C2
-        d *= 2
+    with np.errstate(over='ignore'):
+        while d < A.size:
+            Ad, Bd = A[d:], B[d:]
+            C2 = np.minimum(C[d:], Ad + Bd * C[:-d])
+            A[d:], B[d:], C[d:] = Ad + Bd * A[:-d], Bd * B[:-d], C2
+            d *= 2
     return A, B, C
 
 
