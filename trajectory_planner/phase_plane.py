@@ -200,12 +200,13 @@ def box_max_velocity(a, b, c, x_hi, eps=1e-12, iters=50):
         jh, jl = np.argmin(up, axis=1), np.argmax(low, axis=1)
         k = np.arange(todo.size)
         F = up[k, jh] - low[k, jl]
-        neg = F < -1e-13 * np.maximum(np.abs(up[k, jh]), 1e-300)
+        neg = F < -1e-12 * (np.abs(up[k, jh]) + np.abs(low[k, jl]))
         if not neg.any():
             break
         slope = rr[k, jl] - rr[k, jh]                 # F'(x) < 0 wherever F < 0
         todo, F, slope = todo[neg], F[neg], slope[neg]
-        x[todo] = x[todo] - F / slope
+        # a hair below the step (a lower cap is the safe side) so rounding cannot stall it
+        x[todo] = (x[todo] - F / slope) * (1.0 - 1e-15)
     return np.maximum(x, 0.0)
 
 
