@@ -208,3 +208,14 @@ def test_cartesian_path_under_joint_limits_is_exact_and_faster_than_a_uniform_sl
     # the best uniformly scaled quintic law over the same circle takes longer
     quint = ts.plan_path(robot, q0, circle, time_law='quintic', duration=1.0, fit_to_limits=True)
     assert traj.duration < quint.trajectory.duration
+
+
+def test_acceleration_limit_alone_gives_the_triangle():
+    q0, qf = np.array([0.0, 0.5, -0.2]), np.array([1.5, -0.5, 0.4])
+    d = qf - q0
+    L = np.linalg.norm(d)
+    A = np.min(AMAX / np.abs(d / L))
+    traj = multipoint.plan_via(np.array([q0, qf]), method='time_optimal', amax=AMAX)
+    assert traj.duration == pytest.approx(2.0 * np.sqrt(L / A), rel=2e-3)
+    rep = check_limits(traj, None, AMAX)
+    assert rep.ok and rep.ratio == pytest.approx(1.0, abs=1e-9)

@@ -137,7 +137,8 @@ def _sweep(alpha, beta, cap, x0, rounds=24):
         vals += alpha
         r = np.argmin(vals, axis=1)
         step = np.minimum(cap, vals[idx, r])
-        bad = np.abs(step - x[1:]) > 1e-12 * np.abs(step)
+        with np.errstate(invalid='ignore'):             # inf == inf is consistent
+            bad = (step != x[1:]) & ~(np.abs(step - x[1:]) <= 1e-12 * np.abs(step))
         if not bad.any():
             return x
         A, B = alpha[idx, r], beta[idx, r]
