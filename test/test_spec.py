@@ -767,7 +767,8 @@ def test_position_limit_overshoot_between_waypoints(capsys, tmp_path):
 
 
 @pytest.mark.parametrize('name', ['task_b', 'limits_goal', 'lspb_cruise', 'guarded_move',
-                                  'via_spline_limits'])
+                                  'via_spline_limits', 'via_time_optimal',
+                                  'circle_time_optimal'])
 def test_example_specs_plan_cleanly(capsys, name):
     rc = cli.main(['plan', f'config/{name}.yaml', '--rate', '200'])
     out, err = capsys.readouterr()

@@ -6,8 +6,10 @@ the same path) and end tangents along the first and last chords (or along the st
 The time law is the phase-plane optimum (:mod:`trajectory_planner.phase_plane`) on a grid whose
 nodes include every knot, with sdd constant on each grid interval. On an interval q is a cubic in
 s and s a quadratic in t, so q(t) is a polynomial of degree 6: the result is an exact piecewise
-polynomial, its peaks are found exactly, and intervals whose exact peak is over a limit have
-their bounds tightened and the law recomputed until every peak is within the limit.
+polynomial whose peaks ``check_limits`` finds exactly. The limits are imposed on whole intervals
+through Bernstein bounds (:func:`_interval_rows`), which bound the exact peaks from above; they
+are evaluated again at the law found (a certificate), and where rounding put one over, that
+interval's bounds are tightened and the law recomputed.
 """
 
 import numpy as np
@@ -125,7 +127,8 @@ def time_optimal_via(q, vmax=None, amax=None, v0=0.0, t0=0.0, joint_names=None,
     """The fastest motion along the path through the waypoints ``q`` (N, n) within the limits.
 
     Per-joint ``vmax`` (units/s, optional) and ``amax`` (units/s^2, required) hold everywhere,
-    not only at grid points: every exact peak is within 1 + 1e-9 of its limit. The motion starts
+    not only at grid points: every exact peak is within 1 + 1e-9 of its limit (certified by
+    upper bounds within 1 + 1e-10, see the module docstring). The motion starts
     at ``t0`` from rest or with velocity ``v0`` (n,) (continuous in q and qd: the path leaves
     along v0) and ends at rest on the last waypoint; it passes through every waypoint. ``v0``
     that the path cannot bring to rest is refused (:class:`InfeasibleError`). ``resolution``
@@ -135,9 +138,7 @@ def time_optimal_via(q, vmax=None, amax=None, v0=0.0, t0=0.0, joint_names=None,
     """
     who = 'time_optimal_via'
     _, qq = _as_waypoints(None, q, who=who)
-    N, n = qq.shape
-    if N < 2:
-        raise PlanningError(f'{who}: needs at least 2 waypoints, got {N}')
+    n = qq.shape[1]
     if amax is None:
         raise LimitError(f'{who}: needs amax (and optionally vmax) to time the path')
     amax = as_limit(amax, n, 'amax')
