@@ -219,3 +219,14 @@ def test_acceleration_limit_alone_gives_the_triangle():
     assert traj.duration == pytest.approx(2.0 * np.sqrt(L / A), rel=2e-3)
     rep = check_limits(traj, None, AMAX)
     assert rep.ok and rep.ratio == pytest.approx(1.0, abs=1e-9)
+
+
+def test_a_path_that_turns_back_stops_at_the_turn():
+    # one joint out and back: q' vanishes at the middle waypoint, so the motion is two
+    # rest-to-rest trapezoids (1 rad at vmax 1, amax 2: 1.5 s each)
+    Q = np.array([[0.0], [1.0], [0.0]])
+    traj = multipoint.plan_via(Q, method='time_optimal', vmax=[1.0], amax=[2.0])
+    assert traj.duration == pytest.approx(3.0, rel=2e-3)
+    assert check_limits(traj, [1.0], [2.0]).ok
+    np.testing.assert_allclose(traj.position(traj.waypoint_times), Q, atol=1e-12)
+    assert traj.position(np.linspace(traj.t0, traj.tf, 2001)).max() <= 1.0 + 1e-12

@@ -23,6 +23,7 @@ from .methods import _as_waypoints, cubic_spline
 __all__ = ['path_spline', 'time_optimal_via']
 
 TOL = 1e-10           # what the refinement aims at (check_limits accepts 1 + 1e-9)
+MAX_SPLIT = 64        # most grid intervals per spline piece from its turning
 
 
 def path_spline(q, v0=None):
@@ -48,13 +49,15 @@ def path_spline(q, v0=None):
 def _grid(pp, s, resolution, turn):
     """Grid nodes (G,) on the path: every knot, each piece split into equal parts so that no
     interval is longer than ``resolution`` times the path length, nor turns the tangent by more
-    than about ``turn`` rad (|q''| ds / |q'|). Returns (grid, piece index of every interval)."""
+    than about ``turn`` rad (|q''| ds / |q'|, at most :data:`MAX_SPLIT` parts). Returns (grid,
+    piece index of every interval)."""
     ds = np.diff(s)
     d1 = np.linalg.norm(pp.evaluate(s, 1), axis=1)
     d2 = np.linalg.norm(pp.evaluate(s, 2), axis=1)
-    bend = np.maximum(d2[:-1], d2[1:]) * ds / np.maximum(np.minimum(d1[:-1], d1[1:]), 1e-12)
+    bend = np.maximum(d2[:-1], d2[1:]) * ds / np.maximum(0.5 * (d1[:-1] + d1[1:]), 1e-12)
+    # a piece where q' nearly vanishes (the path turns back) is split at most MAX_SPLIT times
     m = np.maximum.reduce([np.ones(ds.size), np.ceil(ds / (resolution * s[-1])),
-                           np.ceil(bend / turn)]).astype(int)
+                           np.minimum(np.ceil(bend / turn), MAX_SPLIT)]).astype(int)
     if m.sum() < 2:
         m[:] = 2                          # rest to rest needs a node where the speed is not 0
     piece = np.repeat(np.arange(ds.size), m)
