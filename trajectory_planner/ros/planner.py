@@ -71,7 +71,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ..cdr import CommandEncoder
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot
-from ..limits import check_position_limits
+from ..limits import check_point_limits, check_position_limits
 from ..multipoint import METHODS as VIA_METHODS
 from ..online import (
     PROFILES,
@@ -278,8 +278,7 @@ class PlannerNode(Node):
         t = self._now()
         try:
             js = convert.joint_state_to_arrays(msg, self._names_t, where='goal')
-            convert.check_position_limits(js.q, self.joint_names, self._pos_lim,
-                                          'goal.position')
+            check_point_limits(js.q, self.joint_names, self._pos_lim, 'goal.position')
             q0, v0, a0, src = self._start_state(t, 'goal')
             vmax, amax = self.limits()
             traj, note = plan_goal(self._cfg['profile'], q0, v0, a0, js.q, vmax, amax, t,
@@ -340,14 +339,19 @@ class PlannerNode(Node):
         self._on_ee('ee_path', poses, time.perf_counter())
 
     def _accept(self, traj, what, src, t_in=None):
+        # sampled once: the message and the reported peaks come from the same samples (the
+        # limits were verified exactly when planning; no second check_limits here). A plan
+        # too long to sample is refused before it replaces the running one.
+        try:
+            t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
+        except PlanningError as exc:
+            self.diag.reject(what, str(exc))
+            return
         self._traj = traj
         self.plans += 1
         self._on_command()            # the arm gets the new plan's first setpoint first
         if self._timer is not None:
             self._timer.reset()
-        # sampled once: the message and the reported peaks come from the same samples (the
-        # limits were verified exactly when planning; no second check_limits here)
-        t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
         # published serialized: no Python message object per point (trajectory_planner.cdr)
         self._pub_plan.publish(convert.samples_to_cdr(self.joint_names, t - traj.t0, q, qd,
                                                       qdd, stamp=self._stamp_ns(traj.t0)))
