@@ -14,7 +14,7 @@ from trajectory_planner.spec import load_spec, plan_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ['task_b.yaml', 'limits_goal.yaml', 'lspb_cruise.yaml', 'via_spline_limits.yaml',
-            'guarded_move.yaml']
+            'guarded_move.yaml', 'via_time_optimal.yaml']
 CASES_PER_EXAMPLE = 120
 
 # values of every kind, the awkward ones included: types, signs, sizes, non-finite text
