@@ -305,7 +305,11 @@ def test_untimed_waypoints_take_the_fastest_motion_along_their_path(ros):
     from trajectory_planner import multipoint
     JS = ros['JointState']
     names = ['joint1', 'joint2', 'joint3']
-    before = ros['planner']._measured
+    planner = ros['planner']
+    # the module's earlier tests may leave a plan running: the waypoints would then start from
+    # its moving setpoint, a state this path may not be able to brake from in time
+    assert ros['spin_until'](lambda: not planner.moving(planner._now()), timeout=30.0)
+    before = planner._measured
     ros['js'].publish(JS(name=names, position=[0.0, 0.0, 0.0]))
     assert ros['spin_until'](lambda: ros['planner']._measured is not before)   # fresh state
     Q = np.array([[0.8, -0.4, 0.6], [1.2, 0.3, -0.2], [0.5, 0.9, 0.1]])
