@@ -20,7 +20,7 @@ setup(
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap>=1.1'],
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'hypothesis', 'ruff', 'rosbags', 'matplotlib', 'ruckig'],
+        'test': ['pytest', 'hypothesis', 'ruff', 'rosbags', 'matplotlib', 'ruckig', 'yourdfpy'],
         'plot': ['matplotlib'],
         'bench': ['ruckig', 'toppra', 'roboticstoolbox-python', 'scipy'],
     },

@@ -115,3 +115,26 @@ def _load_file(path):
     except SpecError as exc:
         raise KinematicsError(str(exc)) from None
     return robot_from_dict(data, where=where, base_dir=os.path.dirname(os.path.abspath(path)))
+
+
+def urdf_source(name_or_path):
+    """Path of the URDF file a robot (builtin name or file) is or refers to, or None (a DH
+    robot file)."""
+    key = str(name_or_path)
+    path = os.path.join(ROBOTS_DIR, key + '.yaml') if key in builtin_robots() else key
+    if not os.path.isfile(path):
+        return None
+    if path.endswith(('.urdf', '.xml')):
+        return path
+    try:
+        text = read_text(path, os.path.basename(path))
+        if text.lstrip().startswith('<'):
+            return path
+        data = load_document(text, '', os.path.basename(path))
+    except SpecError:
+        return None
+    ref = data.get('urdf') if isinstance(data, dict) else None
+    if not isinstance(ref, str):
+        return None
+    return ref if os.path.isabs(ref) else os.path.join(os.path.dirname(os.path.abspath(path)),
+                                                        ref)

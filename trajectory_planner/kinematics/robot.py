@@ -204,6 +204,16 @@ class Robot:
             return self.check_q(q)
         return ql
 
+    def chain(self):
+        """The chain as FK composes it: (pres, post, tool), 4x4 each.
+
+        ``fk(q) = pres[0] M(q0) pres[1] M(q1) ... M(q[n-1]) tool`` with M a rotation about or a
+        translation along the local z; link frame i is ``pres[0] M(q0) ... pres[i] M(qi)
+        post[i]``.
+        """
+        return ([p.copy() for p in self._pres], [p.copy() for p in self._post],
+                self._tool.copy())
+
     # -- forward kinematics ------------------------------------------------------------------
 
     def fk(self, q):

@@ -43,6 +43,19 @@ def rpy_matrix(roll, pitch, yaw):
                      [-sp, cp * sr, cp * cr]])
 
 
+def rpy_from_matrix(R):
+    """URDF ``rpy`` (roll, pitch, yaw) of a 3x3 rotation: the inverse of :func:`rpy_matrix`.
+
+    At pitch = +-pi/2 (gimbal lock) roll is 0 and yaw takes the whole rotation about z.
+    """
+    R = np.asarray(R, dtype=float)
+    cp = math.hypot(R[0, 0], R[1, 0])
+    pitch = math.atan2(-R[2, 0], cp)
+    if cp > 1e-12:
+        return math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])
+    return 0.0, pitch, math.atan2(-R[0, 1], R[1, 1])
+
+
 def xyz_rpy(xyz, rpy):
     """4x4 transform of a URDF ``<origin xyz rpy>``."""
     t = np.eye(4)
