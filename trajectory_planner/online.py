@@ -10,7 +10,7 @@ import numpy as np
 from . import task_space
 from .errors import LimitError, PlanningError
 from .limits import as_limit, check_limits, check_position_limits
-from .multipoint import limit_ratio_function, plan_via
+from .multipoint import limit_ratio_function, plan_via, segment_peaks
 from .profiles import brake, trapezoid_from_state, trapezoid_min_times
 from .trajectory import Trajectory
 
@@ -35,27 +35,27 @@ def _poly_coeffs(kind, T, q0, v0, a0, D):
     return np.stack(cs, axis=1)
 
 
-def _sampled_peaks(c, T, n_samples=129):
-    """Peak |qd|, |qdd| (K, n) of polynomials c (K, k+1, n) on [0, T_k], densely sampled."""
-    k1 = c.shape[1]
-    t = np.linspace(0.0, 1.0, n_samples)[None, :] * T[:, None]           # (K, S)
-    p = np.arange(k1)
-    dc = c[:, 1:] * p[1:, None]                                           # qd coefficients
-    ddc = dc[:, 1:] * p[1:-1, None]                                       # qdd coefficients
-    tp = t[:, :, None] ** p[None, None, :k1 - 1]                          # (K, S, k)
-    v = np.einsum('ksp,kpn->ksn', tp, dc)
-    a = np.einsum('ksp,kpn->ksn', tp[:, :, :k1 - 2], ddc)
-    return np.abs(v).max(axis=1), np.abs(a).max(axis=1)
+def _exact_peaks(c, T):
+    """Exact peak |qd|, |qdd| (K, n) of polynomials c (K, k+1, n) (ascending) on [0, T_k].
+
+    The K candidates are laid end to end as the pieces of one piecewise polynomial, so
+    ``segment_peaks`` finds all their extremes (ends and interior roots) at once.
+    """
+    traj = Trajectory.from_power_coeffs(np.concatenate([[0.0], np.cumsum(T)]), c)
+    return segment_peaks(traj, 1), segment_peaks(traj, 2)
 
 
 def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     """Limit-timed cubic or quintic from (q0, v0[, a0]) to qf at rest, or None if none fits.
 
     The duration is the shortest one (searched from the time-optimal trapezoid's duration, a lower
-    bound, up to 20 times it, then refined by bisection) for which every joint stays within vmax
-    and amax; the result is verified with the exact peaks of
-    :func:`~trajectory_planner.timing.check_limits`. Returns None when no duration works (a
-    nonzero start acceleration at the velocity limit cannot be kept C2 within the limits).
+    bound, up to 20 times it, then refined by bisection) for which every joint's exact peak |qd|
+    and |qdd| (ends and interior extremes) is within vmax and amax; a start velocity or
+    acceleration at its limit is allowed (no margin is taken off the limits, so a start at the
+    limit is not refused). The result is verified with
+    :func:`~trajectory_planner.limits.check_limits`. Returns None when no duration works (|v0| or
+    |a0| over the limits, or a nonzero start acceleration at the velocity limit that cannot be
+    kept C2 within the limits).
     """
     q0, v0, a0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, a0, qf))
     vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
@@ -67,12 +67,9 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
         if not (np.any(v0) or np.any(a0)):
             return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names, MIN_DURATION)
         T_lo = MIN_DURATION
-    margin = 1.0 - 1e-3
-
     def ok(T):
-        c = _poly_coeffs(kind, T, q0, v0, a0, D)
-        pv, pa = _sampled_peaks(c, T)
-        return np.all(pv <= vmax * margin, axis=1) & np.all(pa <= amax * margin, axis=1)
+        pv, pa = _exact_peaks(_poly_coeffs(kind, T, q0, v0, a0, D), T)
+        return np.all(pv <= vmax, axis=1) & np.all(pa <= amax, axis=1)
 
     Ts = T_lo * np.geomspace(1.0, 20.0, 96)
     feas = ok(Ts)
@@ -82,19 +79,19 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     hi = Ts[k]
     if k > 0:
         lo = Ts[k - 1]
-        for _ in range(20):
+        while hi - lo > 1e-9 * hi:
             mid = 0.5 * (lo + hi)
             if ok(np.array([mid]))[0]:
                 hi = mid
             else:
                 lo = mid
-    for _ in range(20):
-        c = _poly_coeffs(kind, np.array([hi]), q0, v0, a0, D)[0]
-        traj = Trajectory.from_power_coeffs([t0, t0 + hi], c, joint_names)
-        if check_limits(traj, vmax, amax, tol=1e-6).ok:
-            return traj
-        hi *= 1.01
-    return None
+    c = _poly_coeffs(kind, np.array([hi]), q0, v0, a0, D)[0]
+    traj = Trajectory.from_power_coeffs([t0, t0 + hi], c, joint_names)
+    rep = check_limits(traj, vmax, amax)
+    if not rep.ok:              # ok(hi) held on the same peaks: only rounding can differ
+        raise LimitError(f'poly_from_state: {kind} over the limits at T = {hi:.9g} s: '
+                         f'{rep.worst}')
+    return traj
 
 
 def brake_from_state(q0, v0, amax, t0=0.0, joint_names=None):

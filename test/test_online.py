@@ -1,0 +1,57 @@
+"""Plans from a moving state (online): limit-timed cubic/quintic replans, lspb via points."""
+
+import numpy as np
+import pytest
+
+from trajectory_planner.multipoint import piecewise_quintic
+from trajectory_planner.online import plan_goal, poly_from_state
+
+
+def _dense_peaks(traj, n=200001):
+    t = np.linspace(traj.t0, traj.tf, n)
+    return np.abs(traj.velocity(t)).max(), np.abs(traj.acceleration(t)).max()
+
+
+def _cubic_peak_v(T, v0, D):
+    """Peak |qd| of the cubic from (0, v0) to rest at D in T (closed form: ends and vertex)."""
+    c2 = (3 * D - 2 * v0 * T) / T ** 2
+    c3 = (-2 * D + v0 * T) / T ** 3
+    tv = -c2 / (3 * c3)
+    vert = v0 - c2 ** 2 / (3 * c3) if 0 < tv < T else 0.0
+    return max(abs(v0), abs(vert))
+
+
+@pytest.mark.parametrize('kind', ['cubic', 'quintic'])
+def test_replan_near_vmax_keeps_the_smooth_profile(kind):
+    # issue 14 item 3: a start 5e-4 under vmax used to be refused (the 1e-3 margin counted the
+    # start velocity) and plan_goal fell back to the trapezoid; T = 10 s fits the limits
+    args = ([0.0], [0.9995], [0.0], [5.0], [1.0], [1.0])
+    traj = poly_from_state(kind, *args)
+    assert traj is not None
+    _, note = plan_goal(kind, *args)
+    assert note == ''
+    np.testing.assert_allclose(traj.position([0.0, traj.tf]).ravel(), [0.0, 5.0], atol=1e-12)
+    np.testing.assert_allclose(traj.velocity([0.0, traj.tf]).ravel(), [0.9995, 0.0], atol=1e-12)
+    pv, pa = _dense_peaks(traj)
+    assert pv <= 1.0 + 1e-9 and pa <= 1.0 + 1e-9
+    assert traj.duration < 10.0
+    if kind == 'cubic':
+        # the shortest T: the closed-form vertex velocity reaches vmax there, and 1e-6 shorter
+        # it is over (the velocity rises from 0.9995 to its vertex first)
+        T = traj.duration
+        assert _cubic_peak_v(T, 0.9995, 5.0) == pytest.approx(1.0, abs=1e-9)
+        assert _cubic_peak_v(T * (1 - 1e-6), 0.9995, 5.0) > 1.0
+    else:
+        # 1e-6 shorter, the dense-sampled quintic is over a limit: the duration is the minimum
+        T = traj.duration * (1 - 1e-6)
+        other = piecewise_quintic([0.0, T], np.array([[0.0], [5.0]]), v0=0.9995)
+        assert max(_dense_peaks(other)) > 1.0
+
+
+def test_replan_at_the_velocity_limit():
+    # a start exactly at vmax is allowed (it is the limit, not over it)
+    traj = poly_from_state('cubic', [0.0], [1.0], [0.0], [5.0], [1.0], [1.0])
+    assert traj is not None
+    pv, _ = _dense_peaks(traj)
+    assert pv <= 1.0 + 1e-9
+    assert poly_from_state('cubic', [0.0], [1.01], [0.0], [5.0], [1.0], [1.0]) is None
