@@ -150,11 +150,16 @@ def test_polynomial_ill_conditioning_warns_then_refuses():
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         mp.polynomial(np.arange(6.0), np.arange(6.0) ** 2)          # well conditioned: silent
-    n = 11
+    t = np.arange(10.0)
+    # ill-conditioned (5e8) but small values (0.1 sin t): warns, and meets every condition
     with pytest.warns(UserWarning, match='ill-conditioned'):
-        tr = mp.polynomial(np.arange(float(n)), np.sin(np.arange(float(n))))
-    np.testing.assert_allclose(tr.position(np.arange(float(n)))[:, 0],
-                               np.sin(np.arange(float(n))), atol=1e-6)
+        tr = mp.polynomial(t, 0.1 * np.sin(t))
+    np.testing.assert_allclose(tr.position(t)[:, 0], 0.1 * np.sin(t), rtol=0, atol=1e-9)
+    t = np.arange(11.0)
+    # sin(t): the degree-14 power-basis coefficients reach ~1e8 and cancel, the waypoints are
+    # missed by ~1e-8: exact or refuse
+    with pytest.raises(PlanningError, match='misses its position at waypoint'):
+        mp.polynomial(t, np.sin(t))
     with pytest.raises(PlanningError, match='condition number'):
         mp.polynomial(np.arange(20.0), np.zeros(20))
 
@@ -458,14 +463,16 @@ def test_prop_plan_via_respects_limits(wp, method, vmax, amax):
     assert binding(tr, vmax, amax) > 1 - 1e-9
 
 
-def test_plan_via_polynomial_warns_once_and_refuses():
-    q = np.cumsum(np.random.default_rng(0).uniform(-1, 1, (11, 2)), axis=0)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter('always')
-        tr = mp.plan_via(q, method='polynomial', vmax=1.0, amax=1.0)
-    assert len([w for w in caught if 'ill-conditioned' in str(w.message)]) == 1
-    # condition number ~4e9: the solve itself is only good to ~1e-9 relative
+def test_plan_via_polynomial_exact_or_refuses():
+    q = np.cumsum(np.random.default_rng(0).uniform(-1, 1, (8, 2)), axis=0)
+    tr = mp.plan_via(q, method='polynomial', vmax=1.0, amax=1.0)
+    np.testing.assert_allclose(tr.position(tr.waypoint_times), q, rtol=0, atol=1e-9)
     assert 1 - 1e-6 < binding(tr, 1.0, 1.0) <= 1 + 1e-9
+    # 11 points: degree 14, the power-basis coefficients cancel and the waypoints are missed
+    # by ~1e-7: refused instead of returned with a warning
+    q = np.cumsum(np.random.default_rng(0).uniform(-1, 1, (11, 2)), axis=0)
+    with pytest.raises(PlanningError, match='misses its'):
+        mp.plan_via(q, method='polynomial', vmax=1.0, amax=1.0)
     with pytest.raises(PlanningError, match='ill-conditioned'):
         mp.plan_via(np.arange(16.0)[:, None], method='polynomial', vmax=1.0, amax=1.0)
 

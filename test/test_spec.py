@@ -398,9 +398,13 @@ def test_guarded_motion(tmp_path):
 
 
 def test_ill_conditioned_polynomial_warns_and_refuses(capsys, tmp_path):
-    wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(11)]
+    wps = [{'time': i, 'positions': [0.1 * math.sin(i)]} for i in range(10)]
     rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps}, '--at', '1')
     assert rc == 0 and 'warning: polynomial:' in err and 'ill-conditioned' in err
+    # sin(i) over 11 points: the polynomial would miss its waypoints by ~1e-8: refused
+    wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(11)]
+    rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps})
+    assert rc == 2 and err.count('\n') == 1 and 'misses its position' in err
     wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(20)]
     rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps})
     assert rc == 2 and err.count('\n') == 1 and 'ill-conditioned' in err
@@ -744,8 +748,13 @@ def test_random_timed_specs_pass_through_their_waypoints(profile, steps, data):
     q = data.draw(st.lists(st.lists(st.floats(-3, 3), min_size=2, max_size=2),
                            min_size=times.size, max_size=times.size))
     wps = [{'time': float(t), 'positions': p} for t, p in zip(times, q)]
-    res = spec.plan_spec({'profile': profile, 'waypoints': wps})
-    np.testing.assert_allclose(res.trajectory.position(times), q, atol=1e-6)
+    try:
+        res = spec.plan_spec({'profile': profile, 'waypoints': wps})
+    except SpecError as exc:
+        # the single polynomial passes through its waypoints to 1e-9 or refuses
+        assert profile == 'polynomial' and 'misses its' in str(exc)
+        return
+    np.testing.assert_allclose(res.trajectory.position(times), q, rtol=0, atol=1e-9)
     doc = spec.result_to_dict(res, times)
     assert [p['time_from_start'] for p in doc['points']] == times.tolist()
 

@@ -20,6 +20,10 @@ from ..trajectory import Trajectory
 POLY_COND_WARN = 1e8
 #: Condition number above which :func:`polynomial` refuses (PlanningError).
 POLY_COND_MAX = 1e12
+#: Largest position error of :func:`polynomial` at its waypoints (rad or m); its end velocities
+#: and accelerations may err by this times (2 deg^2 / T)^r (r = 1, 2: Markov's bound on the
+#: derivatives of a degree-deg polynomial on [t0, t0 + T]). Above: refused.
+POLY_TOL = 1e-9
 
 
 def _traj(curve, joint_names, times):
@@ -59,7 +63,11 @@ def polynomial(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, joint_names=None):
     system is solved in normalized time u = (t - t_0)/(t_N-1 - t_0) after row and column
     equilibration; its 2-norm condition number ``cond`` is reported: a ``UserWarning`` when
     ``cond > POLY_COND_WARN`` (1e8), a :class:`PlanningError` when ``cond > POLY_COND_MAX``
-    (1e12). Returns a one-segment Trajectory (breakpoints t_0, t_N-1).
+    (1e12). Exact or refuse: the built trajectory must pass through every waypoint to
+    :data:`POLY_TOL` (1e-9 rad or m; the end velocities and accelerations to the matching Markov
+    bound), else a :class:`PlanningError` names the
+    condition and the error. Returns a one-segment Trajectory
+    (breakpoints t_0, t_N-1).
     """
     t, q = _as_waypoints(times, q, who='polynomial')
     N, n = q.shape
@@ -93,7 +101,26 @@ def polynomial(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, joint_names=None):
                       stacklevel=2)
     coef_u = np.linalg.solve(As, B * r[:, None]) * c[:, None]     # (deg+1, n), powers of u
     coef_t = coef_u / T ** k[:, None]                              # powers of (t - t_0)
-    return _traj(PPoly(coef_t[::-1, None, :].copy(), t[[0, -1]]), joint_names, t)
+    traj = _traj(PPoly(coef_t[::-1, None, :].copy(), t[[0, -1]]), joint_names, t)
+    # exact or refuse: every condition is checked on the trajectory as it evaluates
+    ends = t[[0, -1]]
+    errors = (('position at waypoint', np.abs(traj.position(t) - q)),
+              ('velocity at the ends', np.abs(traj.velocity(ends) - np.vstack([v0, vf]))),
+              ('acceleration at the ends',
+               np.abs(traj.acceleration(ends) - np.vstack([a0, af]))))
+    # a position error e allows derivative errors up to e (2 deg^2 / T)^r (Markov's inequality)
+    markov = 2.0 * deg ** 2 / T
+    for order, (what, err) in enumerate(errors):
+        bound = POLY_TOL * markov ** order
+        if err.max() > bound:
+            i, j = np.unravel_index(np.argmax(err), err.shape)
+            i = i if what.startswith('position') else (0 if i == 0 else N - 1)
+            raise PlanningError(
+                f'polynomial: the degree-{deg} polynomial misses its {what} {i} by '
+                f'{err.max():.3g} ({traj.joint_names[j]}; tolerance {bound:.1e}; condition '
+                f'number {cond:.3g}): too many points for one polynomial; use a piecewise '
+                f'method (spline, quintic)')
+    return traj
 
 
 # -- 2. piecewise cubic with via velocities --------------------------------------------------
