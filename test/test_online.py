@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from trajectory_planner.multipoint import piecewise_quintic
-from trajectory_planner.online import plan_goal, poly_from_state
+from trajectory_planner.online import plan_goal, poly_from_state, via_from_state
 
 
 def _dense_peaks(traj, n=200001):
@@ -55,3 +55,28 @@ def test_replan_at_the_velocity_limit():
     pv, _ = _dense_peaks(traj)
     assert pv <= 1.0 + 1e-9
     assert poly_from_state('cubic', [0.0], [1.01], [0.0], [5.0], [1.0], [1.0]) is None
+
+
+@pytest.mark.parametrize('Q', [np.array([[0.0, 0.0], [0.6, -0.4], [1.0, 0.3], [0.2, 0.5]]),
+                               np.array([[0.0, 0.0], [0.6, -0.4]])])
+def test_lspb_waypoint_replan_from_a_moving_state(Q):
+    # the planner's docstring: lspb waypoint replans keep q and qd continuous (used to raise
+    # 'rest to rest' for v0 != 0)
+    v0 = np.array([0.5, -0.8])
+    vmax, amax = np.array([1.0, 1.2]), np.array([2.0, 1.5])
+    traj = via_from_state(Q, 'lspb', vmax, amax, v0, np.zeros(2), t0=3.0)
+    assert traj.t0 == 3.0
+    np.testing.assert_allclose(traj.position(3.0), Q[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(traj.velocity(3.0), v0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(traj.position(traj.tf), Q[-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(traj.velocity(traj.tf), 0.0, rtol=0, atol=1e-12)
+    t = np.linspace(traj.t0, traj.tf, 100001)
+    qd, qdd = traj.velocity(t), traj.acceleration(t)
+    assert np.all(np.abs(qd) <= vmax * (1 + 1e-9)) and np.all(np.abs(qdd) <= amax * (1 + 1e-9))
+    # qd continuous everywhere (LSPB: piecewise linear velocity), by finite differences
+    dt = t[1] - t[0]
+    assert np.abs(np.diff(qd, axis=0)).max() <= amax.max() * dt * (1 + 1e-6)
+    if len(Q) > 2:
+        # a blend at each via point: the path comes within the blend's corner cut of each
+        d = np.abs(traj.position(t)[:, None, :] - Q[None, 1:-1, :]).max(axis=2).min(axis=0)
+        assert np.all(d < 0.2)

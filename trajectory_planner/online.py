@@ -127,7 +127,8 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     (Q[0], v0) to Q[1] (a lower bound: the arm must first brake or turn); then the first segment
     is stretched by 1.2 and the others by 1.05 until the plan with the actual v0/a0 keeps the
     limits (at most ``tries`` times; then plan_via's own search). This is much cheaper than
-    plan_via's search from a moving state. Given via velocities (``velocities=...``) are kept;
+    plan_via's search from a moving state. 'lspb' starts its first blend at v0 (q and qd
+    continuous; two points: the time-optimal trapezoid from the state). Given via velocities (``velocities=...``) are kept;
     the times then come from the cubic method.
     """
     n = Q.shape[1]
@@ -137,6 +138,9 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     moving = bool(np.any(v0) or np.any(a0))
     if not moving and not method_kwargs:
         return plan_via(Q, None, method, vmax, amax, t0=t0, joint_names=joint_names)
+    if method == 'lspb' and len(Q) == 2 and not method_kwargs:
+        # one LSPB segment from a moving state is the time-optimal trapezoid from that state
+        return trapezoid_from_state(Q[0], v0, Q[1], vmax, amax, t0, joint_names, MIN_DURATION)
     ref = plan_via(Q, None, 'cubic' if method_kwargs else method, vmax, amax, t0=t0,
                    joint_names=joint_names)
     times = ref.breakpoints - t0

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import InfeasibleError, LimitError, PlanningError
 from ..limits import as_limit, as_vector
 from ..timing import check_duration, check_limits
-from .lspb import lspb_via
+from .lspb import lspb_ratios, lspb_via
 from .methods import (
     _as_waypoints,
     _hermite_traj,
@@ -96,10 +96,16 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
         if acc is None:
             raise PlanningError(f"{who}: method 'lspb' needs a blend acceleration "
                                 f"(acceleration=... or amax=...)")
-        if v0.any() or vf.any() or a0.any() or af.any():
-            raise PlanningError(f"{who}: method 'lspb' is rest to rest; v0, vf, a0, af must be 0")
+        if vf.any() or a0.any() or af.any():
+            raise PlanningError(f"{who}: method 'lspb' ends at rest and starts from (q0, v0): "
+                                f"vf, a0, af must be 0")
         through = kwargs.pop('through', False)
-        return (lambda t: lspb_via(t, q, acc, names, through)), acc, None
+        fast = None
+        if not through:
+            # closed form (the pseudo via points of through=True move the lines)
+            def fast(tk, vmax, amax):
+                return lspb_ratios(tk, q, acc, vmax, v0)
+        return (lambda t: lspb_via(t, q, acc, names, through, v0)), acc, fast
     raise PlanningError(f'{who}: unknown method {method!r}; expected one of {", ".join(METHODS)}')
 
 
@@ -137,7 +143,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
-    default ``amax``, and ``through``; rest to rest). ``a0``/``af`` are imposed by 'polynomial'
+    default ``amax``, and ``through``; from (q0, v0) to rest). ``a0``/``af`` are imposed by 'polynomial'
     and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations, so
     a non-zero ``a0``/``af`` with them is refused rather than dropped.
 
