@@ -20,7 +20,8 @@ setup(
     install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap>=1.1'],
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
-        'test': ['pytest', 'hypothesis', 'ruff', 'rosbags', 'matplotlib', 'ruckig'],
+        'test': ['pytest', 'hypothesis', 'ruff', 'rosbags', 'matplotlib', 'ruckig', 'pin',
+                 'example-robot-data'],
         'plot': ['matplotlib'],
         'bench': ['ruckig', 'toppra', 'roboticstoolbox-python', 'scipy'],
     },

@@ -128,8 +128,8 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     is stretched by 1.2 and the others by 1.05 until the plan with the actual v0/a0 keeps the
     limits (at most ``tries`` times; then plan_via's own search). This is much cheaper than
     plan_via's search from a moving state. 'lspb' starts its first blend at v0 (q and qd
-    continuous; two points: the time-optimal trapezoid from the state). Given via velocities (``velocities=...``) are kept;
-    the times then come from the cubic method.
+    continuous; two points: the time-optimal trapezoid from the state). Given via velocities
+    (``velocities=...``) are kept; the times then come from the cubic method.
     """
     n = Q.shape[1]
     zeros = np.zeros(n)

@@ -1,7 +1,9 @@
 """URDF serial chains to chain elements: the joints from a base link to a tip link.
 
 Joint types revolute, continuous, prismatic and fixed; ``<origin xyz rpy>``, ``<axis xyz>`` and
-``<limit>`` are read, everything else (inertia, geometry, ...) is ignored.
+``<limit>`` are read, everything else (inertia, geometry, ...) is ignored. Placeholder limits
+(lower = upper, velocity = 0) mean "no limit given" (inf), as robot_state_publisher and Pinocchio
+read them.
 """
 
 import math
@@ -11,7 +13,6 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import KinematicsError
-from .dh import joint_limits
 from .rotations import xyz_rpy
 
 __all__ = ['urdf_elements']
@@ -25,6 +26,50 @@ def _floats(text, count, where):
     if len(vals) != count or not all(math.isfinite(v) for v in vals):
         raise KinematicsError(f'{where}: expected {count} finite numbers, got {text!r}')
     return vals
+
+
+def _limit_attr(lim, key, w):
+    text = lim.get(key)
+    if text is None:
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise KinematicsError(f'{w}: <limit {key}="{text}">: expected a number') from None
+    if math.isnan(v):
+        raise KinematicsError(f'{w}: <limit {key}="{text}">: expected a number')
+    return v
+
+
+def _urdf_limits(lim, jt, w):
+    """((lower, upper), velocity) of a joint's ``<limit>`` as robot_state_publisher reads it.
+
+    Placeholder values mean "no limit given" and become inf: lower = upper (both 0 by default)
+    for the position, velocity = 0 (or absent) for the velocity. Continuous joints have no
+    position limits. revolute and prismatic joints need a ``<limit>`` element (as in urdfdom).
+    """
+    if lim is None:
+        if jt != 'continuous':
+            raise KinematicsError(f'{w}: {jt} joint without <limit> (URDF requires one for '
+                                  f'revolute and prismatic joints)')
+        return (-math.inf, math.inf), math.inf
+    lo, hi = _limit_attr(lim, 'lower', w), _limit_attr(lim, 'upper', w)
+    vel = _limit_attr(lim, 'velocity', w)
+    lo = 0.0 if lo is None else lo
+    hi = 0.0 if hi is None else hi
+    if jt == 'continuous' or lo == hi:
+        lo_hi = (-math.inf, math.inf)
+    elif lo > hi:
+        raise KinematicsError(f'{w}: <limit lower="{lim.get("lower")}" '
+                              f'upper="{lim.get("upper")}">: lower is above upper')
+    else:
+        lo_hi = (lo, hi)
+    if vel is None or vel == 0.0:
+        vel = math.inf
+    elif vel < 0:
+        raise KinematicsError(f'{w}: <limit velocity="{lim.get("velocity")}">: must not be '
+                              f'negative (0: no limit given)')
+    return lo_hi, vel
 
 
 def urdf_elements(source, base_link=None, tip_link=None, name=None):
@@ -49,6 +94,8 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
     if root.tag != 'robot':
         raise KinematicsError(f'{where}: root element must be <robot>, got <{root.tag}>')
     links = {el.get('name') for el in root.findall('link')}
+    if not links:
+        raise KinematicsError(f'{where}: the <robot> has no <link> elements')
     parent_of = {}
     for el in root.findall('joint'):
         jn = el.get('name')
@@ -123,19 +170,8 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         if norm < 1e-12:
             raise KinematicsError(f'{w}: axis is zero')
         axis = axis / norm
-        lim = el.find('limit')
-        if lim is None and jt != 'continuous':
-            raise KinematicsError(f'{w}: {jt} joint without <limit>')
-        lims = {}
-        if lim is not None:
-            try:
-                if jt != 'continuous':
-                    lims['position'] = [float(lim.get('lower', 0.0)), float(lim.get('upper', 0.0))]
-                if lim.get('velocity') is not None:
-                    lims['velocity'] = float(lim.get('velocity'))
-            except ValueError:
-                raise KinematicsError(f'{w}: <limit> values must be numbers') from None
-        lo_hi, vel, accel = joint_limits({'limits': lims}, w, jt)
+        lo_hi, vel = _urdf_limits(el.find('limit'), jt, w)
+        accel = math.inf                    # URDF has no acceleration limits
         elements += [('joint', jn, jt, tuple(axis), lo_hi, vel, accel), ('frame',)]
     rname = name or root.get('name') or 'robot'
     return rname, elements, where

@@ -143,9 +143,9 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
-    default ``amax``, and ``through``; from (q0, v0) to rest). ``a0``/``af`` are imposed by 'polynomial'
-    and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations, so
-    a non-zero ``a0``/``af`` with them is refused rather than dropped.
+    default ``amax``, and ``through``; from (q0, v0) to rest). ``a0``/``af`` are imposed by
+    'polynomial' and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end
+    accelerations, so a non-zero ``a0``/``af`` with them is refused rather than dropped.
 
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
