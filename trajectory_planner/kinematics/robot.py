@@ -84,20 +84,51 @@ class Singularity:
 
 
 
+def _mimic_map(name, chain, names):
+    """(M, b) with q_chain = M q + b for a chain with mimic joints (q: the independent joints
+    ``names``), or None without. A mimic joint element carries ('mimic', source, multiplier,
+    offset) as its 8th field."""
+    if all(len(j) < 8 or j[7] is None for j in chain):
+        return None
+    index = {n: i for i, n in enumerate(names)}
+    M = np.zeros((len(chain), len(names)))
+    b = np.zeros(len(chain))
+    for r, j in enumerate(chain):
+        if len(j) < 8 or j[7] is None:
+            M[r, index[j[1]]] = 1.0
+            continue
+        _, src, mult, off = j[7]
+        if src not in index:
+            raise KinematicsError(f'robot {name!r}: joint {j[1]!r} mimics {src!r}, which is not '
+                                  f'an independent joint of the chain')
+        M[r, index[src]] = mult
+        b[r] = off
+    return M, b
+
+
 class Robot:
     """A serial chain of fixed transforms and joint motions.
 
     ``elements`` is a list of ``('fixed', T4x4)``, ``('joint', name, type, axis, (lower,
     upper), velocity, acceleration)`` with type ``revolute``, ``continuous`` or ``prismatic``,
     and ``('frame',)`` marking where the reported frame of the previous joint's link is. What
-    follows the last joint is the tool transform. Use :func:`load_robot` or the ``from_*``
+    follows the last joint is the tool transform. A joint may carry an 8th field ('mimic',
+    source, multiplier, offset): it is then dependent (q = multiplier q_source + offset) and not
+    a DOF; ``('source', name, type, axis, (lower, upper), velocity, acceleration)`` adds a mimic
+    source that is not on the chain as a DOF. ``n``, ``joint_names`` and ``limits`` are the
+    independent joints; ``chain_joint_names`` all movable joints of the chain, one link frame
+    each. Use :func:`load_robot` or the ``from_*``
     constructors instead of building elements by hand.
     """
 
     def __init__(self, name, elements, source=None):
         self.name = name
         self.source = source
-        joints = [e for e in elements if e[0] == 'joint']
+        chain = [e for e in elements if e[0] == 'joint']
+        # independent joints: the chain's own, then sources of mimic joints outside the chain
+        extra = [e[1:] for e in elements if e[0] == 'source']
+        joints = [j for j in chain if len(j) < 8 or j[7] is None] + [('joint',) + e
+                                                                      for e in extra]
         if not joints:
             raise KinematicsError(f'robot {name!r}: the chain has no movable joint')
         self.n = len(joints)
@@ -107,6 +138,9 @@ class Robot:
         self.joint_types = [j[2] for j in joints]
         self.limits = JointLimits([j[4] for j in joints], [j[5] for j in joints],
                              [j[6] for j in joints])
+        #: movable joints of the chain (mimic ones included): one link frame each
+        self.chain_joint_names = [j[1] for j in chain]
+        self.mimic = _mimic_map(name, chain, self.joint_names)
         pres, post, types, axes_fix = [], [], [], []
         acc = np.eye(4)
         for e in elements:
@@ -122,6 +156,8 @@ class Robot:
             elif e[0] == 'frame':
                 if post:
                     post[-1] = acc.copy()
+            elif e[0] == 'source':
+                continue                   # a mimic source off the chain: no motion here
             else:
                 raise KinematicsError(f'robot {name!r}: unknown chain element {e[0]!r}')
         self._pres = pres
@@ -129,9 +165,43 @@ class Robot:
         self._tool = _snap(acc)
         self._scalar, self._batch, self.generated_code = compile_chain(
             pres, types, self._post, self._tool)
+        if self.mimic is not None:
+            self._wrap_mimic()
         self._fk = self._scalar['fk']
         self._fkj = self._scalar['fkj']
         self.planar = self._detect_planar()
+
+    def _wrap_mimic(self):
+        """Generated functions of the chain's joints behind q_chain = M q + b (mimic joints),
+        Jacobians J = J_chain M."""
+        M, b = self.mimic
+        nc = M.shape[0]
+        fk, fkj, frames = (self._scalar[k] for k in ('fk', 'fkj', 'frames'))
+
+        def expand(q):
+            return (M @ np.asarray(q, dtype=float) + b).tolist()
+
+        def fkj_m(q):
+            a = np.asarray(fkj(expand(q)))
+            return np.concatenate([a[:16], (a[16:].reshape(6, nc) @ M).ravel()]).tolist()
+
+        self._scalar = dict(self._scalar, fk=lambda q: fk(expand(q)), fkj=fkj_m,
+                            frames=lambda q: frames(expand(q)))
+        batch = self._batch
+
+        def wrap(fname, has_jacobian):
+            f = batch[fname]
+
+            def run(Q, *outs):
+                Qc = Q @ M.T + b
+                if not has_jacobian:
+                    return f(Qc, *outs)
+                Jc = np.zeros(outs[1].shape[:-1] + (nc,))
+                f(Qc, outs[0], Jc)
+                outs[1][...] = Jc @ M
+            return run
+        self._batch = dict(batch, fk_b=wrap('fk_b', False), frames_b=wrap('frames_b', False),
+                           fkj_b=wrap('fkj_b', True))
 
     # -- construction helpers ----------------------------------------------------------------
 
@@ -211,8 +281,10 @@ class Robot:
         return np.array(self._fk(self._fast_q(q))).reshape(4, 4)
 
     def fk_frames(self, q):
-        """All frames at ``q``: (n + 2, 4, 4) = base (identity), link 1..n, tool."""
-        f = np.array(self._scalar['frames'](self.check_q(q))).reshape(self.n + 1, 4, 4)
+        """All frames at ``q``: (m + 2, 4, 4) = base (identity), the link of each of the m movable
+        joints of the chain (m = n unless there are mimic joints), tool."""
+        nf = len(self.chain_joint_names)
+        f = np.array(self._scalar['frames'](self.check_q(q))).reshape(nf + 1, 4, 4)
         return np.concatenate([np.eye(4)[None], f])
 
     def _run_batch(self, fname, Q, shapes):
@@ -232,8 +304,8 @@ class Robot:
         return self._run_batch('fk_b', Q, [(4, 4)])[0]
 
     def fk_frames_batch(self, Q):
-        """All frames for ``Q`` (N, n): (N, n + 2, 4, 4) = base (identity), link 1..n, tool."""
-        F = self._run_batch('frames_b', Q, [(self.n + 1, 4, 4)])[0]
+        """All frames for ``Q`` (N, n): (N, m + 2, 4, 4) as :meth:`fk_frames`."""
+        F = self._run_batch('frames_b', Q, [(len(self.chain_joint_names) + 1, 4, 4)])[0]
         base = np.broadcast_to(np.eye(4), (F.shape[0], 1, 4, 4))
         return np.concatenate([base, F], axis=1)
 

@@ -3,7 +3,8 @@
 Joint types revolute, continuous, prismatic and fixed; ``<origin xyz rpy>``, ``<axis xyz>`` and
 ``<limit>`` are read, everything else (inertia, geometry, ...) is ignored. Placeholder limits
 (lower = upper, velocity = 0) mean "no limit given" (inf), as robot_state_publisher and Pinocchio
-read them.
+read them. ``<mimic joint multiplier offset>`` joints are dependent: q = multiplier q_source +
+offset; the robot's DOF are the independent joints (a source off the chain is one of them).
 """
 
 import math
@@ -70,6 +71,47 @@ def _urdf_limits(lim, jt, w):
         raise KinematicsError(f'{w}: <limit velocity="{lim.get("velocity")}">: must not be '
                               f'negative (0: no limit given)')
     return lo_hi, vel
+
+
+def _movable(el, w):
+    """(type, unit axis, (lower, upper), velocity, acceleration) of a movable joint element."""
+    jt = el.get('type')
+    if jt not in ('revolute', 'continuous', 'prismatic'):
+        raise KinematicsError(f'{w}: joint type {jt!r} not supported '
+                              '(revolute, continuous, prismatic, fixed)')
+    ax = el.find('axis')
+    axis = np.array(_floats(ax.get('xyz', '1 0 0'), 3, f'{w} axis')
+                    if ax is not None else [1.0, 0.0, 0.0])
+    norm = np.linalg.norm(axis)
+    if norm < 1e-12:
+        raise KinematicsError(f'{w}: axis is zero')
+    lo_hi, vel = _urdf_limits(el.find('limit'), jt, w)
+    return jt, tuple(axis / norm), lo_hi, vel, math.inf     # URDF has no acceleration limits
+
+
+def _mimic(el, by_name, w):
+    """('mimic', source, multiplier, offset) of a joint's ``<mimic>`` element, or None."""
+    mm = el.find('mimic')
+    if mm is None:
+        return None
+    src = mm.get('joint')
+    if src not in by_name:
+        raise KinematicsError(f'{w}: <mimic joint="{src}">: no such joint')
+    if by_name[src].get('type') == 'fixed':
+        raise KinematicsError(f'{w}: <mimic joint="{src}">: that joint is fixed')
+    if by_name[src].find('mimic') is not None:
+        raise KinematicsError(f'{w}: <mimic joint="{src}">: that joint is itself a mimic joint')
+    vals = []
+    for key, default in (('multiplier', 1.0), ('offset', 0.0)):
+        text = mm.get(key)
+        try:
+            v = default if text is None else float(text)
+        except ValueError:
+            raise KinematicsError(f'{w}: <mimic {key}="{text}">: expected a number') from None
+        if not math.isfinite(v):
+            raise KinematicsError(f'{w}: <mimic {key}="{text}">: expected a finite number')
+        vals.append(v)
+    return ('mimic', src, vals[0], vals[1])
 
 
 def urdf_elements(source, base_link=None, tip_link=None, name=None):
@@ -150,7 +192,9 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         seen.add(link)
         chain.append(el)
     chain.reverse()
-    elements = []
+    by_name = {el.get('name'): el for el, _ in parent_of.values()}
+    in_chain = {el.get('name') for el in chain}
+    elements, sources = [], []
     for el in chain:
         jn, jt = el.get('name'), el.get('type')
         w = f'{where}: joint {jn!r}'
@@ -160,18 +204,12 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         elements.append(('fixed', xyz_rpy(xyz, rpy)))
         if jt == 'fixed':
             continue
-        if jt not in ('revolute', 'continuous', 'prismatic'):
-            raise KinematicsError(f'{w}: joint type {jt!r} not supported '
-                                  '(revolute, continuous, prismatic, fixed)')
-        ax = el.find('axis')
-        axis = np.array(_floats(ax.get('xyz', '1 0 0'), 3, f'{w} axis')
-                        if ax is not None else [1.0, 0.0, 0.0])
-        norm = np.linalg.norm(axis)
-        if norm < 1e-12:
-            raise KinematicsError(f'{w}: axis is zero')
-        axis = axis / norm
-        lo_hi, vel = _urdf_limits(el.find('limit'), jt, w)
-        accel = math.inf                    # URDF has no acceleration limits
-        elements += [('joint', jn, jt, tuple(axis), lo_hi, vel, accel), ('frame',)]
+        mimic = _mimic(el, by_name, w)
+        elements += [('joint', jn) + _movable(el, w) + (mimic,), ('frame',)]
+        if mimic is not None and mimic[1] not in in_chain and mimic[1] not in sources:
+            sources.append(mimic[1])
+    # a mimic joint whose source is off the chain: the source is a DOF of this chain too
+    elements += [('source', sn) + _movable(by_name[sn], f'{where}: joint {sn!r}')
+                 for sn in sources]
     rname = name or root.get('name') or 'robot'
     return rname, elements, where
