@@ -35,7 +35,7 @@ def _min_times(D, v0, vmax, amax):
     The joint moves in direction s = sign(D - d_stop) after a possible stop, d_stop =
     v0 |v0| / (2 amax). Mirrored by s (Dm = s D >= the mirrored stopping distance, vm = s v0) it
     reaches vpeak = min(vmax, sqrt(amax Dm + vm^2 / 2)) >= vm when vm <= vmax, then cruises and
-    stops. Returns (Tj, frame) with frame = (s, Dm, vm, vm^2/2, 1/amax) for :func:`_cruise`.
+    stops. Returns (Tj, frame) with frame = (s, Dm, vm, vm^2/2, 1/amax, vpeak) for :func:`_cruise`.
     """
     ia = 1.0 / amax
     s = np.copysign(1.0, D - (0.5 * ia) * v0 * np.abs(v0))
@@ -46,7 +46,7 @@ def _min_times(D, v0, vmax, amax):
     t1 = np.abs(vpeak - vm) * ia
     t3 = vpeak * ia
     t2 = np.maximum(Dm - 0.5 * ((vm + vpeak) * t1 + vpeak * t3), 0.0) / np.maximum(vpeak, _TINY)
-    return t1 + t2 + t3, (s, Dm, vm, hv2, ia)
+    return t1 + t2 + t3, (s, Dm, vm, hv2, ia, vpeak)
 
 
 def _cruise(T, frame, vmax, amax):
@@ -59,7 +59,7 @@ def _cruise(T, frame, vmax, amax):
     (vm + aT)/2)]: near the double root rounding could otherwise put it a few parts in 1e9 over
     vmax, where the displacement is flat (the cruise lasts ~0 s).
     """
-    s, Dm, vm, hv2, ia = frame
+    s, Dm, vm, hv2, ia, _ = frame
     b = amax * T + vm
     c = hv2 + amax * Dm
     up = 2.0 * c / np.maximum(b + np.sqrt(np.maximum(b * b - 4.0 * c, 0.0)), _TINY)
@@ -80,7 +80,16 @@ def _phases(D, v0, vmax, amax, T=None, min_duration=0.0, own=None):
     Tmin = max(Tj.tolist(), default=0.0) if Tj.ndim == 1 else Tj.max(axis=-1, initial=0.0)
     if T is None:
         T = np.maximum(Tmin, min_duration) if Tj.ndim > 1 else max(Tmin, min_duration)
-    vc, t1, t3 = _cruise(T if Tj.ndim == 1 else T[:, None], frame, vmax, amax)
+    Tc = T if Tj.ndim == 1 else T[:, None]
+    vc, t1, t3 = _cruise(Tc, frame, vmax, amax)
+    # a joint that sets T moves on its own time-optimal profile: at T = Tj the quadratic of
+    # _cruise has a double root, whose square root would cost half the digits of vc
+    s, _, vm, _, ia, vpeak = frame
+    own_time = Tj == Tc
+    if np.any(own_time):
+        vc = np.where(own_time, s * vpeak, vc)
+        t1 = np.where(own_time, np.abs(vpeak - vm) * ia, t1)
+        t3 = np.where(own_time, vpeak * ia, t3)
     return T, Tmin, vc, t1, t3
 
 
