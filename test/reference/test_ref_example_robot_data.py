@@ -214,3 +214,22 @@ def test_fk_and_jacobian_equal_pinocchio(chains):
         compared += 1
     assert compared >= 500
     assert worst <= TOL, f'{compared} chains: worst FK/Jacobian difference {worst:.3g}'
+
+
+def test_ik_solves_reachable_tiago_arm_poses():
+    # issue 14 item 7 (the reported pose is not known): reachable poses of TIAGo's 7-DOF arm,
+    # from configurations within its limits, must be found with the default seeds; the
+    # solution's FK is checked against the target here
+    path = next(p for p in _urdfs() if p.endswith('tiago_description/robots/tiago.urdf'))
+    r = load_urdf(path, 'torso_lift_link', 'arm_tool_link')
+    assert r.n == 7
+    lo, hi = r.limits.position[:, 0], r.limits.position[:, 1]
+    rng = np.random.default_rng(9)
+    for _ in range(100):
+        target = r.fk(rng.uniform(lo, hi))
+        res = r.ik(target)
+        assert res.success, res.message
+        T = r.fk(res.q)
+        assert np.abs(T[:3, 3] - target[:3, 3]).max() <= 1e-6
+        assert np.abs(T[:3, :3] - target[:3, :3]).max() <= 1e-6
+        assert np.all((res.q >= lo) & (res.q <= hi))
