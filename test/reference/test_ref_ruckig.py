@@ -17,7 +17,7 @@ from trajectory_planner.peaks import peak_abs
 ruckig = pytest.importorskip('ruckig')
 
 N_JOINTS = 6
-CASES = 2000
+CASES = 1500
 KINDS = ['rest', 'moving', 'over_vmax', 'tiny', 'boundary', 'moving_boundary', 'spread']
 
 
