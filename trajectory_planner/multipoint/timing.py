@@ -214,7 +214,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
             h = _initial_lspb(qq, vmax, blend_acc)
     check_duration(h.sum(), who)
     h_floor = 1e-6 * h.sum()
-    best_h, best_total = None, np.inf
+    best_h, best_total, best_f = None, np.inf, None
 
     # LSPB blends use the acceleration limit by construction: only the velocities shape its times
     amax_loop = None if method == 'lspb' else amax
@@ -232,6 +232,12 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
             return fast(times_k, vmax, amax)
         return _ratios(build(times_k), times_k, vmax, amax_loop)
 
+    def equalized(h_best, f_best, gamma):
+        # segments with slack shrink, binding ones keep their (scaled) length (at most 4x per
+        # step, by (f/s)^gamma); for an isolated segment peak|qd| ~ 1/h, sqrt(peak|qdd|) ~ 1/h
+        return np.maximum(h_best * np.clip(f_best, 0.25, 1.0) ** gamma, h_floor)
+
+    gamma = 1.0          # step exponent: halved when a step does not shorten the total
     for _ in range(max_iter):
         try:
             f = ratios(h)
@@ -246,14 +252,18 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         # methods, approximately otherwise (_final_scale then bisects on the exact peaks)
         total = s * h.sum()
         if total >= best_total:
-            break
+            # coupled segments (a shorter one raises its neighbours' peaks) can undo a full
+            # equalization step: retry milder ones from the best times before stopping
+            if gamma <= 0.125:
+                break
+            gamma *= 0.5
+            h = equalized(best_h, best_f, gamma)
+            continue
         improved = total < best_total * (1 - rtol)
-        best_h, best_total = h * s, total
+        best_h, best_total, best_f = h * s, total, f / s
         if not improved:
             break
-        # equalize: segments with slack shrink, binding ones keep their (scaled) length (at most
-        # 4x per step); for an isolated segment peak|qd| ~ 1/h and sqrt(peak|qdd|) ~ 1/h
-        h = np.maximum(h * s * np.clip(f / s, 0.25, 1.0), h_floor)
+        h = equalized(best_h, best_f, gamma)
     if best_h is None:
         best_h = h
     traj, rep = _final_scale(build, best_h, t0, vmax, amax, covariant, fast)
