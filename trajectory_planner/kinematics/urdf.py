@@ -1,7 +1,10 @@
 """URDF serial chains to chain elements: the joints from a base link to a tip link.
 
 Joint types revolute, continuous, prismatic and fixed; ``<origin xyz rpy>``, ``<axis xyz>`` and
-``<limit>`` are read, everything else (inertia, geometry, ...) is ignored.
+``<limit>`` are read, everything else (inertia, geometry, ...) is ignored. Placeholder limits
+(lower = upper, velocity = 0) mean "no limit given" (inf), as robot_state_publisher and Pinocchio
+read them. ``<mimic joint multiplier offset>`` joints are dependent: q = multiplier q_source +
+offset; the robot's DOF are the independent joints (a source off the chain is one of them).
 """
 
 import math
@@ -11,7 +14,6 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import KinematicsError
-from .dh import joint_limits
 from .rotations import xyz_rpy
 
 __all__ = ['urdf_elements']
@@ -25,6 +27,91 @@ def _floats(text, count, where):
     if len(vals) != count or not all(math.isfinite(v) for v in vals):
         raise KinematicsError(f'{where}: expected {count} finite numbers, got {text!r}')
     return vals
+
+
+def _limit_attr(lim, key, w):
+    text = lim.get(key)
+    if text is None:
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise KinematicsError(f'{w}: <limit {key}="{text}">: expected a number') from None
+    if math.isnan(v):
+        raise KinematicsError(f'{w}: <limit {key}="{text}">: expected a number')
+    return v
+
+
+def _urdf_limits(lim, jt, w):
+    """((lower, upper), velocity) of a joint's ``<limit>`` as robot_state_publisher reads it.
+
+    Placeholder values mean "no limit given" and become inf: lower = upper (both 0 by default)
+    for the position, velocity = 0 (or absent) for the velocity. Continuous joints have no
+    position limits. revolute and prismatic joints need a ``<limit>`` element (as in urdfdom).
+    """
+    if lim is None:
+        if jt != 'continuous':
+            raise KinematicsError(f'{w}: {jt} joint without <limit> (URDF requires one for '
+                                  f'revolute and prismatic joints)')
+        return (-math.inf, math.inf), math.inf
+    lo, hi = _limit_attr(lim, 'lower', w), _limit_attr(lim, 'upper', w)
+    vel = _limit_attr(lim, 'velocity', w)
+    lo = 0.0 if lo is None else lo
+    hi = 0.0 if hi is None else hi
+    if jt == 'continuous' or lo == hi:
+        lo_hi = (-math.inf, math.inf)
+    elif lo > hi:
+        raise KinematicsError(f'{w}: <limit lower="{lim.get("lower")}" '
+                              f'upper="{lim.get("upper")}">: lower is above upper')
+    else:
+        lo_hi = (lo, hi)
+    if vel is None or vel == 0.0:
+        vel = math.inf
+    elif vel < 0:
+        raise KinematicsError(f'{w}: <limit velocity="{lim.get("velocity")}">: must not be '
+                              f'negative (0: no limit given)')
+    return lo_hi, vel
+
+
+def _movable(el, w):
+    """(type, unit axis, (lower, upper), velocity, acceleration) of a movable joint element."""
+    jt = el.get('type')
+    if jt not in ('revolute', 'continuous', 'prismatic'):
+        raise KinematicsError(f'{w}: joint type {jt!r} not supported '
+                              '(revolute, continuous, prismatic, fixed)')
+    ax = el.find('axis')
+    axis = np.array(_floats(ax.get('xyz', '1 0 0'), 3, f'{w} axis')
+                    if ax is not None else [1.0, 0.0, 0.0])
+    norm = np.linalg.norm(axis)
+    if norm < 1e-12:
+        raise KinematicsError(f'{w}: axis is zero')
+    lo_hi, vel = _urdf_limits(el.find('limit'), jt, w)
+    return jt, tuple(axis / norm), lo_hi, vel, math.inf     # URDF has no acceleration limits
+
+
+def _mimic(el, by_name, w):
+    """('mimic', source, multiplier, offset) of a joint's ``<mimic>`` element, or None."""
+    mm = el.find('mimic')
+    if mm is None:
+        return None
+    src = mm.get('joint')
+    if src not in by_name:
+        raise KinematicsError(f'{w}: <mimic joint="{src}">: no such joint')
+    if by_name[src].get('type') == 'fixed':
+        raise KinematicsError(f'{w}: <mimic joint="{src}">: that joint is fixed')
+    if by_name[src].find('mimic') is not None:
+        raise KinematicsError(f'{w}: <mimic joint="{src}">: that joint is itself a mimic joint')
+    vals = []
+    for key, default in (('multiplier', 1.0), ('offset', 0.0)):
+        text = mm.get(key)
+        try:
+            v = default if text is None else float(text)
+        except ValueError:
+            raise KinematicsError(f'{w}: <mimic {key}="{text}">: expected a number') from None
+        if not math.isfinite(v):
+            raise KinematicsError(f'{w}: <mimic {key}="{text}">: expected a finite number')
+        vals.append(v)
+    return ('mimic', src, vals[0], vals[1])
 
 
 def urdf_elements(source, base_link=None, tip_link=None, name=None):
@@ -49,6 +136,8 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
     if root.tag != 'robot':
         raise KinematicsError(f'{where}: root element must be <robot>, got <{root.tag}>')
     links = {el.get('name') for el in root.findall('link')}
+    if not links:
+        raise KinematicsError(f'{where}: the <robot> has no <link> elements')
     parent_of = {}
     for el in root.findall('joint'):
         jn = el.get('name')
@@ -103,7 +192,9 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         seen.add(link)
         chain.append(el)
     chain.reverse()
-    elements = []
+    by_name = {el.get('name'): el for el, _ in parent_of.values()}
+    in_chain = {el.get('name') for el in chain}
+    elements, sources = [], []
     for el in chain:
         jn, jt = el.get('name'), el.get('type')
         w = f'{where}: joint {jn!r}'
@@ -113,29 +204,12 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         elements.append(('fixed', xyz_rpy(xyz, rpy)))
         if jt == 'fixed':
             continue
-        if jt not in ('revolute', 'continuous', 'prismatic'):
-            raise KinematicsError(f'{w}: joint type {jt!r} not supported '
-                                  '(revolute, continuous, prismatic, fixed)')
-        ax = el.find('axis')
-        axis = np.array(_floats(ax.get('xyz', '1 0 0'), 3, f'{w} axis')
-                        if ax is not None else [1.0, 0.0, 0.0])
-        norm = np.linalg.norm(axis)
-        if norm < 1e-12:
-            raise KinematicsError(f'{w}: axis is zero')
-        axis = axis / norm
-        lim = el.find('limit')
-        if lim is None and jt != 'continuous':
-            raise KinematicsError(f'{w}: {jt} joint without <limit>')
-        lims = {}
-        if lim is not None:
-            try:
-                if jt != 'continuous':
-                    lims['position'] = [float(lim.get('lower', 0.0)), float(lim.get('upper', 0.0))]
-                if lim.get('velocity') is not None:
-                    lims['velocity'] = float(lim.get('velocity'))
-            except ValueError:
-                raise KinematicsError(f'{w}: <limit> values must be numbers') from None
-        lo_hi, vel, accel = joint_limits({'limits': lims}, w, jt)
-        elements += [('joint', jn, jt, tuple(axis), lo_hi, vel, accel), ('frame',)]
+        mimic = _mimic(el, by_name, w)
+        elements += [('joint', jn) + _movable(el, w) + (mimic,), ('frame',)]
+        if mimic is not None and mimic[1] not in in_chain and mimic[1] not in sources:
+            sources.append(mimic[1])
+    # a mimic joint whose source is off the chain: the source is a DOF of this chain too
+    elements += [('source', sn) + _movable(by_name[sn], f'{where}: joint {sn!r}')
+                 for sn in sources]
     rname = name or root.get('name') or 'robot'
     return rname, elements, where

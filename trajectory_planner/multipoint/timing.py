@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import InfeasibleError, LimitError, PlanningError
 from ..limits import as_limit, as_vector
 from ..timing import check_duration, check_limits
-from .lspb import lspb_via
+from .lspb import lspb_ratios, lspb_via
 from .methods import (
     _as_waypoints,
     _hermite_traj,
@@ -97,10 +97,16 @@ def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
         if acc is None:
             raise PlanningError(f"{who}: method 'lspb' needs a blend acceleration "
                                 f"(acceleration=... or amax=...)")
-        if v0.any() or vf.any() or a0.any() or af.any():
-            raise PlanningError(f"{who}: method 'lspb' is rest to rest; v0, vf, a0, af must be 0")
+        if vf.any() or a0.any() or af.any():
+            raise PlanningError(f"{who}: method 'lspb' ends at rest and starts from (q0, v0): "
+                                f"vf, a0, af must be 0")
         through = kwargs.pop('through', False)
-        return (lambda t: lspb_via(t, q, acc, names, through)), acc, None
+        fast = None
+        if not through:
+            # closed form (the pseudo via points of through=True move the lines)
+            def fast(tk, vmax, amax):
+                return lspb_ratios(tk, q, acc, vmax, v0)
+        return (lambda t: lspb_via(t, q, acc, names, through, v0)), acc, fast
     raise PlanningError(f'{who}: unknown method {method!r}; expected one of {", ".join(METHODS)}')
 
 
@@ -138,12 +144,12 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
     ``velocities``), 'spline' (:func:`cubic_spline`), 'quintic' (:func:`piecewise_quintic`, kwargs
     ``velocities``, ``accelerations``), 'lspb' (:func:`lspb_via`, kwarg ``acceleration``,
-    default ``amax``, and ``through``; rest to rest), 'time_optimal'
+    default ``amax``, and ``through``; from (q0, v0) to rest), 'time_optimal'
     (:func:`~trajectory_planner.multipoint.topp.time_optimal_via`: the fastest motion along the
     C2 path through the waypoints, times never given, from rest or ``v0`` to rest; kwargs
-    ``resolution``, ``turn``). ``a0``/``af`` are imposed by 'polynomial'
-    and 'quintic' only; the cubic methods ('cubic', 'spline') cannot impose end accelerations, so
-    a non-zero ``a0``/``af`` with them is refused rather than dropped.
+    ``resolution``, ``turn``). ``a0``/``af`` are imposed by 'polynomial' and 'quintic' only; the
+    cubic methods ('cubic', 'spline') cannot impose end accelerations, so a non-zero ``a0``/``af``
+    with them is refused rather than dropped.
 
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
@@ -215,7 +221,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
             h = _initial_lspb(qq, vmax, blend_acc)
     check_duration(h.sum(), who)
     h_floor = 1e-6 * h.sum()
-    best_h, best_total = None, np.inf
+    best_h, best_total, best_f = None, np.inf, None
 
     # LSPB blends use the acceleration limit by construction: only the velocities shape its times
     amax_loop = None if method == 'lspb' else amax
@@ -233,6 +239,12 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
             return fast(times_k, vmax, amax)
         return _ratios(build(times_k), times_k, vmax, amax_loop)
 
+    def equalized(h_best, f_best, gamma):
+        # segments with slack shrink, binding ones keep their (scaled) length (at most 4x per
+        # step, by (f/s)^gamma); for an isolated segment peak|qd| ~ 1/h, sqrt(peak|qdd|) ~ 1/h
+        return np.maximum(h_best * np.clip(f_best, 0.25, 1.0) ** gamma, h_floor)
+
+    gamma = 1.0          # step exponent: halved when a step does not shorten the total
     for _ in range(max_iter):
         try:
             f = ratios(h)
@@ -247,14 +259,18 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         # methods, approximately otherwise (_final_scale then bisects on the exact peaks)
         total = s * h.sum()
         if total >= best_total:
-            break
+            # coupled segments (a shorter one raises its neighbours' peaks) can undo a full
+            # equalization step: retry milder ones from the best times before stopping
+            if gamma <= 0.125:
+                break
+            gamma *= 0.5
+            h = equalized(best_h, best_f, gamma)
+            continue
         improved = total < best_total * (1 - rtol)
-        best_h, best_total = h * s, total
+        best_h, best_total, best_f = h * s, total, f / s
         if not improved:
             break
-        # equalize: segments with slack shrink, binding ones keep their (scaled) length (at most
-        # 4x per step); for an isolated segment peak|qd| ~ 1/h and sqrt(peak|qdd|) ~ 1/h
-        h = np.maximum(h * s * np.clip(f / s, 0.25, 1.0), h_floor)
+        h = equalized(best_h, best_f, gamma)
     if best_h is None:
         best_h = h
     traj, rep = _final_scale(build, best_h, t0, vmax, amax, covariant, fast)
