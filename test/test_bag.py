@@ -7,6 +7,7 @@ installation's .msg files read directly.
 import json
 import os
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -332,3 +333,114 @@ def test_info_command(tmp_path, capsys):
     assert bag.bag_info(tmp_path / 'ok')['complete']
     (tmp_path / 'junk.mcap').write_bytes(b'not an mcap file at all')
     assert main(['info', str(tmp_path / 'junk.mcap')]) == 2
+
+
+_FULL_DISK = r'''
+import resource, signal, sys
+from trajectory_planner.bag import BagWriter, BagWriteError
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)          # a write past the limit raises EFBIG
+resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[2]), resource.RLIM_INFINITY))
+w = BagWriter(sys.argv[1], compression='none', chunk_size=4096, flush_interval=None)
+w.add_topic('/chatter', 'std_msgs/msg/String')
+sent = 0
+try:
+    for i in range(100000):
+        text = f'message {i:06d} '.encode() * 8 + b'\0'
+        w.write('/chatter', bytes([0, 1, 0, 0]) + len(text).to_bytes(4, 'little') + text,
+                10**18 + i * 10**6)
+        sent += 1
+except BagWriteError as exc:
+    print('failed after', sent, exc, flush=True)
+try:
+    w.write('/chatter', b'\0\1\0\0\1\0\0\0\0', 1)
+except BagWriteError:
+    print('refuses further writes', flush=True)
+try:
+    w.close()
+except BagWriteError:
+    print('close says so', flush=True)
+'''
+
+
+def test_disk_full_keeps_every_complete_chunk(tmp_path):
+    # a file-size limit stands in for a full disk: the write past it fails with an OSError
+    out = tmp_path / 'full'
+    res = subprocess.run([sys.executable, '-c', _FULL_DISK, str(out), '60000'],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[0].startswith('failed after') and 'write failed' in lines[0]
+    assert lines[1:] == ['refuses further writes', 'close says so']
+    sent = int(lines[0].split()[2])
+    got = list(bag.read_messages(out))
+    info = bag.bag_info(out)
+    assert not info['complete']
+    # every message up to the last complete chunk reads back, in order, and nothing else
+    assert 0 < len(got) <= sent
+    assert [m.data[8:22] for m in got] == [f'message {i:06d}'.encode() for i in range(len(got))]
+    assert (out / f'{out.name}_0.mcap').stat().st_size <= 60000
+    assert sent - len(got) < 4096 // 100 + 2                  # at most the chunk in progress
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['message_count'] <= sent
+
+
+def test_too_little_free_space_refuses_to_start(tmp_path):
+    free = shutil.disk_usage(tmp_path).free
+    with pytest.raises(bag.BagError, match=r'MB free on .* need at least'):
+        bag.BagWriter(tmp_path / 'b', min_free_bytes=free * 1000)
+    assert not (tmp_path / 'b').exists()
+    bag.BagWriter(tmp_path / 'c', min_free_bytes=1).close()
+
+
+def _sqlite_bag(path, n=20):
+    """A rosbag2 sqlite3 bag written by rosbags (an independent writer): /joint_states at 100 Hz
+    and one latched /planned_trajectory."""
+    from rosbags.rosbag2 import Writer as Rosbag2Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    JointState = store.types['sensor_msgs/msg/JointState']
+    Header = store.types['std_msgs/msg/Header']
+    Time = store.types['builtin_interfaces/msg/Time']
+    t0 = 1_700_000_000_000_000_000
+    sent = []
+    with Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        js = w.add_connection('/joint_states', JointState.__msgtype__, typestore=store)
+        for k in range(n):
+            msg = JointState(header=Header(stamp=Time(sec=k, nanosec=0), frame_id=''),
+                             name=['joint1'], position=np.array([0.1 * k]),
+                             velocity=np.array([0.0]), effort=np.array([], dtype=float))
+            data = store.serialize_cdr(msg, JointState.__msgtype__)
+            w.write(js, t0 + k * 10_000_000, data)
+            sent.append(bytes(data))
+    return sent, t0
+
+
+def test_sqlite3_bags_read_inspect_and_convert(tmp_path):
+    path = tmp_path / 'sq'
+    sent, t0 = _sqlite_bag(path)
+    assert list(path.glob('*.db3'))
+    got = list(bag.read_messages(path))
+    assert [m.data for m in got] == sent
+    assert [m.log_time for m in got] == [t0 + k * 10_000_000 for k in range(20)]
+    assert {m.type_name for m in got} == {'sensor_msgs/msg/JointState'}
+    info = bag.bag_info(path)
+    assert info['profile'] == 'rosbag2 sqlite3' and info['complete']
+    assert info['message_count'] == 20 and info['topics'][0]['rate_hz'] == pytest.approx(100.0)
+    assert info['duration_s'] == pytest.approx(0.19)
+    # converted to MCAP, every message survives and rosbags reads the result
+    out = tmp_path / 'converted'
+    new = bag.recover(path, out)
+    assert new['complete'] and new['message_count'] == 20
+    assert [m.data for m in bag.read_messages(out)] == sent
+    with AnyReader([out]) as reader:
+        assert sum(1 for _ in reader.messages()) == 20
+
+
+def test_a_sqlite_file_that_is_not_a_bag_is_refused(tmp_path):
+    import sqlite3
+    f = tmp_path / 'other.db3'
+    with sqlite3.connect(f) as db:
+        db.execute('CREATE TABLE x (a)')
+    with pytest.raises(BagError, match=r"a sqlite3 file without rosbag2's topics table"):
+        bag.bag_info(f)

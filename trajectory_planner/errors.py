@@ -33,6 +33,11 @@ class BagError(ValueError):
     """A bag cannot be written or read as asked (path, topic, type, file contents)."""
 
 
+class BagWriteError(BagError):
+    """The file system refused a write (disk full, I/O error): the bag keeps what was written
+    before, and the writer writes nothing more."""
+
+
 class TrajectoryRejectedError(PlanningError):
     """A trajectory the executor refuses; ``code`` is the FollowJointTrajectory error code
     (``execution.INVALID_GOAL``, ``INVALID_JOINTS``, ``OLD_HEADER_TIMESTAMP``)."""

@@ -10,7 +10,7 @@ import numpy as np
 from . import task_space
 from .errors import LimitError, PlanningError
 from .limits import as_limit, check_limits, check_position_limits
-from .multipoint import limit_ratio_function, plan_via
+from .multipoint import limit_ratio_function, plan_via, segment_peaks
 from .profiles import brake, trapezoid_from_state, trapezoid_min_times
 from .trajectory import Trajectory
 
@@ -35,27 +35,27 @@ def _poly_coeffs(kind, T, q0, v0, a0, D):
     return np.stack(cs, axis=1)
 
 
-def _sampled_peaks(c, T, n_samples=129):
-    """Peak |qd|, |qdd| (K, n) of polynomials c (K, k+1, n) on [0, T_k], densely sampled."""
-    k1 = c.shape[1]
-    t = np.linspace(0.0, 1.0, n_samples)[None, :] * T[:, None]           # (K, S)
-    p = np.arange(k1)
-    dc = c[:, 1:] * p[1:, None]                                           # qd coefficients
-    ddc = dc[:, 1:] * p[1:-1, None]                                       # qdd coefficients
-    tp = t[:, :, None] ** p[None, None, :k1 - 1]                          # (K, S, k)
-    v = np.einsum('ksp,kpn->ksn', tp, dc)
-    a = np.einsum('ksp,kpn->ksn', tp[:, :, :k1 - 2], ddc)
-    return np.abs(v).max(axis=1), np.abs(a).max(axis=1)
+def _exact_peaks(c, T):
+    """Exact peak |qd|, |qdd| (K, n) of polynomials c (K, k+1, n) (ascending) on [0, T_k].
+
+    The K candidates are laid end to end as the pieces of one piecewise polynomial, so
+    ``segment_peaks`` finds all their extremes (ends and interior roots) at once.
+    """
+    traj = Trajectory.from_power_coeffs(np.concatenate([[0.0], np.cumsum(T)]), c)
+    return segment_peaks(traj, 1), segment_peaks(traj, 2)
 
 
 def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     """Limit-timed cubic or quintic from (q0, v0[, a0]) to qf at rest, or None if none fits.
 
     The duration is the shortest one (searched from the time-optimal trapezoid's duration, a lower
-    bound, up to 20 times it, then refined by bisection) for which every joint stays within vmax
-    and amax; the result is verified with the exact peaks of
-    :func:`~trajectory_planner.timing.check_limits`. Returns None when no duration works (a
-    nonzero start acceleration at the velocity limit cannot be kept C2 within the limits).
+    bound, up to 20 times it, then refined by bisection) for which every joint's exact peak |qd|
+    and |qdd| (ends and interior extremes) is within vmax and amax; a start velocity or
+    acceleration at its limit is allowed (no margin is taken off the limits, so a start at the
+    limit is not refused). The result is verified with
+    :func:`~trajectory_planner.limits.check_limits`. Returns None when no duration works (|v0| or
+    |a0| over the limits, or a nonzero start acceleration at the velocity limit that cannot be
+    kept C2 within the limits).
     """
     q0, v0, a0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, a0, qf))
     vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
@@ -67,12 +67,9 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
         if not (np.any(v0) or np.any(a0)):
             return trapezoid_from_state(q0, v0, qf, vmax, amax, t0, joint_names, MIN_DURATION)
         T_lo = MIN_DURATION
-    margin = 1.0 - 1e-3
-
     def ok(T):
-        c = _poly_coeffs(kind, T, q0, v0, a0, D)
-        pv, pa = _sampled_peaks(c, T)
-        return np.all(pv <= vmax * margin, axis=1) & np.all(pa <= amax * margin, axis=1)
+        pv, pa = _exact_peaks(_poly_coeffs(kind, T, q0, v0, a0, D), T)
+        return np.all(pv <= vmax, axis=1) & np.all(pa <= amax, axis=1)
 
     Ts = T_lo * np.geomspace(1.0, 20.0, 96)
     feas = ok(Ts)
@@ -82,19 +79,19 @@ def poly_from_state(kind, q0, v0, a0, qf, vmax, amax, t0=0.0, joint_names=None):
     hi = Ts[k]
     if k > 0:
         lo = Ts[k - 1]
-        for _ in range(20):
+        while hi - lo > 1e-9 * hi:
             mid = 0.5 * (lo + hi)
             if ok(np.array([mid]))[0]:
                 hi = mid
             else:
                 lo = mid
-    for _ in range(20):
-        c = _poly_coeffs(kind, np.array([hi]), q0, v0, a0, D)[0]
-        traj = Trajectory.from_power_coeffs([t0, t0 + hi], c, joint_names)
-        if check_limits(traj, vmax, amax, tol=1e-6).ok:
-            return traj
-        hi *= 1.01
-    return None
+    c = _poly_coeffs(kind, np.array([hi]), q0, v0, a0, D)[0]
+    traj = Trajectory.from_power_coeffs([t0, t0 + hi], c, joint_names)
+    rep = check_limits(traj, vmax, amax)
+    if not rep.ok:              # ok(hi) held on the same peaks: only rounding can differ
+        raise LimitError(f'poly_from_state: {kind} over the limits at T = {hi:.9g} s: '
+                         f'{rep.worst}')
+    return traj
 
 
 def brake_from_state(q0, v0, amax, t0=0.0, joint_names=None):
@@ -130,16 +127,22 @@ def via_from_state(Q, method, vmax, amax, v0, a0, t0=0.0, joint_names=None, trie
     (Q[0], v0) to Q[1] (a lower bound: the arm must first brake or turn); then the first segment
     is stretched by 1.2 and the others by 1.05 until the plan with the actual v0/a0 keeps the
     limits (at most ``tries`` times; then plan_via's own search). This is much cheaper than
-    plan_via's search from a moving state. Given via velocities (``velocities=...``) are kept;
-    the times then come from the cubic method.
+    plan_via's search from a moving state. 'lspb' starts its first blend at v0 (q and qd
+    continuous; two points: the time-optimal trapezoid from the state). Given via velocities
+    (``velocities=...``) are kept; the times then come from the cubic method.
     """
     n = Q.shape[1]
     zeros = np.zeros(n)
+    if method == 'time_optimal':              # starts along v0; its start acceleration is free
+        return plan_via(Q, None, method, vmax, amax, v0=v0, t0=t0, joint_names=joint_names)
     if method not in A0_METHODS:              # cubic/spline/lspb cannot impose a0
         a0 = zeros
     moving = bool(np.any(v0) or np.any(a0))
     if not moving and not method_kwargs:
         return plan_via(Q, None, method, vmax, amax, t0=t0, joint_names=joint_names)
+    if method == 'lspb' and len(Q) == 2 and not method_kwargs:
+        # one LSPB segment from a moving state is the time-optimal trapezoid from that state
+        return trapezoid_from_state(Q[0], v0, Q[1], vmax, amax, t0, joint_names, MIN_DURATION)
     ref = plan_via(Q, None, 'cubic' if method_kwargs else method, vmax, amax, t0=t0,
                    joint_names=joint_names)
     times = ref.breakpoints - t0
@@ -269,20 +272,37 @@ def plan_waypoints(wp, q0, v0, a0, src, method, vmax, amax, t0, joint_names, sta
 
 def plan_ee(robot, q0, poses, vmax, amax, t0, joint_names, position_limits, path=False):
     """Task-space plan from rest at q0: a straight line to ``poses[0]`` (ee_goal), or with
-    ``path`` a C2 spline through ``poses`` (ee_path); poses are (position, quaternion or None).
-    Returns the joint Trajectory, checked against ``position_limits``."""
+    ``path`` a C2 spline through ``poses`` (ee_path, timed by the fastest motion along it within
+    the joint limits); poses are (position, quaternion or None). Returns the joint Trajectory,
+    checked against ``position_limits``."""
     if not path:
         plan = task_space.plan_ee_goal(robot, q0, poses[0], vmax=vmax, amax=amax, t0=t0)
     else:
-        plan = task_space.plan_ee_path(robot, q0, poses, vmax=vmax, amax=amax, t0=t0)
+        plan = task_space.plan_ee_path(robot, q0, poses, time_law='time_optimal', vmax=vmax,
+                                       amax=amax, t0=t0)
     traj = plan.trajectory
     traj.joint_names = list(joint_names)
     check_position_limits(traj, position_limits)
     return traj
 
 
+#: Most samples a plan published by the planner may have (duration x sample_rate): 100,000 are
+#: 500 s at 200 Hz, a JointTrajectory of about 15 MB for 6 joints.
+MAX_PLAN_SAMPLES = 100_000
+
+
 def sample_plan(traj, rate):
-    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included."""
+    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included.
+
+    A plan that would need more than MAX_PLAN_SAMPLES samples is refused (PlanningError)
+    before anything is allocated.
+    """
+    count = traj.duration * rate + 1
+    if not count <= MAX_PLAN_SAMPLES:
+        raise PlanningError(f'the plan lasts {traj.duration:.6g} s: at {rate:g} Hz that is '
+                            f'{count:.3g} samples, more than a plan may have '
+                            f'({MAX_PLAN_SAMPLES:,}); give earlier times or a lower '
+                            f'sample_rate')
     t = traj.times(rate)
     if hasattr(traj, 'sample_at'):              # q, qd, qdd in one pass
         _, q, qd, qdd = traj.sample_at(t)

@@ -31,9 +31,10 @@ Goal profiles (parameter ``profile``):
 End-effector motions: ``ee_goal`` (geometry_msgs/PoseStamped) is a straight line of the end
 effector from the current pose to the goal (:func:`~trajectory_planner.task_space.plan_ee_goal`),
 ``ee_path`` (nav_msgs/Path) a C2 spline through its poses
-(:func:`~trajectory_planner.task_space.plan_ee_path`), both with a quintic time law fitted to the
-joint limits. An all-zero quaternion means "orientation not given" (held); a unit quaternion is
-slerped to where the arm has the freedom (on the planar lab arm: its yaw). They start at rest:
+(:func:`~trajectory_planner.task_space.plan_ee_path`); the line with a quintic time law fitted to
+the joint limits, the path with the fastest motion along it within them (time_optimal). An
+all-zero quaternion means "orientation not given" (held); a unit quaternion is slerped to where
+the arm has the freedom (on the planar lab arm: its yaw). They start at rest:
 while a plan runs they are refused (send them after it or ``~/cancel`` first); when holding they
 start from the held setpoint, when idle from ``joint_states`` at rest. Poses out of reach, through
 a singularity or over the position limits are rejected with task_space's reason (path parameter,
@@ -89,7 +90,7 @@ from ..cdr import CommandEncoder
 from ..errors import KinematicsError, PlanningError
 from ..execution import points_for
 from ..kinematics import load_robot
-from ..limits import check_position_limits
+from ..limits import check_point_limits, check_position_limits
 from ..multipoint import METHODS as VIA_METHODS
 from ..online import (
     PROFILES,
@@ -117,6 +118,9 @@ PARAMETERS = (
     Param('profile', 'trapezoidal', 'goal law: ' + ' | '.join(PROFILES),
           constraints='one of ' + ', '.join(PROFILES)),
     Param('via_method', 'cubic', 'via-point method for waypoints: ' + ' | '.join(VIA_METHODS),
+          constraints='one of ' + ', '.join(VIA_METHODS)),
+    Param('untimed_via_method', 'time_optimal', 'via-point method for waypoints whose times '
+          'are all zero (timed from the limits): ' + ' | '.join(VIA_METHODS),
           constraints='one of ' + ', '.join(VIA_METHODS)),
     Param('velocity_scale', 1.0, 'fraction of the velocity limits used for planning',
           range=(0.001, 1.0)),
@@ -220,8 +224,8 @@ class PlannerNode(Node):
             try:
                 if p.name == 'profile' and v not in PROFILES:
                     raise PlanningError(f'profile: {v!r} is not one of {", ".join(PROFILES)}')
-                if p.name == 'via_method' and v not in VIA_METHODS:
-                    raise PlanningError(f'via_method: {v!r} is not one of '
+                if p.name in ('via_method', 'untimed_via_method') and v not in VIA_METHODS:
+                    raise PlanningError(f'{p.name}: {v!r} is not one of '
                                         f'{", ".join(VIA_METHODS)}')
                 if p.name in ('max_velocity', 'max_acceleration') and v is not None:
                     robot = self._robot_v if p.name == 'max_velocity' else self._robot_a
@@ -366,8 +370,7 @@ class PlannerNode(Node):
         t = self._plan_time()
         try:
             js = convert.joint_state_to_arrays(msg, self._names_t, where='goal')
-            convert.check_position_limits(js.q, self.joint_names, self._pos_lim,
-                                          'goal.position')
+            check_point_limits(js.q, self.joint_names, self._pos_lim, 'goal.position')
             q0, v0, a0, src = self._start_state(t, 'goal')
             vmax, amax = self.limits()
             traj, note = plan_goal(self._cfg['profile'], q0, v0, a0, js.q, vmax, amax, t,
@@ -390,7 +393,8 @@ class PlannerNode(Node):
                                           self._cfg['max_points'])
             q0, v0, a0, src = self._start_state(t, 'waypoints')
             vmax, amax = self.limits()
-            traj = plan_waypoints(wp, q0, v0, a0, src, self._cfg['via_method'], vmax, amax, t,
+            method = self._cfg['via_method' if wp.times is not None else 'untimed_via_method']
+            traj = plan_waypoints(wp, q0, v0, a0, src, method, vmax, amax, t,
                                   self.joint_names, self._cfg['start_tolerance'])
             check_position_limits(traj, self._pos_lim)
         except PlanningError as exc:
@@ -429,11 +433,16 @@ class PlannerNode(Node):
         self._on_ee('ee_path', poses, time.perf_counter())
 
     def _accept(self, traj, what, src, t_in=None):
+        # sampled once: the message and the reported peaks come from the same samples (the
+        # limits were verified exactly when planning; no second check_limits here). A plan
+        # too long to sample is refused before it replaces the running one.
+        try:
+            t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
+        except PlanningError as exc:
+            self.diag.reject(what, str(exc))
+            return
         self._traj = traj
         self.plans += 1
-        # sampled once: the message and the reported peaks come from the same samples (the
-        # limits were verified exactly when planning; no second check_limits here)
-        t, q, qd, qdd = sample_plan(traj, self._cfg['sample_rate'])
         if self.execution == 'stream':
             self._on_command()        # the arm gets the new plan's first setpoint first
             if self._timer is not None:

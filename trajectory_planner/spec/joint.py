@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import multipoint, profiles, timing
 from ..errors import InfeasibleError, LimitError, PlanningError, SpecError
-from ..limits import number, vector
+from ..limits import number, position_violation, trajectory_position_violation, vector
 from .parse import PlanResult, Waypoints, check_fields, choice, mapping, parse_waypoints, robot_name
 
 __all__ = [
@@ -38,8 +38,9 @@ __all__ = [
     'parse_joint_request', 'plan_joint_request', 'plan_joint', 'check_finite', 'enforce_limits',
 ]
 
-JOINT_PROFILE_FIELDS = ('waypoints', 'via_velocities', 'cruise_velocity', 'guarded')
+JOINT_PROFILE_FIELDS = ('waypoints', 'via_velocities', 'cruise_velocity', 'guarded', 'timing')
 VIA_VELOCITY_MODES = ('heuristic', 'zero', 'continuous', 'given')
+TIMINGS = ('knots', 'optimal')
 GUARDED_FIELDS = ('lift_off', 'set_down', 'fraction', 'slow')
 
 # per profile: (nonzero end velocities ok, end accelerations ok, via points ok)
@@ -91,7 +92,25 @@ def _check_ends(profile, wp, rules):
 
 
 def _via_method(profile, spec, wp, v0, vf, a0, af, ctx):
-    """The plan_via method and its kwargs for the via points (validates via_velocities)."""
+    """The plan_via method and its kwargs for the via points (validates via_velocities and
+    timing)."""
+    law = spec.get('timing')
+    if law is not None:
+        choice(law, 'timing', TIMINGS)
+    if law == 'optimal':
+        if profile != 'spline':
+            raise SpecError('timing', f'optimal: the time-optimal law runs along the C2 spline '
+                                      f'path through the waypoints; use profile: spline, not '
+                                      f'{profile}')
+        if wp.times is not None:
+            raise SpecError('timing', 'optimal: the time law along the path sets the times; '
+                                      'omit the waypoint times')
+        if np.any(vf):
+            raise SpecError(f'waypoints[{wp.m - 1}].velocities',
+                            'timing optimal ends at rest; give zero end velocities')
+        if spec.get('via_velocities') is not None:
+            raise SpecError('via_velocities', 'timing optimal follows the path; remove it')
+        return 'time_optimal', {}
     mode = spec.get('via_velocities')
     if mode is not None:
         choice(mode, 'via_velocities', VIA_VELOCITY_MODES)
@@ -407,14 +426,13 @@ def _check_position_limits(ctx, wp):
     pos = _position_limits(ctx)
     if pos is None or pos.shape[0] != wp.q.shape[1]:
         return
-    lo, hi = pos[:, 0], pos[:, 1]
-    bad = (wp.q < lo - 1e-12) | (wp.q > hi + 1e-12)
-    if bad.any():
-        i, j = map(int, np.argwhere(bad)[0])
+    bad = position_violation(wp.q, pos, tol=1e-12)
+    if bad is not None:
+        i, j = bad
         names = list(ctx.robot.joint_names)
         raise SpecError(f'waypoints[{i}].positions[{j}]',
-                        f'{wp.q[i, j]:.6g} is outside the position limits [{lo[j]:.6g}, '
-                        f'{hi[j]:.6g}] of {names[j]} ({robot_name(ctx.robot)})')
+                        f'{wp.q[i, j]:.6g} is outside the position limits [{pos[j, 0]:.6g}, '
+                        f'{pos[j, 1]:.6g}] of {names[j]} ({robot_name(ctx.robot)})')
 
 
 def enforce_limits(ctx, result, hint=''):
@@ -446,14 +464,11 @@ def enforce_limits(ctx, result, hint=''):
                                          f'over its limit {lim:.6g}{where} ({ratio:.4g}x)'))
     pos = _position_limits(ctx)
     if pos is not None and pos.shape[0] == traj.n_joints:
-        lo, tlo, hi, thi = timing.position_extremes(traj)       # exact per segment and joint
-        q = np.concatenate([lo, hi])
-        t = np.concatenate([tlo, thi])
-        over = np.maximum(q - pos[:, 1], pos[:, 0] - q)
-        if over.max() > 1e-9:
-            i, j = np.unravel_index(int(np.argmax(over)), over.shape)
-            problems.append(('waypoints', f'{traj.joint_names[j]} reaches {q[i, j]:.6g} at t = '
-                                          f'{t[i, j]:.6g} s, outside its position limits '
+        bad = trajectory_position_violation(traj, pos, tol=1e-9)    # exact, the earliest
+        if bad is not None:
+            t, q, j = bad
+            problems.append(('waypoints', f'{traj.joint_names[j]} reaches {q:.6g} at t = '
+                                          f'{t:.6g} s, outside its position limits '
                                           f'[{pos[j, 0]:.6g}, {pos[j, 1]:.6g}] '
                                           f'({robot_name(ctx.robot)})'))
     if not problems:
