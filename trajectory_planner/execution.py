@@ -487,25 +487,31 @@ class TrajectoryExecutor:
         """A trajectory that started before ``t0`` (it arrived late), joined instead of jumped
         to: a quintic from the reference ``basis`` at t0 to the trajectory's state a join time
         later, then the trajectory. The join time is ``late_join``, doubled (up to 8 times)
-        until the quintic keeps the acceleration limits. Returns (breakpoints, coefficients)."""
+        until the quintic keeps the acceleration limits (if none does: the one closest to them;
+        the arm's own limits then bite). Returns (breakpoints, coefficients)."""
         u = np.linspace(0.0, 1.0, 33)
+        best = None
         for h in self.late_join * 2.0 ** np.arange(4):
             tb = t0 + h
             if tb >= breaks[-1]:
                 end = _shift(coeffs[-1], breaks[-1] - breaks[-2])
-                out = ([t0, tb], None)
+                k = None
             else:
                 k = int(np.searchsorted(breaks, tb, side='right')) - 1
                 end = _shift(coeffs[k], tb - breaks[k])
-                out = (np.concatenate([[t0, tb], breaks[k + 1:]]), k)
             pre = quintic_hermite_coeffs(h, *basis, end[0], end[1], 2 * end[2])
             s = (u * h)[:, None]
             acc = 2 * pre[2] + 6 * pre[3] * s + 12 * pre[4] * s ** 2 + 20 * pre[5] * s ** 3
-            if np.all(np.abs(acc) <= self.acceleration_limits * (1 + 1e-9)):
+            ratio = float(np.max(np.abs(acc) / self.acceleration_limits))
+            if best is None or ratio < best[0]:
+                best = (ratio, tb, k, pre, end)
+            if ratio <= 1 + 1e-9:
                 break
-        if out[1] is None:
-            return out[0], pre[None]
-        return out[0], np.concatenate([pre[None], end[None], coeffs[out[1] + 1:]])
+        _, tb, k, pre, end = best         # within amax, else the join closest to it
+        if k is None:
+            return [t0, tb], pre[None]
+        return (np.concatenate([[t0, tb], breaks[k + 1:]]),
+                np.concatenate([pre[None], end[None], coeffs[k + 1:]]))
 
     def _activate(self, now):
         run = self.pending

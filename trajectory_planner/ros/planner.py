@@ -191,6 +191,7 @@ class PlannerNode(Node):
         self._reference = None       # (stamp s, q, qd, qdd) of the latest controller_state
         self.results = []            # (status, error_code, error_string) of finished goals
         self._goal = None            # handle of the goal sent last
+        self._last_points = 0        # size of the last plan (the next goal's lead)
         self._pub_cmd = self._pub_traj = self._action = None
         if self.execution == 'stream':
             self._pub_cmd = self.create_publisher(JointTrajectory, 'joint_command', 10)
@@ -367,7 +368,7 @@ class PlannerNode(Node):
 
     def _on_goal(self, msg):
         t_in = time.perf_counter()
-        t = self._plan_time()
+        t = self._plan_time(self._last_points)     # its size is not known before planning
         try:
             js = convert.joint_state_to_arrays(msg, self._names_t, where='goal')
             check_point_limits(js.q, self.joint_names, self._pos_lim, 'goal.position')
@@ -443,6 +444,7 @@ class PlannerNode(Node):
             return
         self._traj = traj
         self.plans += 1
+        self._last_points = t.size
         if self.execution == 'stream':
             self._on_command()        # the arm gets the new plan's first setpoint first
             if self._timer is not None:
