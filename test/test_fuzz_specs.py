@@ -92,3 +92,26 @@ def test_mutated_specs_plan_or_are_refused_in_one_bounded_line(example):
     assert outcomes['refused'] > CASES_PER_EXAMPLE // 4
     assert outcomes['planned'] > 0
 
+
+@pytest.mark.parametrize('name', ['lab_3dof', 'puma560', 'ur5e'])
+def test_mutated_robot_files_load_or_are_refused_in_one_bounded_line(name):
+    import numpy as np
+    import yaml
+
+    from trajectory_planner.kinematics import ROBOTS_DIR, robot_from_dict
+    path = Path(ROBOTS_DIR) / f'{name}.yaml'
+    base = yaml.safe_load(path.read_text())
+    rng = random.Random(f'{name}-1')
+    outcomes = {'loaded': 0, 'refused': 0}
+    for case in range(CASES_PER_EXAMPLE):
+        data = mutate(base, rng)
+        try:
+            robot = robot_from_dict(data, where=f'{name}.yaml', base_dir=str(path.parent))
+            T = robot.fk(np.zeros(robot.n))
+        except (KinematicsError, PlanningError) as exc:
+            assert '\n' not in str(exc) and len(str(exc)) < 800, (case, data, str(exc)[:300])
+            outcomes['refused'] += 1
+            continue
+        assert np.all(np.isfinite(T)), (case, data)
+        outcomes['loaded'] += 1
+    assert outcomes['refused'] > CASES_PER_EXAMPLE // 4 and outcomes['loaded'] > 0

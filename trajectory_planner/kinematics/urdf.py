@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import KinematicsError
+from ..inputs import shorten
 from .rotations import xyz_rpy
 
 __all__ = ['urdf_elements']
@@ -23,9 +24,9 @@ def _floats(text, count, where):
     try:
         vals = [float(x) for x in text.split()]
     except ValueError:
-        raise KinematicsError(f'{where}: expected {count} numbers, got {text!r}') from None
+        raise KinematicsError(f'{where}: expected {count} numbers, got {shorten(text)}') from None
     if len(vals) != count or not all(math.isfinite(v) for v in vals):
-        raise KinematicsError(f'{where}: expected {count} finite numbers, got {text!r}')
+        raise KinematicsError(f'{where}: expected {count} finite numbers, got {shorten(text)}')
     return vals
 
 
@@ -77,7 +78,7 @@ def _movable(el, w):
     """(type, unit axis, (lower, upper), velocity, acceleration) of a movable joint element."""
     jt = el.get('type')
     if jt not in ('revolute', 'continuous', 'prismatic'):
-        raise KinematicsError(f'{w}: joint type {jt!r} not supported '
+        raise KinematicsError(f'{w}: joint type {shorten(jt)} not supported '
                               '(revolute, continuous, prismatic, fixed)')
     ax = el.find('axis')
     axis = np.array(_floats(ax.get('xyz', '1 0 0'), 3, f'{w} axis')
@@ -132,7 +133,8 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         raise KinematicsError(f'URDF {source if len(str(source)) < 80 else ""}: not valid XML '
                               f'({exc})') from None
     except OSError as exc:
-        raise KinematicsError(f'URDF {source}: cannot read ({exc.strerror})') from None
+        raise KinematicsError(f'URDF {shorten(str(source))}: cannot read '
+                              f'({exc.strerror})') from None
     if root.tag != 'robot':
         raise KinematicsError(f'{where}: root element must be <robot>, got <{root.tag}>')
     links = {el.get('name') for el in root.findall('link')}
@@ -144,14 +146,16 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         jt = el.get('type')
         p, c = el.find('parent'), el.find('child')
         if jn is None or jt is None or p is None or c is None:
-            raise KinematicsError(f'{where}: joint {jn!r} needs name, type, <parent> and <child>')
+            raise KinematicsError(f'{where}: joint {shorten(jn)} needs name, type, <parent> and '
+                                  f'<child>')
         pl, cl = p.get('link'), c.get('link')
         for lk in (pl, cl):
             if lk not in links:
-                raise KinematicsError(f'{where}: joint {jn!r} refers to unknown link {lk!r}')
+                raise KinematicsError(f'{where}: joint {shorten(jn)} refers to unknown link '
+                                      f'{shorten(lk)}')
         if cl in parent_of:
-            raise KinematicsError(f'{where}: link {cl!r} has two parent joints '
-                                  f'({parent_of[cl][0].get("name")!r} and {jn!r}): '
+            raise KinematicsError(f'{where}: link {shorten(cl)} has two parent joints '
+                                  f'({shorten(parent_of[cl][0].get("name"))} and {shorten(jn)}): '
                                   'the URDF has a loop or is not a tree')
         parent_of[cl] = (el, pl)
     for start in sorted(parent_of):  # a URDF is a tree: following parents must end at a root
@@ -159,8 +163,8 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         while link in parent_of:
             link = parent_of[link][1]
             if link in seen:
-                raise KinematicsError(f'{where}: the URDF has a loop through link {link!r} '
-                                      f'(joint {parent_of[link][0].get("name")!r})')
+                raise KinematicsError(f'{where}: the URDF has a loop through link {shorten(link)} '
+                                      f'(joint {shorten(parent_of[link][0].get("name"))})')
             seen.add(link)
     roots = sorted(links - set(parent_of))
     children = {pl for _, pl in parent_of.values()}
@@ -171,24 +175,24 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
                                   '(a loop leaves no root); give base_link')
         base_link = roots[0]
     if base_link not in links:
-        raise KinematicsError(f'{where}: base link {base_link!r} not found')
+        raise KinematicsError(f'{where}: base link {shorten(base_link)} not found')
     if tip_link is None:
         if len(leaves) != 1:
             raise KinematicsError(f'{where}: tip link not given and the tree has leaves '
                                   f'{leaves}; give tip_link (fk: --tip)')
         tip_link = leaves[0]
     if tip_link not in links:
-        raise KinematicsError(f'{where}: tip link {tip_link!r} not found')
+        raise KinematicsError(f'{where}: tip link {shorten(tip_link)} not found')
     chain = []
     link = tip_link
     seen = {link}
     while link != base_link:
         if link not in parent_of:
-            raise KinematicsError(f'{where}: tip link {tip_link!r} is not below base link '
-                                  f'{base_link!r}')
+            raise KinematicsError(f'{where}: tip link {shorten(tip_link)} is not below base link '
+                                  f'{shorten(base_link)}')
         el, link = parent_of[link]
         if link in seen:
-            raise KinematicsError(f'{where}: the URDF has a loop through link {link!r}')
+            raise KinematicsError(f'{where}: the URDF has a loop through link {shorten(link)}')
         seen.add(link)
         chain.append(el)
     chain.reverse()
@@ -197,7 +201,7 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
     elements, sources = [], []
     for el in chain:
         jn, jt = el.get('name'), el.get('type')
-        w = f'{where}: joint {jn!r}'
+        w = f'{where}: joint {shorten(jn)}'
         org = el.find('origin')
         xyz = _floats(org.get('xyz', '0 0 0'), 3, f'{w} origin xyz') if org is not None else [0] * 3
         rpy = _floats(org.get('rpy', '0 0 0'), 3, f'{w} origin rpy') if org is not None else [0] * 3
@@ -209,7 +213,7 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
         if mimic is not None and mimic[1] not in in_chain and mimic[1] not in sources:
             sources.append(mimic[1])
     # a mimic joint whose source is off the chain: the source is a DOF of this chain too
-    elements += [('source', sn) + _movable(by_name[sn], f'{where}: joint {sn!r}')
+    elements += [('source', sn) + _movable(by_name[sn], f'{where}: joint {shorten(sn)}')
                  for sn in sources]
     rname = name or root.get('name') or 'robot'
     return rname, elements, where
