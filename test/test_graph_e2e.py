@@ -450,9 +450,11 @@ def test_replayed_goal_reproduces_the_planned_trajectory(graph, tmp_path):
     n_plan = len(graph.msgs['planned_trajectory'])
     rep = Graph(['replay'], env=graph.graph.env, log_dir=tmp_path / 'replay_logs',
                 # the delay lets discovery finish: a subscriber count of 1 may still be the
-                # stopped recorder's endpoint, not yet the planner's
+                # stopped recorder's endpoint, not yet the planner's. This test's own goal
+                # publisher is live, so the replay into the graph is deliberate: force
                 params={'replay': {'bag': bag, 'topics': ['/goal'], 'delay': 1.5,
-                                   'wait_for_subscribers': 1, 'wait_timeout': 10.0}})
+                                   'wait_for_subscribers': 1, 'wait_timeout': 10.0,
+                                   'force': True}})
     try:
         rep.start()
         assert graph.wait(lambda: len(graph.msgs['planned_trajectory']) > n_plan, 25.0), \
