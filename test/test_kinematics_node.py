@@ -236,3 +236,24 @@ def test_marker_rate_decimates_by_input_stamps(h):
         assert h.count('markers') - n_markers - 1 == 3
     finally:
         h.node.set_parameters([Parameter('marker_rate', value=0.0)])
+
+
+def test_robot_description_is_latched_and_is_the_robots_urdf(h):
+    # a subscriber that joins late still gets it (transient local), and the URDF read back has
+    # the node's FK (its generation is checked in detail in test_describe)
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from trajectory_planner.kinematics import Robot
+    got = []
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    sub = h.cli.create_subscription(String, 'robot_description', got.append, qos)
+    try:
+        assert wait_for(lambda: got, 20.0, 'the latched robot_description')
+        urdf = Robot.from_urdf(got[0].data, 'base_link', 'tool0')
+        q = np.array([0.3, -0.7, 1.1])
+        np.testing.assert_allclose(urdf.fk(q), h.node.robot.fk(q), atol=1e-12)
+        assert got[0].data.startswith('<?xml') and 'name="lab_3dof"' in got[0].data
+    finally:
+        h.cli.destroy_subscription(sub)

@@ -12,6 +12,10 @@ For each ``joint_states`` message (joints in any order, names must be the robot'
   LINE_STRIP through the frame origins (base, joints, tool), ``joints`` SPHERE_LIST, ``ee``
   SPHERE and ``ee_trail`` LINE_STRIP of the last ``trail_length`` tool positions (a new point when
   the tool moved ``trail_min_distance``), so Foxglove's 3D panel shows the arm moving;
+* ``robot_description`` std_msgs/String, transient local (latched), once at start: the URDF of
+  the robot (passed through for URDF robots, generated for DH robots: links ``base_link``,
+  ``link1`` .. ``linkN``, ``tool0``; see :mod:`trajectory_planner.kinematics.describe`), so that
+  RViz, Foxglove and robot_state_publisher can show and use the arm;
 * ``/diagnostics``: WARN ``singularity`` while the manipulability (task rows; see
   ``Robot.manipulability``) is below ``manipulability_threshold``, OK once it is back above;
   ERROR ``joint_states`` for a rejected message (NaN/inf, names, lengths, outside the position
@@ -24,12 +28,15 @@ import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64MultiArray
+from std_msgs.msg import ColorRGBA, Float64MultiArray, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import KinematicsError, PlanningError
 from ..kinematics import load_robot, quaternion_from_matrix
+from ..kinematics.describe import urdf_text
+from ..kinematics.loaders import urdf_source
 from . import runtime
 from .convert import jacobian_msg, joint_state_to_arrays
 from .diagnostics import Diagnostics
@@ -88,6 +95,11 @@ class KinematicsNode(Node):
         self.pose_pub = self.create_publisher(PoseStamped, 'ee_pose', 10)
         self.jac_pub = self.create_publisher(Float64MultiArray, 'jacobian', 10)
         self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+        self.description = urdf_text(self.robot, urdf_source(p['robot']))
+        self.description_pub = self.create_publisher(String, 'robot_description', latched)
+        self.description_pub.publish(String(data=self.description))
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, 10)
         self.get_logger().info(f'kinematics: {self.robot.name} {self.joint_names}, '
                                f'frame {self.base_frame!r}')
