@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from trajectory_planner import profiles
+from trajectory_planner.errors import PlanningError
 from trajectory_planner.limits import check_limits
 from trajectory_planner.peaks import peak_abs
 
@@ -110,3 +111,13 @@ def test_brake_is_synchronized_and_within_amax():
     np.testing.assert_allclose(tr.velocity(tr.tf), 0.0, atol=1e-15)
     assert np.all(peak_abs(tr, 2) <= amax)
     assert profiles.brake_time(v0, amax) == pytest.approx(2.0)
+
+
+def test_a_zero_move_from_rest_says_so():
+    # Ruckig returns a 0 s trajectory; a Trajectory needs a duration: refuse in words, or hold
+    with pytest.raises(PlanningError, match='q0 equals qf at rest, there is no motion'):
+        profiles.trapezoid_from_state([0.5, 1.0], [0.0, 0.0], [0.5, 1.0], [1.0, 1.0], [1.0, 1.0])
+    hold = profiles.trapezoid_from_state([0.5, 1.0], [0.0, 0.0], [0.5, 1.0], [1.0, 1.0],
+                                         [1.0, 1.0], min_duration=0.25)
+    assert hold.duration == 0.25
+    np.testing.assert_array_equal(hold.position([0.0, 0.1, 0.25]), [[0.5, 1.0]] * 3)

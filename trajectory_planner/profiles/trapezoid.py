@@ -258,6 +258,9 @@ def trapezoid_from_state(q0, v0, qf, vmax, amax, t0=0.0, joint_names=None, min_d
     q0, v0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, qf))
     vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
     T, _, vc, t1, t3 = _phases(qf - q0, v0, vmax, amax, min_duration=min_duration)
+    if not T > 0:
+        raise PlanningError('trapezoid_from_state: q0 equals qf at rest, there is no motion '
+                            '(give min_duration > 0 to hold the position that long)')
     return Trajectory(_ppoly(float(t0), T, q0, v0, qf, vc, t1, t3, amax), joint_names)
 
 
