@@ -287,3 +287,36 @@ def decode_pose_stamped(data):
     r = CdrReader(data)
     stamp, frame_id = r.header()
     return PoseStampedData(stamp, frame_id, r.f64(3), r.f64(4))
+
+
+def decode_controller_state(data):
+    """The reference of a serialized control_msgs/JointTrajectoryControllerState, as a
+    :data:`JointTrajectoryData` with that one point (header, joint_names, reference; the rest of
+    the message is not read)."""
+    r = CdrReader(data)
+    stamp, frame_id = r.header()
+    names = r.strings()
+    point = TrajectoryPointData(r.f64seq(), r.f64seq(), r.f64seq(), r.f64seq(), r.time())
+    return JointTrajectoryData(stamp, frame_id, names, [point])
+
+
+DiagnosticStatusData = namedtuple('DiagnosticStatusData', 'level name message hardware_id values')
+DiagnosticStatusData.__doc__ = ('One diagnostic_msgs/DiagnosticStatus, its values as a '
+                                '{key: value} dict.')
+
+
+def decode_diagnostics(data):
+    """(stamp s, [:data:`DiagnosticStatusData`]) of a serialized diagnostic_msgs/DiagnosticArray."""
+    r = CdrReader(data)
+    stamp, _ = r.header()
+    out = []
+    for _ in range(r.u32()):
+        level = r.buf[r.pos]
+        r.pos += 1
+        name, message, hardware_id = r.string(), r.string(), r.string()
+        values = {}
+        for _ in range(r.u32()):
+            key = r.string()
+            values[key] = r.string()
+        out.append(DiagnosticStatusData(level, name, message, hardware_id, values))
+    return stamp, out

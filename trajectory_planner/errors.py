@@ -36,3 +36,12 @@ class BagError(ValueError):
 class BagWriteError(BagError):
     """The file system refused a write (disk full, I/O error): the bag keeps what was written
     before, and the writer writes nothing more."""
+
+
+class TrajectoryRejectedError(PlanningError):
+    """A trajectory the executor refuses; ``code`` is the FollowJointTrajectory error code
+    (``execution.INVALID_GOAL``, ``INVALID_JOINTS``, ``OLD_HEADER_TIMESTAMP``)."""
+
+    def __init__(self, code, message):
+        self.code = int(code)
+        super().__init__(message)
