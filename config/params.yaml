@@ -52,6 +52,7 @@ kinematics:
 recorder:
   ros__parameters:
     topics: [joint_states, joint_command, planned_trajectory, goal, waypoints, ee_pose,
-             jacobian, robot_markers, /diagnostics, sim_arm/controller_state]
+             jacobian, robot_markers, robot_description, /diagnostics,
+             sim_arm/controller_state]
     compression: zstd
     flush_interval: 1.0
