@@ -233,3 +233,40 @@ def test_ik_solves_reachable_tiago_arm_poses():
         assert np.abs(T[:3, 3] - target[:3, 3]).max() <= 1e-6
         assert np.abs(T[:3, :3] - target[:3, :3]).max() <= 1e-6
         assert np.all((res.q >= lo) & (res.q <= hi))
+
+
+def _plain_damped_ik(robot, target, q, lo, hi, iters=200, lam=1e-2, tol=1e-6):
+    """The reference: a plain damped least-squares IK (fixed damping, every step taken and
+    clipped to the limits), as the outside check ran it."""
+    for _ in range(iters):
+        T, J = robot.fk_jacobian(q.tolist())
+        dR = target[:3, :3] @ T[:3, :3].T
+        angle = math.acos(max(-1.0, min(1.0, (np.trace(dR) - 1) / 2)))
+        axis = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
+        w = axis * (angle / (2 * math.sin(angle))) if angle > 1e-9 else axis / 2
+        e = np.concatenate([target[:3, 3] - T[:3, 3], w])
+        if np.linalg.norm(e) <= tol:
+            return True
+        q = np.clip(q + np.linalg.solve(J.T @ J + lam * np.eye(robot.n), J.T @ e), lo, hi)
+    return False
+
+
+def test_ik_finds_whatever_a_plain_damped_solver_finds_from_the_same_seed():
+    # issue 14 item 7: a plain damped solver found a TIAGo pose our IK gave up on. From one
+    # seed each, on poses near and far from the limits, ours must solve every pose it solves
+    path = next(p for p in _urdfs() if p.endswith('tiago_description/robots/tiago.urdf'))
+    r = load_urdf(path, 'torso_lift_link', 'arm_tool_link')
+    lo, hi = r.limits.position[:, 0], r.limits.position[:, 1]
+    rng = np.random.default_rng(11)
+    missed, plain_count, ours_count = [], 0, 0
+    for i in range(60):
+        target = r.fk(rng.uniform(lo, hi))
+        seed = rng.uniform(lo, hi)
+        ours = r.ik(target, q0=seed, seeds=1).success
+        plain = _plain_damped_ik(r, target, seed.copy(), lo, hi)
+        plain_count += plain
+        ours_count += ours
+        if plain and not ours:
+            missed.append(i)
+    assert not missed, f'poses {missed}: the plain damped solver converged, ours did not'
+    assert plain_count >= 20 and ours_count >= plain_count

@@ -14,6 +14,9 @@ from .rotations import rotation_vector
 
 __all__ = ['IKResult', 'solve_ik']
 
+#: Damping of the fallback pass that takes every clipped step (see :func:`solve_ik`).
+PLAIN_DAMPING = 1e-2
+
 
 @dataclass(frozen=True, eq=False, repr=False)
 class IKResult:
@@ -67,9 +70,13 @@ def solve_ik(robot, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=50
     the joint -- it is not clipped -- beyond a rounding slack of 1e-12 (1 + |limit|)), then
     from up to ``seeds - 1`` random configurations within the limits
     (``rng``: seed or Generator); stops at the first seed whose residual is ``<= tol``. A
-    seed is abandoned after ``max_iter`` iterations or when ``stall_iter`` iterations lower
-    the squared error by less than 1 %. The orientation error is weighted by
-    ``orientation_weight`` (m per rad) in the step; the reported residual is unweighted.
+    seed's descent ends after ``max_iter`` iterations or when ``stall_iter`` iterations lower
+    the squared error by less than 1 %; if it has not converged, a second pass from the same
+    seed takes every clipped step of ``(A + PLAIN_DAMPING I)^-1 Jt^T e`` for up to
+    ``max_iter`` iterations (the plain damped solver, which walks along limits where the
+    descent stalls with joints pinned), and the better of the two counts. The orientation
+    error is weighted by ``orientation_weight`` (m per rad) in the step; the reported residual
+    is unweighted.
     Returns an :class:`IKResult`.
     """
     target = np.asarray(target, dtype=float)
@@ -148,9 +155,26 @@ def solve_ik(robot, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=50
             dq[pinned] = 0.0
         return dq
 
+    def plain(q, e, J):
+        # fixed damping, every (clipped) step taken: slower, but it walks along the limits
+        # where the descent above stalls with joints pinned (it then restarts from the seed)
+        best_q, best_e, best_J = q, e, J
+        best_f = float(np.dot(w * e, w * e))
+        n_it = 0
+        while n_it < max_iter and math.sqrt(float(np.dot(e, e))) > tol:
+            n_it += 1
+            Jw = J * w[:, None]
+            dq = np.linalg.solve(Jw.T @ Jw + PLAIN_DAMPING * eye, Jw.T @ (w * e))
+            q = np.clip(q + dq, lo, hi)
+            e, J = error(q)
+            f = float(np.dot(w * e, w * e))
+            if f < best_f:
+                best_q, best_e, best_J, best_f = q, e, J, f
+        return best_q, best_e, best_J, best_f, n_it
+
     for k in range(seeds):
-        q = np.clip(q0 if k == 0 else gen.uniform(blo, bhi), lo, hi)
-        e, J = error(q)
+        q = q_seed = np.clip(q0 if k == 0 else gen.uniform(blo, bhi), lo, hi)
+        e, J = e_seed, J_seed = error(q)
         f = float(np.dot(w * e, w * e))
         lam = damping
         it = 0
@@ -159,7 +183,7 @@ def solve_ik(robot, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=50
             it += 1
             if it - it_ref >= stall_iter:
                 if f > 0.99 * f_ref:
-                    break  # stalled (local minimum or pinned at a limit): next seed
+                    break  # stalled (local minimum or pinned at a limit)
                 f_ref, it_ref = f, it
             dq = step(q, e, J, lam)
             qn = np.clip(q + dq, lo, hi)
@@ -172,6 +196,11 @@ def solve_ik(robot, target, q0=None, mode=None, tol=1e-6, max_iter=200, seeds=50
                 lam *= 4.0
                 if lam > 1e8:
                     break
+        if math.sqrt(float(np.dot(e, e))) > tol:
+            qp, ep, Jp, fp, n_it = plain(q_seed, e_seed, J_seed)
+            it += n_it
+            if fp < f:
+                q, e, J, f = qp, ep, Jp, fp
         if math.sqrt(float(np.dot(e, e))) <= tol:
             for _ in range(2):  # polish: near a solution each step gains digits cheaply
                 qn = np.clip(q + step(q, e, J, 1e-12), lo, hi)
