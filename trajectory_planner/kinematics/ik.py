@@ -26,7 +26,8 @@ class IKResult:
     (smallest residual over all seeds, within the joint limits), ``residual`` the norm of the
     task error at ``q`` (position in m, orientation as a rotation vector in rad, ``phi`` in rad),
     with ``position_error`` and ``orientation_error`` reported separately (``orientation_error``
-    is None for position-only IK). ``iterations`` counts iterations over all seeds tried.
+    is None for position-only IK). ``iterations`` counts iterations over all seeds and passes
+    tried.
     """
 
     success: bool
