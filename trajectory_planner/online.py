@@ -291,18 +291,22 @@ def plan_ee(robot, q0, poses, vmax, amax, t0, joint_names, position_limits, path
 MAX_PLAN_SAMPLES = 100_000
 
 
-def sample_plan(traj, rate):
-    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included.
-
-    A plan that would need more than MAX_PLAN_SAMPLES samples is refused (PlanningError)
-    before anything is allocated.
-    """
-    count = traj.duration * rate + 1
+def check_plan_samples(duration, rate):
+    """Refuse (PlanningError) a plan of ``duration`` s that would need more than
+    MAX_PLAN_SAMPLES samples at ``rate`` Hz; the planner asks before it plans, from the last
+    waypoint's time, and :func:`sample_plan` before it allocates."""
+    count = duration * rate + 1
     if not count <= MAX_PLAN_SAMPLES:
-        raise PlanningError(f'the plan lasts {traj.duration:.6g} s: at {rate:g} Hz that is '
+        raise PlanningError(f'the plan lasts {duration:.6g} s: at {rate:g} Hz that is '
                             f'{count:.3g} samples, more than a plan may have '
                             f'({MAX_PLAN_SAMPLES:,}); give earlier times or a lower '
                             f'sample_rate')
+
+
+def sample_plan(traj, rate):
+    """(t, q, qd, qdd): ``traj`` sampled at ``rate`` Hz, both ends included (refused by
+    :func:`check_plan_samples` when too long)."""
+    check_plan_samples(traj.duration, rate)
     t = traj.times(rate)
     if hasattr(traj, 'sample_at'):              # q, qd, qdd in one pass
         _, q, qd, qdd = traj.sample_at(t)

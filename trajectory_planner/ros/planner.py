@@ -96,6 +96,7 @@ from ..online import (
     PROFILES,
     brake_from_state,
     check_limit_override,
+    check_plan_samples,
     measured_start,
     peak_ratio,
     plan_ee,
@@ -388,8 +389,9 @@ class PlannerNode(Node):
         t_in = time.perf_counter()
         last = msg.points[-1].time_from_start if msg.points else None
         duration = 0.0 if last is None else convert.duration_to_sec(last)
-        t = self._plan_time(len(msg.points) + duration * self._cfg['sample_rate'])
         try:
+            check_plan_samples(duration, self._cfg['sample_rate'])    # before any work
+            t = self._plan_time(len(msg.points) + duration * self._cfg['sample_rate'])
             wp = convert.msg_to_waypoints(msg, self._names_t, self._pos_lim,
                                           self._cfg['max_points'])
             q0, v0, a0, src = self._start_state(t, 'waypoints')
