@@ -96,3 +96,41 @@ def test_a_node_that_cannot_start_says_why_and_exits_2(node):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert f"{node}: cannot start: unknown robot 'no_such'" in r.stderr
+
+
+class _FakeNode:
+    def __init__(self, context):
+        self.context = context
+
+
+class _FailingExecutor(_Executor):
+    def add_node(self, node):
+        pass
+
+    def remove_node(self, node):
+        pass
+
+    def shutdown(self):
+        pass
+
+
+def test_a_runtime_error_that_the_shutdown_follows_is_the_shutdown(monkeypatch):
+    # what a SIGINT does to the Jazzy wheels' EventsExecutor: the wait fails with a
+    # RuntimeError, and rclpy's handler takes the context down from another thread a moment
+    # later (seen: planner and kinematics exiting 1 at a demo's end)
+    import threading
+    monkeypatch.setattr(runtime, 'SHUTDOWN_GRACE', 5.0)
+    ctx = _Ctx(True)
+    timer = threading.Timer(0.05, lambda: setattr(ctx, '_ok', False))
+    timer.start()
+    try:
+        with pytest.raises(ExternalShutdownException):
+            runtime.spin(_FakeNode(ctx), _FailingExecutor())
+    finally:
+        timer.cancel()
+
+
+def test_a_runtime_error_without_a_shutdown_is_raised(monkeypatch):
+    monkeypatch.setattr(runtime, 'SHUTDOWN_GRACE', 0.05)
+    with pytest.raises(RuntimeError, match='Unable to convert'):
+        runtime.spin(_FakeNode(_Ctx(True)), _FailingExecutor())

@@ -63,16 +63,32 @@ def spin(node, executor=None, until=None):
                 spin_once(executor, node.context, 0.1)
             except RuntimeError:
                 # the Jazzy wheels' EventsExecutor can fail a callback's argument conversion when
-                # SIGINT/SIGTERM interrupts its wait; after a requested stop that is the stop
-                time.sleep(0)                       # let the pending signal handler run
-                if until is not None and until():
-                    break
-                raise
+                # SIGINT/SIGTERM interrupts its wait; after a requested stop that is the stop.
+                # rclpy's own handler shuts the context down from another thread a moment
+                # later: wait for that (or for ``until``) before calling it an error
+                if not _stopping(node.context, until, SHUTDOWN_GRACE):
+                    raise
+                break
     finally:
         executor.remove_node(node)
         executor.shutdown()
     if not node.context.ok():
         raise ExternalShutdownException()
+
+
+#: Seconds a RuntimeError out of the executor waits for the shutdown it may be part of.
+SHUTDOWN_GRACE = 1.0
+
+
+def _stopping(context, until, grace):
+    """True once ``context`` is down or ``until()`` holds, within ``grace`` seconds."""
+    deadline = time.monotonic() + grace
+    while True:
+        if not context.ok() or (until is not None and until()):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
 
 
 #: What makes a node unable to start: bad parameters, an unknown robot, an unreadable file.
