@@ -27,3 +27,15 @@ def wait_until(predicate, timeout, spin=None, what=None, period=0.01):
             spin(period)
         else:
             time.sleep(period)
+
+
+def spin_until_shutdown(executor, context):
+    """Spin ``executor`` until ``context`` shuts down: the body of a test's background spin
+    thread (an error while shutting down ends it; any other error is raised)."""
+    while context.ok():
+        try:
+            executor.spin_once(timeout_sec=0.02)
+        except Exception:   # noqa: BLE001 - shutting down
+            if not context.ok():
+                return
+            raise

@@ -10,7 +10,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
-from helpers import wait_until  # noqa: E402
+from helpers import spin_until_shutdown, wait_until  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -69,7 +69,8 @@ class Harness:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.executor.add_node(self.cli)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread = threading.Thread(target=spin_until_shutdown,
+                                       args=(self.executor, self.ctx), daemon=True)
         self.thread.start()
         assert wait_for(lambda: self.pub.get_subscription_count() > 0
                         and self.node.marker_pub.get_subscription_count() > 0, 20.0,
@@ -80,15 +81,6 @@ class Harness:
             with self.lock:
                 self.got[key].append(msg)
         return cb
-
-    def _spin(self):
-        while self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.02)
-            except Exception:   # noqa: BLE001 - shutting down
-                if not self.ctx.ok():
-                    return
-                raise
 
     def count(self, key):
         with self.lock:

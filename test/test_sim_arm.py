@@ -13,7 +13,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from helpers import wait_until  # noqa: E402
+from helpers import spin_until_shutdown, wait_until  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -48,19 +48,11 @@ class Harness:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.arm)
         self.executor.add_node(self.cli)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread = threading.Thread(target=spin_until_shutdown,
+                                       args=(self.executor, self.ctx), daemon=True)
         self.thread.start()
         wait_until(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5, 20.0,
                    what='sim_arm to subscribe to joint_command and publish joint_states')
-
-    def _spin(self):
-        while self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.02)
-            except Exception:   # noqa: BLE001 - shutting down
-                if not self.ctx.ok():
-                    return
-                raise
 
     def _on_state(self, msg):
         with self.lock:

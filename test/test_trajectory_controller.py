@@ -20,7 +20,7 @@ pytest.importorskip('control_msgs')
 from action_msgs.msg import GoalStatus  # noqa: E402
 from control_msgs.action import FollowJointTrajectory  # noqa: E402
 from control_msgs.msg import JointTolerance, JointTrajectoryControllerState  # noqa: E402
-from helpers import wait_until  # noqa: E402
+from helpers import spin_until_shutdown, wait_until  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -51,17 +51,9 @@ class Client:
                                       '/sim_arm/controller_state', self._on_ctrl, 100)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread = threading.Thread(target=spin_until_shutdown,
+                                       args=(self.executor, self.ctx), daemon=True)
         self.thread.start()
-
-    def _spin(self):
-        while self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.02)
-            except Exception:   # noqa: BLE001 - shutting down
-                if not self.ctx.ok():
-                    return
-                raise
 
     def _on_state(self, msg):
         with self.lock:
