@@ -42,6 +42,14 @@ def test_trajectory_violation_is_the_earliest_exact_extreme():
     assert trajectory_position_violation(traj, [[-7.0, 1.5], [-2.25 + 1e-8, 2.0]], tol=1e-9)[2] == 1
 
 
-def test_far_from_the_limits_passes_the_screen():
-    traj = Trajectory.from_power_coeffs([0.0, 1.0], [[0.1], [0.0]])
+def test_far_from_the_limits_passes_the_screen(monkeypatch):
+    # the coefficient bound settles it: the exact extremes are not searched
+    import trajectory_planner.limits as limits_module
+
+    def no_root_finding(traj):
+        raise AssertionError('position_extremes called although the screen settles it')
+    monkeypatch.setattr(limits_module, 'position_extremes', no_root_finding)
+    traj = Trajectory.from_power_coeffs([0.0, 1.0], [[0.1], [0.2], [-0.3]])
     assert trajectory_position_violation(traj, [[-1.0, 1.0]]) is None
+    with pytest.raises(AssertionError, match='position_extremes called'):
+        trajectory_position_violation(traj, [[-1.0, 0.15]])     # near the limit: searched

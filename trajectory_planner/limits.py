@@ -313,8 +313,8 @@ def trajectory_position_violation(traj, position_limits, tol=1e-9):
         return None
     low = below >= above
     t_at = np.where(low, tlo, thi)
-    i, j = min(np.argwhere(bad).tolist(), key=lambda ij: t_at[ij[0], ij[1]])
-    return float(t_at[i, j]), float(lo[i, j] if low[i, j] else hi[i, j]), j
+    i, j = np.argwhere(bad)[np.argmin(t_at[bad])]       # the earliest (row-major as bad)
+    return float(t_at[i, j]), float(lo[i, j] if low[i, j] else hi[i, j]), int(j)
 
 
 def check_position_limits(traj, position_limits, tol=1e-9):

@@ -43,10 +43,9 @@ def add_arguments(parser):
                         help='play even when live nodes publish on the topics')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar')
 
-# option -> node parameter whose range applies
-_NUMERIC = {'rate': 'rate', 'start_offset': 'start_offset', 'clock_rate': 'clock_rate',
-            'delay': 'delay', 'wait_for_subscribers': 'wait_for_subscribers',
-            'wait_timeout': 'wait_timeout', 'live_check': 'live_check'}
+# numeric options, checked against the range of the node parameter of the same name
+_NUMERIC = ('rate', 'start_offset', 'clock_rate', 'delay', 'wait_for_subscribers',
+            'wait_timeout', 'live_check')
 
 
 class ProgressBar:
@@ -94,8 +93,8 @@ def run(args):
 
     specs = {p.name: p for p in PARAMETERS}
     try:
-        for option, param in _NUMERIC.items():
-            as_number(param, getattr(args, option), *specs[param].range)
+        for name in _NUMERIC:
+            as_number(name, getattr(args, name), *specs[name].range)
         parse_remaps(args.remap)
     except PlanningError as exc:
         option, _, reason = str(exc).partition(': ')
