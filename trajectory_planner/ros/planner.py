@@ -538,6 +538,14 @@ class PlannerNode(Node):
         response.message = f'stopping in {traj.duration:.3f} s'
         return response
 
+    def destroy_node(self):
+        """Destroy the action client before the node (as the rclpy action examples do): its
+        waitable is otherwise torn down with the node while the executor may still hold it."""
+        if self._action is not None:
+            self._action.destroy()
+            self._action = None
+        return super().destroy_node()
+
     def _on_status(self, throttle=True):
         t = self._now()
         values = {'plans': self.plans, 'ready': 'true' if self.ready(t) else 'false'}
