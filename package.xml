@@ -20,6 +20,10 @@
   <!-- the real control_msgs on a ROS install; a pip install builds the vendored Jazzy subset in
        interfaces/control_msgs (skipped by colcon: COLCON_IGNORE) -->
   <exec_depend>control_msgs</exec_depend>
+  <!-- the real tf2_msgs on a ROS install; a pip install builds the vendored Jazzy TFMessage in
+       interfaces/tf2_msgs (skipped by colcon: COLCON_IGNORE) -->
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>trajectory_planner_interfaces</exec_depend>
   <exec_depend>action_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -36,6 +40,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- mcap has no rosdep key on every distro: `pip install mcap` where it is missing -->
   <exec_depend>python3-mcap</exec_depend>
+  <!-- ruckig (Python bindings; jerk-limited moves from a moving state, profiles/scurve.py) has
+       no rosdep key for its Python module (ros-jazzy-ruckig is the C++ library only):
+       `pip install ruckig` -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

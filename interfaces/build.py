@@ -24,7 +24,7 @@ import time
 import numpy
 
 HERE = pathlib.Path(__file__).resolve().parent
-PACKAGES = ('control_msgs', 'trajectory_planner_interfaces')   # build order
+PACKAGES = ('control_msgs', 'tf2_msgs', 'trajectory_planner_interfaces')   # build order
 
 
 def python_includes():

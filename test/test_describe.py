@@ -1,5 +1,6 @@
-"""robot_description: the URDF generated for DH robots gives the robot's FK and link frames,
-read back by our URDF loader and by an independent URDF library (yourdfpy)."""
+"""robot_description: the URDF generated for DH robots (the lab arm: modified DH; puma560, the
+UR5e's DH table, an arm with a prismatic joint: standard DH) gives the robot's FK and link
+frames to 1e-12, read back by our URDF loader and by an independent URDF library (yourdfpy)."""
 import io
 import math
 
@@ -40,8 +41,20 @@ def _standard_dh_arm():
                          tool={'d': 0.07, 'a': 0.01, 'alpha': 0.2, 'theta': 0.1})
 
 
+def _ur5e_dh():
+    # the UR5e's standard DH table (Universal Robots' published parameters); its FK is the
+    # builtin ur5e URDF's (test_kinematics checks that)
+    lim = {'position': [-2 * math.pi, 2 * math.pi], 'velocity': math.pi, 'acceleration': 5.0}
+    rows = [(0.1625, 0.0, math.pi / 2), (0.0, -0.425, 0.0), (0.0, -0.3922, 0.0),
+            (0.1333, 0.0, math.pi / 2), (0.0997, 0.0, -math.pi / 2), (0.0996, 0.0, 0.0)]
+    return Robot.from_dh([{'name': f'joint{i + 1}', 'd': d, 'a': a, 'alpha': al, 'limits': lim}
+                          for i, (d, a, al) in enumerate(rows)],
+                         convention='standard', name='ur5e_dh')
+
+
 @pytest.mark.parametrize('make', [lambda: load_robot('lab_3dof'), lambda: load_robot('puma560'),
-                                  _standard_dh_arm], ids=['lab_3dof', 'puma560', 'standard'])
+                                  _ur5e_dh, _standard_dh_arm],
+                         ids=['lab_3dof', 'puma560', 'ur5e_dh', 'standard'])
 def test_generated_urdf_has_the_dh_fk(make):
     robot = make()
     text = robot_to_urdf(robot)
@@ -60,6 +73,37 @@ def test_generated_urdf_has_the_dh_fk(make):
         for i in range(robot.n):     # every link frame is a URDF link
             np.testing.assert_allclose(urdf.get_transform(f'link{i + 1}', 'base_link'),
                                        frames[i + 1], atol=1e-12)
+
+
+@pytest.mark.parametrize('make', [lambda: load_robot('lab_3dof'), lambda: load_robot('puma560'),
+                                  _standard_dh_arm], ids=['lab_3dof', 'puma560', 'standard'])
+def test_generated_urdf_draws_the_arm_as_sticks_between_the_joints(make):
+    # every cylinder runs from its link's origin to the origin of the next joint's frame (or the
+    # tool's), as yourdfpy places them: together they draw the chain base -> tool
+    robot = make()
+    urdf = yourdfpy.URDF.load(io.StringIO(robot_to_urdf(robot)), load_meshes=False,
+                              build_scene_graph=True)
+    q = _samples(robot, 1)[0]
+    # a prismatic joint's travel is a gap between two rigid sticks: the chain is drawn at 0
+    q[np.array(robot.joint_types) == 'prismatic'] = 0.0
+    urdf.update_cfg(dict(zip(robot.joint_names, q)))
+    ends = []
+    for link in urdf.robot.links:
+        for vis in link.visuals:
+            cyl = vis.geometry.cylinder
+            T = urdf.get_transform(link.name, 'base_link') @ vis.origin
+            half = 0.5 * cyl.length * T[:3, 2]
+            ends.append((T[:3, 3] - half, T[:3, 3] + half))
+    # the chain's joint origins in the world: the child frames of the moving joints, and tool0
+    moving = [j.child for j in urdf.robot.joints if j.type != 'fixed']
+    points = [urdf.get_transform('base_link', 'base_link')[:3, 3]]
+    points += [urdf.get_transform(c, 'base_link')[:3, 3] for c in moving]
+    points.append(urdf.get_transform('tool0', 'base_link')[:3, 3])
+    segments = [(a, b) for a, b in zip(points, points[1:]) if np.linalg.norm(b - a) > 1e-9]
+    assert len(ends) == len(segments) > 0
+    for (a, b), (c, d) in zip(segments, ends):
+        np.testing.assert_allclose(c, a, atol=1e-12)
+        np.testing.assert_allclose(d, b, atol=1e-12)
 
 
 def test_urdf_robots_are_passed_through():

@@ -1,5 +1,6 @@
-"""The interfaces built from interfaces/: the vendored control_msgs subset is Jazzy's (same type
-hashes), our own package builds and imports, colcon skips the vendored copy."""
+"""The interfaces built from interfaces/: the vendored control_msgs and tf2_msgs subsets are
+Jazzy's (same type hashes), our own package builds and imports, colcon skips the vendored
+copies."""
 import json
 import os
 import pathlib
@@ -15,9 +16,15 @@ IFACES = ROOT / 'interfaces'
 JAZZY_CONTROLLER_STATE_HASH = ('RIHS01_51d8dd89cc624cbe9daaeeb4d80d6de9b86168ffdc3be41fefc0953e3'
                                'c26e480')
 
+# tf2_msgs/msg/TFMessage of ROS 2 Jazzy (tf2_msgs 0.36.x), as published with the Jazzy RIHS01
+# hashes of other ROS 2 client libraries (copper-rs cu_ros2_payloads, tf2_msgs.rs)
+JAZZY_TF_MESSAGE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
+
 
 def test_colcon_skips_the_vendored_copy_and_builds_ours():
     assert (IFACES / 'control_msgs' / 'COLCON_IGNORE').exists()
+    assert (IFACES / 'tf2_msgs' / 'COLCON_IGNORE').exists()
+    assert '<exec_depend>tf2_msgs</exec_depend>' in (ROOT / 'package.xml').read_text()
     assert not (IFACES / 'trajectory_planner_interfaces' / 'COLCON_IGNORE').exists()
     assert '<exec_depend>control_msgs</exec_depend>' in (ROOT / 'package.xml').read_text()
 
@@ -30,6 +37,14 @@ def test_vendored_files_are_the_jazzy_definitions():
     assert 'int32 index' not in fb and 'multi_dof_index' not in fb
     assert 'speed_scaling_factor' in (IFACES / 'control_msgs' / 'msg' /
                                       'JointTrajectoryControllerState.msg').read_text()
+
+
+def test_vendored_tf_message_is_the_jazzy_definition():
+    # byte for byte the file of ros2/geometry2 tag 0.36.4 (branch jazzy)
+    assert (IFACES / 'tf2_msgs' / 'msg' / 'TFMessage.msg').read_text() == \
+        'geometry_msgs/TransformStamped[] transforms\n'
+    assert sorted(p.name for p in (IFACES / 'tf2_msgs').rglob('*.msg')) == ['TFMessage.msg']
+    assert (IFACES / 'tf2_msgs' / 'LICENSE').read_text().startswith('BSD 3-Clause License')
 
 
 def _type_hashes(package, rel):
@@ -55,6 +70,16 @@ def test_built_control_msgs_has_jazzys_type_hash():
             execution.GOAL_TOLERANCE_VIOLATED) == (0, -1, -2, -3, -4, -5)
 
 
+def test_built_tf2_msgs_has_jazzys_type_hash():
+    pytest.importorskip('tf2_msgs')
+    hashes = _type_hashes('tf2_msgs', 'msg/TFMessage.json')
+    assert hashes['tf2_msgs/msg/TFMessage'] == JAZZY_TF_MESSAGE_HASH
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+    msg = TFMessage(transforms=[TransformStamped(child_frame_id='link1')])
+    assert msg.transforms[0].child_frame_id == 'link1'
+
+
 def test_compute_fk_service_builds():
     pytest.importorskip('trajectory_planner_interfaces')
     from trajectory_planner_interfaces.srv import ComputeFK
@@ -64,3 +89,20 @@ def test_compute_fk_service_builds():
     for field in ('success', 'message', 'pose', 'jacobian', 'manipulability', 'condition_number',
                   'singular', 'link_names', 'link_poses'):
         assert hasattr(res, field)
+
+
+def test_ik_and_plan_services_build():
+    pytest.importorskip('trajectory_planner_interfaces')
+    from trajectory_planner_interfaces.srv import ComputeIK, PlanTrajectory
+    req = ComputeIK.Request(mode=ComputeIK.Request.PLANAR, seed=[0.1, 0.2, 0.3])
+    assert (ComputeIK.Request.POSE, ComputeIK.Request.POSITION, req.mode) == (0, 1, 2)
+    assert req.target.header.frame_id == '' and list(req.seed) == [0.1, 0.2, 0.3]
+    for field in ('success', 'message', 'joint_names', 'positions', 'residual',
+                  'position_error', 'orientation_error', 'iterations', 'seeds_tried'):
+        assert hasattr(ComputeIK.Response(), field)
+    req = PlanTrajectory.Request(spec='profile: cubic', rate=50.0)
+    for field in ('profile', 'robot', 'waypoints', 'max_velocity', 'max_acceleration',
+                  'via_velocities', 'timing', 'cruise_velocity', 'allow_violations'):
+        assert hasattr(req, field)
+    res = PlanTrajectory.Response()
+    assert res.trajectory.points == [] and res.duration == 0.0 and list(res.warnings) == []

@@ -6,10 +6,13 @@ project(trajectory_planner_interfaces)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(trajectory_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   srv/ComputeFK.srv
-  DEPENDENCIES geometry_msgs
+  srv/ComputeIK.srv
+  srv/PlanTrajectory.srv
+  DEPENDENCIES geometry_msgs trajectory_msgs
 )
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

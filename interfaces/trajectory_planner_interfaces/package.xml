@@ -3,7 +3,7 @@
 <package format="3">
   <name>trajectory_planner_interfaces</name>
   <version>0.1.0</version>
-  <description>Services of trajectory_planner (ComputeFK).</description>
+  <description>Services of trajectory_planner (ComputeFK, ComputeIK, PlanTrajectory).</description>
   <maintainer email="dev@trajectory-planner.invalid">trajectory_planner developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>geometry_msgs</depend>
+  <depend>trajectory_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

@@ -11,7 +11,7 @@ from ..errors import KinematicsError
 from ..inputs import shorten
 from .rotations import dh_modified, dh_standard, rot_z, xyz_rpy
 
-__all__ = ['dh_elements', 'joint_limits']
+__all__ = ['dh_elements', 'joint_limits', 'joint_jerk', 'jerk_limits']
 
 
 def _num(d, key, where, default=None):
@@ -28,11 +28,12 @@ def _num(d, key, where, default=None):
 def joint_limits(d, where, jtype):
     """``[(lower, upper), velocity, acceleration]`` of a joint from its ``limits`` mapping
     (``position``, ``velocity``, ``acceleration``; ``inf`` when not given, continuous joints
-    unlimited in position); errors name the field as ``{where}.limits.field``."""
+    unlimited in position; ``jerk`` is read by :func:`joint_jerk`); errors name the field as
+    ``{where}.limits.field``."""
     lim = d.get('limits', {}) or {}
     if not isinstance(lim, dict):
         raise KinematicsError(f'{where}.limits: expected a mapping')
-    unknown = set(lim) - {'position', 'velocity', 'acceleration'}
+    unknown = set(lim) - {'position', 'velocity', 'acceleration', 'jerk'}
     if unknown:
         raise KinematicsError(f'{where}.limits: unknown field(s) {sorted(unknown)}')
     pos = lim.get('position', [-math.inf, math.inf])
@@ -53,6 +54,35 @@ def joint_limits(d, where, jtype):
                                   f'got {shorten(v)}')
         out.append(float(v))
     return out
+
+
+def joint_jerk(d, where):
+    """A joint's jerk limit (units/s^3) from its ``limits.jerk``, or None when not given."""
+    lim = d.get('limits', {}) or {}
+    if not isinstance(lim, dict) or lim.get('jerk') is None:
+        return None
+    v = lim['jerk']
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0 < v < math.inf):
+        raise KinematicsError(f'{where}.limits.jerk: expected a positive finite number, '
+                              f'got {shorten(v)}')
+    return float(v)
+
+
+def jerk_limits(joints, where):
+    """Per-joint jerk limits of a list of joint mappings: a list of floats, or None when no
+    joint gives one. Jerk limits are all or nothing (a jerk-limited plan needs one per joint):
+    a joint without one beside joints with one is refused, naming it."""
+    jerks = [joint_jerk(j, f'{where}.joints[{i}]') if isinstance(j, dict) else None
+             for i, j in enumerate(joints)]
+    given = [v is not None for v in jerks]
+    if not any(given):
+        return None
+    if not all(given):
+        i, k = given.index(False), given.index(True)
+        raise KinematicsError(f'{where}.joints[{i}].limits.jerk: missing; joints[{k}] has a '
+                              f'jerk limit, so every joint needs one (or give none: no jerk '
+                              f'limit)')
+    return jerks
 
 
 _DH_COMMON_KEYS = {'name', 'type', 'alpha', 'a', 'limits'}

@@ -8,7 +8,7 @@ import os
 from ..errors import KinematicsError, SpecError
 from ..inputs import load_document, read_text, shorten
 from ..limits import vector
-from .dh import dh_elements
+from .dh import dh_elements, jerk_limits
 from .robot import Robot
 
 __all__ = ['ROBOTS_DIR', 'robot_from_dict', 'load_urdf', 'builtin_robots', 'load_robot']
@@ -21,8 +21,10 @@ def robot_from_dict(data, where='robot', base_dir=None):
 
     DH files: ``{name, convention: modified|standard, joints: [...], tool, base}``, see
     :func:`~.dh.dh_elements` for the joint fields. URDF-backed files: ``{name, urdf: path,
-    base_link, tip_link, limits: {acceleration: [..], velocity: [..]}}`` (lists override the
-    URDF's values per joint; a relative path is taken from ``base_dir``).
+    base_link, tip_link, limits: {acceleration: [..], velocity: [..], jerk: [..]}}`` (lists
+    override the URDF's values per joint, one value per joint; a relative path is taken from
+    ``base_dir``). Jerk limits (``limits.jerk`` per DH joint, or the URDF file's list) are given
+    for every joint or for none; none means no jerk limit (``robot.limits.jerk`` is None).
     """
     if not isinstance(data, dict):
         raise KinematicsError(f'{where}: robot file must be a mapping, got {type(data).__name__}')
@@ -43,11 +45,12 @@ def robot_from_dict(data, where='robot', base_dir=None):
         robot = load_urdf(path, data.get('base_link'), data.get('tip_link'), name=name)
         over = data.get('limits') or {}
         given = {}
-        unknown = sorted(map(str, set(over) - {'velocity', 'acceleration'}))
+        unknown = sorted(map(str, set(over) - {'velocity', 'acceleration', 'jerk'}))
         if unknown:
             raise KinematicsError(f'{where}.limits: unknown field(s) {shorten(unknown)} '
-                                  f'(a URDF robot file may give velocity and acceleration)')
-        for key in ('velocity', 'acceleration'):
+                                  f'(a URDF robot file may give velocity, acceleration and '
+                                  f'jerk)')
+        for key in ('velocity', 'acceleration', 'jerk'):
             if key in over:
                 try:
                     given[key] = vector(over[key], f'{where}.limits.{key}', robot.n,
@@ -57,7 +60,11 @@ def robot_from_dict(data, where='robot', base_dir=None):
         if given:
             robot.limits = dataclasses.replace(robot.limits, **given)
         return robot
-    return Robot(str(name), dh_elements(data, where), source=where)
+    robot = Robot(str(name), dh_elements(data, where), source=where)
+    jerk = jerk_limits(data['joints'], where)
+    if jerk is not None:
+        robot.limits = dataclasses.replace(robot.limits, jerk=jerk)
+    return robot
 
 
 def load_urdf(source, base_link=None, tip_link=None, name=None):

@@ -109,16 +109,19 @@ def _mimic_map(name, chain, names):
 class Robot:
     """A serial chain of fixed transforms and joint motions.
 
-    ``elements`` is a list of ``('fixed', T4x4)``, ``('joint', name, type, axis, (lower,
-    upper), velocity, acceleration)`` with type ``revolute``, ``continuous`` or ``prismatic``,
-    and ``('frame',)`` marking where the reported frame of the previous joint's link is. What
-    follows the last joint is the tool transform. A joint may carry an 8th field ('mimic',
-    source, multiplier, offset): it is then dependent (q = multiplier q_source + offset) and not
-    a DOF; ``('source', name, type, axis, (lower, upper), velocity, acceleration)`` adds a mimic
-    source that is not on the chain as a DOF. ``n``, ``joint_names`` and ``limits`` are the
-    independent joints; ``chain_joint_names`` all movable joints of the chain, one link frame
-    each. Use :func:`load_robot` or the ``from_*``
-    constructors instead of building elements by hand.
+    ``elements`` is a list of ``('fixed', T4x4)``, ``('joint', name, type, axis, (lower, upper),
+    velocity, acceleration)`` with type ``revolute``, ``continuous`` or ``prismatic``, and
+    ``('frame',)`` marking where the reported frame of the previous joint's link is (``('frame',
+    link_name)`` names it). What follows the last joint is the tool transform; ``('base',
+    name)`` and ``('tool', name)`` name the base and tool frames. A joint may carry an 8th field
+    ('mimic', source, multiplier, offset): it is then dependent (q = multiplier q_source +
+    offset) and not a DOF; ``('source', name, type, axis, (lower, upper), velocity,
+    acceleration)`` adds a mimic source that is not on the chain as a DOF. ``n``,
+    ``joint_names`` and ``limits`` are the independent joints; ``chain_joint_names`` all movable
+    joints of the chain, one link frame each; ``link_names`` the frames :meth:`fk_frames`
+    reports: the base, the link of each chain joint, the tool (default names ``base_link``,
+    ``link1`` .., ``tool0``, those of the generated robot_description; a URDF's own names). Use
+    :func:`load_robot` or the ``from_*`` constructors instead of building elements by hand.
     """
 
     def __init__(self, name, elements, source=None):
@@ -142,6 +145,8 @@ class Robot:
         self.chain_joint_names = [j[1] for j in chain]
         self.mimic = _mimic_map(name, chain, self.joint_names)
         pres, post, types, axes_fix = [], [], [], []
+        names = {'base': 'base_link', 'tool': 'tool0'}
+        names.update((f'link{i}', f'link{i}') for i in range(1, len(chain) + 1))
         acc = np.eye(4)
         for e in elements:
             if e[0] == 'fixed':
@@ -156,10 +161,16 @@ class Robot:
             elif e[0] == 'frame':
                 if post:
                     post[-1] = acc.copy()
+                    if len(e) > 1:
+                        names[f'link{len(post)}'] = e[1]
+            elif e[0] in ('base', 'tool'):
+                names[e[0]] = e[1]
             elif e[0] == 'source':
                 continue                   # a mimic source off the chain: no motion here
             else:
                 raise KinematicsError(f'robot {name!r}: unknown chain element {e[0]!r}')
+        self.link_names = [names['base']] + [names[f'link{i}'] for i in
+                                             range(1, len(chain) + 1)] + [names['tool']]
         self._pres = pres
         self._post = [_snap(p) for p in post]
         self._tool = _snap(acc)

@@ -75,8 +75,11 @@ def dh_standard(theta, d, a, alpha):
 
 
 def quaternion_from_matrix(T):
-    """Unit quaternion ``(x, y, z, w)`` of the rotation part of a 3x3 or 4x4 matrix, w >= 0."""
+    """Unit quaternion ``(x, y, z, w)`` of the rotation part of a 3x3 or 4x4 matrix, w >= 0;
+    of a batch (N, 3, 3) or (N, 4, 4) -> (N, 4)."""
     m = np.asarray(T, dtype=float)
+    if m.ndim > 2:
+        return _quaternions(m)
     r00, r01, r02 = m[0, 0], m[0, 1], m[0, 2]
     r10, r11, r12 = m[1, 0], m[1, 1], m[1, 2]
     r20, r21, r22 = m[2, 0], m[2, 1], m[2, 2]
@@ -96,6 +99,27 @@ def quaternion_from_matrix(T):
     q = np.array(q)
     q /= np.linalg.norm(q)
     return -q if q[3] < 0 else q
+
+
+def _quaternions(m):
+    """:func:`quaternion_from_matrix` of a batch (N, 3|4, 3|4), the same case split, vectorized."""
+    R = m[..., :3, :3]
+    d0, d1, d2 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    # the four candidates 4 x^2, 4 y^2, 4 z^2, 4 w^2 (scaled): the largest is the stable one
+    big = np.stack([1.0 + d0 - d1 - d2, 1.0 + d1 - d0 - d2, 1.0 + d2 - d0 - d1,
+                    1.0 + d0 + d1 + d2], axis=-1)
+    case = np.where(big[..., 3] > 1.0, 3, np.where((d0 >= d1) & (d0 >= d2), 0,
+                                                     np.where(d1 >= d2, 1, 2)))
+    s = 2.0 * np.sqrt(np.maximum(np.take_along_axis(big, case[..., None], -1)[..., 0], 1e-300))
+    a, b, c = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
+    e, f, g = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
+    rows = np.stack([np.stack([0.25 * s, e / s, f / s, a / s], -1),
+                     np.stack([e / s, 0.25 * s, g / s, b / s], -1),
+                     np.stack([f / s, g / s, 0.25 * s, c / s], -1),
+                     np.stack([a / s, b / s, c / s, 0.25 * s], -1)], -2)
+    q = np.take_along_axis(rows, case[..., None, None], -2)[..., 0, :]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:] < 0, -q, q)
 
 
 def matrix_from_quaternion(q):

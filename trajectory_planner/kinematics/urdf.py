@@ -17,7 +17,7 @@ from ..errors import KinematicsError
 from ..inputs import shorten
 from .rotations import xyz_rpy
 
-__all__ = ['urdf_elements']
+__all__ = ['urdf_elements', 'urdf_joints']
 
 
 def _floats(text, count, where):
@@ -74,6 +74,15 @@ def _urdf_limits(lim, jt, w):
     return lo_hi, vel
 
 
+def _origin(el, w):
+    """4x4 transform of a joint's ``<origin xyz rpy>`` (identity when absent)."""
+    org = el.find('origin')
+    if org is None:
+        return np.eye(4)
+    return xyz_rpy(_floats(org.get('xyz', '0 0 0'), 3, f'{w} origin xyz'),
+                   _floats(org.get('rpy', '0 0 0'), 3, f'{w} origin rpy'))
+
+
 def _movable(el, w):
     """(type, unit axis, (lower, upper), velocity, acceleration) of a movable joint element."""
     jt = el.get('type')
@@ -115,13 +124,9 @@ def _mimic(el, by_name, w):
     return ('mimic', src, vals[0], vals[1])
 
 
-def urdf_elements(source, base_link=None, tip_link=None, name=None):
-    """Robot name, chain elements and source label of the serial chain of a URDF (path or XML
-    string) from ``base_link`` to ``tip_link`` (defaults: the root of the tree, its only leaf).
-
-    The tool frame is the tip link frame; link frames are the child links of the movable joints.
-    What is read and required is listed at :func:`~.loaders.load_urdf`.
-    """
+def _read_tree(source, name=None):
+    """(root element, source label, link names, {child link: (joint element, parent link)}) of
+    a URDF (path or XML string), checked to be a tree."""
     try:
         if isinstance(source, str) and source.lstrip().startswith('<'):
             root = ET.fromstring(source)
@@ -166,6 +171,17 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
                 raise KinematicsError(f'{where}: the URDF has a loop through link {shorten(link)} '
                                       f'(joint {shorten(parent_of[link][0].get("name"))})')
             seen.add(link)
+    return root, where, links, parent_of
+
+
+def urdf_elements(source, base_link=None, tip_link=None, name=None):
+    """Robot name, chain elements and source label of the serial chain of a URDF (path or XML
+    string) from ``base_link`` to ``tip_link`` (defaults: the root of the tree, its only leaf).
+
+    The tool frame is the tip link frame; link frames are the child links of the movable joints.
+    What is read and required is listed at :func:`~.loaders.load_urdf`.
+    """
+    root, where, links, parent_of = _read_tree(source, name)
     roots = sorted(links - set(parent_of))
     children = {pl for _, pl in parent_of.values()}
     leaves = sorted(links - children)
@@ -198,22 +214,47 @@ def urdf_elements(source, base_link=None, tip_link=None, name=None):
     chain.reverse()
     by_name = {el.get('name'): el for el, _ in parent_of.values()}
     in_chain = {el.get('name') for el in chain}
-    elements, sources = [], []
+    elements, sources = [('base', base_link)], []
     for el in chain:
         jn, jt = el.get('name'), el.get('type')
         w = f'{where}: joint {shorten(jn)}'
-        org = el.find('origin')
-        xyz = _floats(org.get('xyz', '0 0 0'), 3, f'{w} origin xyz') if org is not None else [0] * 3
-        rpy = _floats(org.get('rpy', '0 0 0'), 3, f'{w} origin rpy') if org is not None else [0] * 3
-        elements.append(('fixed', xyz_rpy(xyz, rpy)))
+        elements.append(('fixed', _origin(el, w)))
         if jt == 'fixed':
             continue
         mimic = _mimic(el, by_name, w)
-        elements += [('joint', jn) + _movable(el, w) + (mimic,), ('frame',)]
+        elements += [('joint', jn) + _movable(el, w) + (mimic,),
+                     ('frame', el.find('child').get('link'))]
         if mimic is not None and mimic[1] not in in_chain and mimic[1] not in sources:
             sources.append(mimic[1])
+    elements.append(('tool', tip_link))
     # a mimic joint whose source is off the chain: the source is a DOF of this chain too
     elements += [('source', sn) + _movable(by_name[sn], f'{where}: joint {shorten(sn)}')
                  for sn in sources]
     rname = name or root.get('name') or 'robot'
     return rname, elements, where
+
+
+def urdf_joints(source, name=None):
+    """Every joint of a URDF (path or XML string), parents before children, as dicts
+    ``{name, type, parent, child, origin (4x4), axis (unit 3-vector; None for fixed joints),
+    mimic (None or ('mimic', source, multiplier, offset))}``: the whole tree, as
+    robot_state_publisher reads it for ``/tf``. The checks are :func:`urdf_elements`'."""
+    _, where, links, parent_of = _read_tree(source, name)
+    by_name = {el.get('name'): el for el, _ in parent_of.values()}
+    children = {}
+    for child, (_, parent) in parent_of.items():
+        children.setdefault(parent, []).append(child)
+    out = []
+    stack = sorted(links - set(parent_of), reverse=True)
+    while stack:                        # depth first from the roots: parents come first
+        link = stack.pop()
+        for child in sorted(children.get(link, ()), reverse=True):
+            el = parent_of[child][0]
+            jn, jt = el.get('name'), el.get('type')
+            w = f'{where}: joint {shorten(jn)}'
+            axis = None if jt == 'fixed' else _movable(el, w)[1]
+            out.append({'name': jn, 'type': jt, 'parent': link, 'child': child,
+                        'origin': _origin(el, w), 'axis': axis,
+                        'mimic': None if jt == 'fixed' else _mimic(el, by_name, w)})
+            stack.append(child)
+    return out

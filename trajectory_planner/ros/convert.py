@@ -25,6 +25,7 @@ from collections import namedtuple
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -32,6 +33,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from ..cdr import encode_joint_trajectory, split_seconds
 from ..errors import PlanningError
 from ..inputs import shorten, shorten_items
+from ..kinematics.rotations import quaternion_from_matrix
 from ..limits import check_point_limits
 
 Waypoints = namedtuple('Waypoints', 'joint_names times q qd qdd qd_given qdd_given')
@@ -320,6 +322,37 @@ def convert_pose(pose, where):
     return pos, quat / norm
 
 
+def named_positions(names, values, joint_names, where='positions', names_field='joint_names'):
+    """Values (n,) in ``joint_names`` order from a request's parallel ``names`` and ``values``
+    (any order; every joint once). ``names`` empty: ``values`` as given, for the caller's own
+    check in the robot's order (``Robot.check_q``). Raises PlanningError for duplicate, unknown
+    or missing names (``names_field`` in the message), a length that differs from the names and
+    NaN/inf (``where``)."""
+    a = np.frombuffer(values, dtype=float) if isinstance(values, array.array) and \
+        values.typecode == 'd' else np.asarray(values, dtype=float)
+    if not len(names):
+        return a.copy()
+    names = tuple(names)
+    idx = _order(names, tuple(joint_names), names_field)
+    if a.shape != (len(names),):
+        raise PlanningError(f'{where}: expected {len(names)} values (one per joint name), '
+                            f'got {a.size}')
+    _finite(a, where, names)
+    return a[idx] if idx is not None else a.copy()
+
+
+def pose_stamped(T, frame_id, stamp=None):
+    """geometry_msgs/PoseStamped of a 4x4 pose ``T`` in ``frame_id`` (quaternion x y z w)."""
+    msg = PoseStamped()
+    msg.header.stamp = to_time_msg(stamp)
+    msg.header.frame_id = frame_id
+    p = msg.pose.position
+    p.x, p.y, p.z = (float(v) for v in T[:3, 3])
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in quaternion_from_matrix(T))
+    return msg
+
+
 def msg_to_waypoints(msg, joint_names=None, position_limits=None, max_points=None,
                      where='waypoints'):
     """Validated :data:`Waypoints` from a JointTrajectory (columns in ``joint_names`` order).
@@ -412,6 +445,23 @@ def msg_to_command(msg, joint_names, position_limits=None, where='joint_command'
         out.append(a[idx] if idx is not None else a.copy())
     check_point_limits(out[0], list(joint_names), position_limits, f'{where}.points[0]')
     return Command(*out)
+
+
+def controller_reference(msg, joint_names):
+    """(q, qd, qdd) of a control_msgs/JointTrajectoryControllerState's ``reference`` for the
+    robot's ``joint_names`` (the controller's own order must be the robot's); velocities or
+    accelerations left empty read as zeros. Raises PlanningError."""
+    ref = msg.reference
+    names = tuple(msg.joint_names)
+    if names != tuple(joint_names):
+        raise PlanningError(f'controller_state.joint_names: {shorten_items(names)} are not '
+                            f'the robot\'s {shorten_items(joint_names)}')
+    n = len(names)
+    arrays = [np.asarray(v, dtype=float) if len(v) == n else np.zeros(n)
+              for v in (ref.positions, ref.velocities, ref.accelerations)]
+    if len(ref.positions) != n or not all(np.all(np.isfinite(a)) for a in arrays):
+        raise PlanningError('controller_state.reference: positions missing or not finite')
+    return arrays
 
 
 def joint_state_to_arrays(msg, joint_names=None, require_velocity=False, position_limits=None,

@@ -16,10 +16,25 @@ For each ``joint_states`` message (joints in any order, names must be the robot'
   the robot (passed through for URDF robots, generated for DH robots: links ``base_link``,
   ``link1`` .. ``linkN``, ``tool0``; see :mod:`trajectory_planner.kinematics.describe`), so that
   RViz, Foxglove and robot_state_publisher can show and use the arm;
+* ``/tf`` and ``/tf_static`` tf2_msgs/TFMessage (``publish_tf``), in the role of
+  robot_state_publisher: every link frame of that URDF, the movable joints on ``/tf`` for every
+  JointState (its stamp), the fixed joints once on ``/tf_static`` (transient local); see
+  :mod:`trajectory_planner.ros.tf`;
 * ``/diagnostics``: WARN ``singularity`` while the manipulability (task rows; see
   ``Robot.manipulability``) is below ``manipulability_threshold``, OK once it is back above;
   ERROR ``joint_states`` for a rejected message (NaN/inf, names, lengths, outside the position
   limits when ``check_limits``). The node keeps running.
+
+``robot_source: topic`` takes the robot from the ``robot_description`` topic instead (latched
+std_msgs/String, e.g. from robot_state_publisher or another kinematics node; read with our URDF
+loader, chain ``base_link`` -> ``tip_link``): the node then does not publish
+``robot_description`` itself, ignores joint_states until a description arrives, and reports a
+description it cannot read as ERROR ``robot_description`` (keeping the robot it had).
+
+Services (trajectory_planner_interfaces; handled in :mod:`.services`): ``~/compute_fk``
+(ComputeFK: pose, Jacobian, singularity measures and link frames at any q) and ``~/compute_ik``
+(ComputeIK: Robot.ik to a pose, position or planar target, seeded by the request or by the
+latest accepted ``joint_states``).
 """
 
 from collections import deque
@@ -31,16 +46,19 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, String
+from trajectory_planner_interfaces.srv import ComputeFK, ComputeIK
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..errors import KinematicsError, PlanningError
-from ..kinematics import load_robot, quaternion_from_matrix
+from ..kinematics import load_robot
 from ..kinematics.describe import urdf_text
-from ..kinematics.loaders import urdf_source
-from . import runtime
-from .convert import jacobian_msg, joint_state_to_arrays
+from ..kinematics.frames import FrameTree
+from ..kinematics.loaders import load_urdf, urdf_source
+from . import runtime, services
+from .convert import jacobian_msg, joint_state_to_arrays, pose_stamped
 from .diagnostics import Diagnostics
 from .params import Param, check, declare, value
+from .tf import TfPublisher
 
 DEFAULT_ROBOT = 'lab_3dof'
 PARAMETERS = (
@@ -60,6 +78,15 @@ PARAMETERS = (
     Param('trail_length', 500, 'number of end-effector positions kept in the ee_trail marker',
           range=(0, 100000)),
     Param('check_limits', True, 'reject joint states outside the position limits'),
+    Param('robot_source', 'file', 'file: the robot parameter (and publish robot_description); '
+          'topic: the URDF on robot_description', read_only=True,
+          constraints='one of file, topic'),
+    Param('base_link', '', 'robot_source topic: chain root link (empty: the URDF\'s root)',
+          read_only=True),
+    Param('tip_link', 'tool0', 'robot_source topic: tool link (the generated URDFs\' and '
+          'ROS-Industrial\'s tool0; empty: the URDF\'s only leaf)', read_only=True),
+    Param('publish_tf', True, 'publish /tf and /tf_static (robot_state_publisher\'s role)',
+          read_only=True),
 )
 
 
@@ -74,10 +101,14 @@ class KinematicsNode(Node):
         super().__init__(node_name, **kwargs)
         self.params = declare(self, PARAMETERS)
         p = {name: value(self, spec) for name, spec in self.params.items()}
-        self.robot = load_robot(p['robot'])
-        self.joint_names = list(self.robot.joint_names)
-        self.rows = self.robot.task_rows()
-        self.position_limits = np.asarray(self.robot.limits.position, dtype=float)
+        self.robot = self.tf = None
+        self.publish_tf = p['publish_tf']
+        from_topic = p['robot_source'] == 'topic'
+        if not from_topic and p['robot_source'] != 'file':
+            raise PlanningError(f"robot_source: expected 'file' or 'topic', got "
+                                f"{p['robot_source']!r}")
+        self.urdf_links = (p['base_link'] or None, p['tip_link'] or None)
+        robot = None if from_topic else load_robot(p['robot'])
         self.base_frame = p['base_frame']
         self.threshold = p['manipulability_threshold']
         self.trail_min_distance = p['trail_min_distance']
@@ -91,18 +122,50 @@ class KinematicsNode(Node):
         self.counts = {'received': 0, 'rejected': 0, 'singular': 0}
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.diag = Diagnostics(self, hardware_id=self.robot.name)
+        self.diag = Diagnostics(self, hardware_id='robot_description' if from_topic
+                                else robot.name)
         self.pose_pub = self.create_publisher(PoseStamped, 'ee_pose', 10)
         self.jac_pub = self.create_publisher(Float64MultiArray, 'jacobian', 10)
         self.marker_pub = self.create_publisher(MarkerArray, 'robot_markers', 10)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                              reliability=ReliabilityPolicy.RELIABLE)
-        self.description = urdf_text(self.robot, urdf_source(p['robot']))
-        self.description_pub = self.create_publisher(String, 'robot_description', latched)
-        self.description_pub.publish(String(data=self.description))
+        if from_topic:
+            self.create_subscription(String, 'robot_description', self._on_description, latched)
+        else:
+            description = urdf_text(robot, urdf_source(p['robot']))
+            self.description_pub = self.create_publisher(String, 'robot_description', latched)
+            self.description_pub.publish(String(data=description))
+            self._use_robot(robot, description)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, 10)
-        self.get_logger().info(f'kinematics: {self.robot.name} {self.joint_names}, '
+        self.state_q = None          # the latest accepted joint_states: compute_ik's seed
+        self.create_service(ComputeFK, '~/compute_fk',
+                            services.callback(self, 'compute_fk', services.fill_compute_fk))
+        self.create_service(ComputeIK, '~/compute_ik',
+                            services.callback(self, 'compute_ik', services.fill_compute_ik))
+
+    def _use_robot(self, robot, description):
+        """Serve ``robot``, whose URDF is ``description`` (its frames go on /tf)."""
+        tree = FrameTree.from_urdf(description, robot.name) if self.publish_tf else None
+        self.robot = robot
+        self.description = description
+        self.joint_names = list(robot.joint_names)
+        self.rows = robot.task_rows()
+        self.position_limits = np.asarray(robot.limits.position, dtype=float)
+        self.diag.hardware_id = robot.name
+        if tree is not None:
+            if self.tf is None:
+                self.tf = TfPublisher(self, tree)
+            self.tf.tree = tree
+            self.tf.publish_static(self.get_clock().now().to_msg())
+        self.get_logger().info(f'kinematics: {robot.name} {self.joint_names}, '
                                f'frame {self.base_frame!r}')
+
+    def _on_description(self, msg):
+        try:
+            robot = load_urdf(msg.data, *self.urdf_links)
+            self._use_robot(robot, msg.data)
+        except KinematicsError as exc:
+            self.diag.reject('robot_description', str(exc))
 
     def _on_set_parameters(self, params):
         values = {}
@@ -133,6 +196,10 @@ class KinematicsNode(Node):
     # -- callback ---------------------------------------------------------------------------
     def _on_joint_state(self, msg):
         self.counts['received'] += 1
+        if self.robot is None:
+            self.get_logger().warning('joint_states ignored: no robot_description yet',
+                                      throttle_duration_sec=5.0)
+            return
         try:
             js = joint_state_to_arrays(
                 msg, self.joint_names,
@@ -143,7 +210,10 @@ class KinematicsNode(Node):
             self.counts['rejected'] += 1
             self.diag.reject('joint_states', str(exc))
             return
+        self.state_q = js.q
         stamp = msg.header.stamp
+        if self.tf is not None:
+            self.tf.publish(self.joint_names, js.q, stamp)
         self.pose_pub.publish(self.pose_msg(T, stamp))
         self.jac_pub.publish(jacobian_msg(J))
         self._update_trail(T[:3, 3])
@@ -162,14 +232,7 @@ class KinematicsNode(Node):
 
     def pose_msg(self, T, stamp):
         """PoseStamped of a 4x4 pose in base_frame with ``stamp``."""
-        msg = PoseStamped()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.base_frame
-        p = msg.pose.position
-        p.x, p.y, p.z = (float(v) for v in T[:3, 3])
-        o = msg.pose.orientation
-        o.x, o.y, o.z, o.w = (float(v) for v in quaternion_from_matrix(T))
-        return msg
+        return pose_stamped(T, self.base_frame, stamp)
 
     def _update_trail(self, p):
         if self.trail.maxlen == 0:
