@@ -247,3 +247,77 @@ def test_non_finite_controller_output_decelerates():
     arm.set_controller(Raising(), setpoint=([0.0], None, None))
     assert arm.fault is None
     assert "Raising raised RuntimeError('boom')" in arm.step().fault
+
+
+# -- why sim_arm hit its acceleration limit at trapezoid corners, and the S-curve does not ----
+def _corner_run(traj, amax, feed):
+    """Track ``traj`` with sim_arm's gains (kp 400, kv 40) at 1 kHz within ``amax``; ``feed(k)``
+    is the setpoint of step k. Returns (times of the steps the acceleration limit bound, peak
+    |PD term| = |qdd_cmd - qdd_d|)."""
+    arm = SimArm(traj.n_joints, 1e-3, acceleration_limits=amax, q0=traj.position(traj.t0),
+                 controller=JointPD(400.0, 40.0))
+    hits, pd = [], 0.0
+    for k in range(int(round((traj.duration + 0.5) / 1e-3))):
+        arm.command(feed(k))
+        cmd = arm.controller.command(arm.state, arm.setpoint)
+        pd = max(pd, float(np.abs(cmd - arm.setpoint.qdd).max()))
+        if (arm.step().flags & ACCELERATION_LIMIT).any():
+            hits.append(k * 1e-3)
+    return np.array(hits), pd
+
+
+def _goal_plans():
+    """The demo's limit-timed goal planned as the planner does (limits of lab_3dof times the
+    0.9 of config/params.yaml): trapezoid and S-curve."""
+    from trajectory_planner.kinematics import load_robot
+    from trajectory_planner.online import plan_goal
+    lim = load_robot('lab_3dof').limits
+    q0, qf = np.array([-np.pi / 2, np.pi / 4, 0.0]), np.array([np.pi / 4, -np.pi / 3, np.pi / 2])
+    z = np.zeros(3)
+    return lim.acceleration, [plan_goal(law, q0, z, z, qf, 0.9 * lim.velocity,
+                                        0.9 * lim.acceleration, 0.0, jmax=lim.jerk)[0]
+                              for law in ('trapezoidal', 'scurve')]
+
+
+def test_streamed_setpoints_hit_the_acceleration_limit_at_trapezoid_corners_only():
+    # a setpoint streamed at 200 Hz (planner execution: stream) is continued between messages
+    # at its own qd and qdd, as sim_arm does. Across an acceleration step (a trapezoid's corner)
+    # that continuation is wrong by the step until the next message: up to 5 ms, so the
+    # velocity error reaches 3.6 x 0.005 = 0.018 rad/s and kv = 40 adds up to 0.72 rad/s^2 to a
+    # feed-forward of 3.6 where the step goes to the (planning) limit: over the robot's 4. How
+    # much depends on where the corner falls between two messages. The S-curve's acceleration
+    # is continuous: the continuation errs by about jerk x (5 ms)^2 / 2 only.
+    amax, (trap, scurve) = _goal_plans()
+    for traj, law in ((trap, 'trapezoid'), (scurve, 'S-curve')):
+        def feed(k, traj=traj):
+            tc = (k // 5) * 5e-3                       # the latest 200 Hz sample
+            q, qd, qdd = traj.state(tc)
+            s = k * 1e-3 - tc
+            return q + qd * s + 0.5 * qdd * s * s, qd + qdd * s, qdd
+        hits, pd = _corner_run(traj, amax, feed)
+        if law == 'trapezoid':
+            assert hits.size > 0 and pd > 4.0 - 3.6
+            # every hit follows a corner within a few command periods
+            after = hits[:, None] - traj.breakpoints[None, 1:-1]
+            assert np.all(((after >= 0) & (after < 0.03)).any(axis=1))
+        else:
+            assert hits.size == 0 and pd < 4.0 - 3.6           # within the headroom
+
+
+def test_through_the_controller_the_s_curve_leaves_the_pd_term_near_zero():
+    # whole trajectories interpolated by the controller at 1 kHz (the default path): the
+    # reference is exact, but the arm applies each step's reference acceleration for the whole
+    # step (zero-order hold), so a corner still leaves a velocity error of up to step x 1 ms
+    from trajectory_planner.execution import TrajectoryExecutor, points_for
+    amax, plans = _goal_plans()
+    peaks = []
+    for traj in plans:
+        ex = TrajectoryExecutor(traj.joint_names, acceleration_limits=amax,
+                                q0=traj.position(traj.t0))
+        t, q, qd, qdd = points_for(traj, 100.0)
+        ex.submit(ex.validate(traj.joint_names, t, q, qd, [] if qdd is None else qdd), 0.0,
+                  0.0)
+        hits, pd = _corner_run(traj, amax, lambda k, ex=ex: ex.update(k * 1e-3, None, None)[0])
+        assert hits.size == 0
+        peaks.append(pd)
+    assert peaks[1] < 0.3 * peaks[0]

@@ -12,7 +12,7 @@ import pytest
 
 from trajectory_planner import profiles
 from trajectory_planner.errors import PlanningError
-from trajectory_planner.limits import check_limits
+from trajectory_planner.limits import check_limits, within_by_construction
 from trajectory_planner.peaks import peak_abs
 
 N_JOINTS = 6
@@ -121,3 +121,66 @@ def test_a_zero_move_from_rest_says_so():
                                          [1.0, 1.0], min_duration=0.25)
     assert hold.duration == 0.25
     np.testing.assert_array_equal(hold.position([0.0, 0.1, 0.25]), [[0.5, 1.0]] * 3)
+
+
+def test_a_plan_builds_its_ppoly_on_first_use_and_samples_as_the_eager_one():
+    # a single plan keeps its phases and builds the PPoly when first evaluated; the batch's
+    # trajectory(i) builds the same move's PPoly at once: samples and states must be the same
+    # bits, t0/tf those of the breakpoints, and later changes to the input arrays must not leak in
+    rng = np.random.default_rng(5)
+    for k in range(300):
+        n = int(rng.integers(1, 8))
+        vmax, amax = rng.uniform(0.1, 3, n), rng.uniform(0.1, 6, n)
+        q0, qf = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
+        v0 = rng.uniform(-1.2, 1.2, n) * vmax if k % 2 else np.zeros(n)
+        if k % 5 == 0 and n > 1:
+            qf[0] = q0[0]                                 # a joint that does not move
+        t0 = float(rng.uniform(-5, 5)) if k % 3 else 0.0
+        eager = profiles.trapezoid_batch(q0[None], qf[None], vmax, amax, v0[None],
+                                         t0).trajectory(0)
+        plans = [profiles.trapezoid_from_state(q0.copy(), v0.copy(), qf.copy(), vmax.copy(),
+                                               amax.copy(), t0)]
+        if k % 2 == 0:
+            plans.append(profiles.trapezoidal(q0, qf, vmax, amax, t0=t0))
+        for tr in plans:
+            assert tr.__dict__['_curve'] is None            # nothing built yet
+            assert (tr.t0, tr.tf) == (t0, eager.tf)
+            t = np.concatenate([rng.uniform(t0 - 0.1, eager.tf + 0.1, 50), eager.breakpoints])
+            t.sort()
+            got, want = tr.sample_at(t), eager.sample_at(t)
+            for a, b in zip(got, want):
+                assert np.array_equal(a, b)
+            np.testing.assert_array_equal(tr.curve.c, eager.curve.c)
+            np.testing.assert_array_equal(tr.curve.x, eager.curve.x)
+            assert (tr.curve.x[0], tr.curve.x[-1]) == (tr.t0, tr.tf)
+            for s in t[::7]:
+                for a, b in zip(tr.state(s), eager.state(s)):
+                    assert np.array_equal(a, b)
+    # the inputs are copied: a caller reusing its arrays does not change a plan not yet built
+    q0, v0, qf = np.zeros(3), np.array([0.5, 0.0, -0.2]), np.array([1.0, -1.0, 0.5])
+    lim_v, lim_a = np.full(3, 2.0), np.full(3, 3.0)
+    want = profiles.trapezoid_from_state(q0, v0, qf, lim_v, lim_a).sample(50.0)
+    tr = profiles.trapezoid_from_state(q0, v0, qf, lim_v, lim_a)
+    for a in (q0, v0, qf, lim_a):
+        a += 7.0
+    for a, b in zip(tr.sample(50.0), want):
+        assert np.array_equal(a, b)
+    # a plan whose phases are not finite is refused when planned, not when first evaluated
+    with pytest.raises(PlanningError, match='breakpoints must be finite'):
+        profiles.trapezoid_from_state([0.0, 0.0], [0.0, math.inf], [1.0, 1.0], [1.0, 1.0],
+                                      [1.0, 1.0])
+
+
+def test_the_rest_to_rest_trapezoid_says_it_keeps_its_limits():
+    # within_limits: what check_limits finds on the exact peaks, so that spec checks can skip it
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        vmax, amax = rng.uniform(0.1, 3, N_JOINTS), rng.uniform(0.1, 6, N_JOINTS)
+        tr = profiles.trapezoidal(rng.uniform(-2, 2, N_JOINTS), rng.uniform(-2, 2, N_JOINTS),
+                                  vmax, amax)
+        assert within_by_construction(tr, vmax, amax) and check_limits(tr, vmax, amax).ok
+        assert within_by_construction(tr, vmax * 2, None)
+        assert not within_by_construction(tr, vmax * 0.99, amax)
+        assert not within_by_construction(tr, vmax, amax, jmax=1e6)     # qdd steps: infinite
+    moving = profiles.trapezoid_from_state([0.0], [3.0], [1.0], 1.0, 1.0)  # starts over vmax
+    assert moving.within_limits is None and not within_by_construction(moving, 1.0, 1.0)

@@ -159,7 +159,7 @@ def as_vector(value, n, name, error=PlanningError, who=''):
     pre = f'{who}: ' if who else ''
     if arr.shape != (n,):
         raise error(f'{pre}{name}: expected {n} values, got {arr.size}')
-    if not np.isfinite(arr).all():
+    if not math.isfinite(sum(arr.tolist())) and not np.isfinite(arr).all():
         j = int(np.argmax(~np.isfinite(arr)))
         raise error(f'{pre}{name}[{j}]: must be finite, got {arr[j]}')
     return arr
@@ -175,6 +175,9 @@ def as_limit(value, n, name, allow_inf=False):
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise LimitError(f'{name}: expected {n} values, got {arr.size}')
+    vals = arr.tolist()
+    if n and min(vals) > 0.0 and math.isfinite(sum(vals)):
+        return arr
     ok = arr > 0 if allow_inf else np.isfinite(arr) & (arr > 0)
     if not ok.all():
         j = int(np.argmax(~ok))
@@ -205,7 +208,9 @@ def as_array(value, shape, name, error=PlanningError, who=''):
 
 def as_endpoints(q0, qf):
     """Start and goal configurations: two finite float vectors of one length (scalar: 1 joint)."""
-    q0 = np.atleast_1d(np.asarray(q0, dtype=float))
+    q0 = np.asarray(q0, dtype=float)
+    if q0.ndim == 0:
+        q0 = q0.reshape(1)
     if q0.ndim != 1 or q0.size == 0:
         raise PlanningError(f'q0: expected a vector of joint positions, got shape {q0.shape}')
     return as_vector(q0, q0.size, 'q0'), as_vector(qf, q0.size, 'qf')
@@ -227,6 +232,19 @@ def as_time(value, name):
 LimitReport = namedtuple('LimitReport', 'ok peak_velocity peak_acceleration ratio worst')
 LimitReport.__doc__ = ('Result of :func:`check_limits`: ok, per-joint peaks |qd| and |qdd|, the '
                        'largest peak/limit ratio, and a text naming the worst joint.')
+
+
+def within_by_construction(traj, vmax=None, amax=None, jmax=None):
+    """True when ``traj`` keeps vmax and amax by construction and no jerk limit is asked for.
+
+    A law that guarantees its limits says so in ``traj.within_limits`` ((vmax, amax) it was
+    planned with, None otherwise); limits at least those need no :func:`check_limits`.
+    """
+    held = getattr(traj, 'within_limits', None)
+    if held is None or jmax is not None:
+        return False
+    return all(lim is None or bool(np.all(np.asarray(lim, dtype=float) >= h))
+               for lim, h in zip((vmax, amax), held))
 
 
 def check_limits(traj, vmax=None, amax=None, jmax=None, tol=1e-9):

@@ -4,6 +4,8 @@ Limits are per joint, positive and finite: ``vmax`` (units/s), ``amax`` (units/s
 ``jmax`` (units/s^3); they are validated and checked in :mod:`trajectory_planner.limits`.
 """
 
+import math
+
 import numpy as np
 
 from .errors import LimitError, PlanningError
@@ -25,9 +27,19 @@ MAX_DURATION = 1e9
 
 
 def check_duration(T, what):
-    """Refuse a limit-driven duration ``T`` (s) that is not finite or exceeds MAX_DURATION."""
-    T = float(np.max(T, initial=0.0))
-    if not (np.isfinite(T) and T <= MAX_DURATION):
+    """Refuse a limit-driven duration ``T`` (s) that is not finite or exceeds MAX_DURATION.
+
+    ``T``: a number or an array of durations; returns the largest (at least 0) as a float.
+    """
+    if isinstance(T, np.ndarray) and T.size <= 64:      # a few joints: no numpy reduction
+        vals = T.ravel().tolist()
+        vals.append(0.0)
+        T = max(vals)
+        if math.isnan(sum(vals)):                       # max() may pass over a NaN, sum() not
+            T = math.nan
+    else:
+        T = float(np.max(T, initial=0.0))
+    if not (math.isfinite(T) and T <= MAX_DURATION):
         raise LimitError(f'{what}: the limits are too small for this move: the shortest duration '
                          f'they allow is {T:.3g} s, longer than any plan may last '
                          f'(MAX_DURATION = {MAX_DURATION:.0e} s)')

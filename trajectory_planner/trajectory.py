@@ -73,6 +73,17 @@ def _default_names(n):
     return tuple(f'joint{i + 1}' for i in range(n))
 
 
+_BREAKPOINTS = 'trajectory breakpoints must be finite and strictly increasing'
+
+
+def _names(joint_names, n):
+    """``joint_names`` as a list of n names (default ``joint1 .. jointn``)."""
+    names = list(_default_names(n) if joint_names is None else joint_names)
+    if len(names) != n:
+        raise PlanningError(f'joint_names: expected {n} names, got {len(names)}')
+    return names
+
+
 class Trajectory:
     """A joint trajectory q(t) on [t0, tf] for n joints.
 
@@ -84,23 +95,46 @@ class Trajectory:
         Defaults to ``joint1 .. jointn``.
     """
 
+    #: (vmax, amax) the trajectory keeps by construction (set by the laws that guarantee them,
+    #: e.g. the rest-to-rest trapezoid), or None; see ``limits.within_by_construction``
+    within_limits = None
+
     def __init__(self, curve, joint_names=None):
         x = curve.x
         if not (len(x) >= 2 and math.isfinite(x[0]) and math.isfinite(x[-1])
                 and (x[1:] > x[:-1]).all()):
-            raise PlanningError('trajectory breakpoints must be finite and strictly increasing')
+            raise PlanningError(_BREAKPOINTS)
         c = getattr(curve, 'c', None)
         if isinstance(curve, PPoly) and c.ndim == 3:
             n = c.shape[2]
         else:
             n = np.asarray(curve(np.asarray(x)[[0, -1]], 0)).shape[1]
-        if joint_names is None:
-            joint_names = _default_names(n)
-        joint_names = list(joint_names)
-        if len(joint_names) != n:
-            raise PlanningError(f'joint_names: expected {n} names, got {len(joint_names)}')
-        self.curve = curve
-        self.joint_names = joint_names
+        self.joint_names = _names(joint_names, n)
+        self._curve = curve
+        self._span = (float(x[0]), float(x[-1]))
+
+    @classmethod
+    def deferred(cls, build, t0, tf, n, joint_names=None):
+        """A trajectory of n joints on [t0, tf] (s) whose curve ``build()`` makes on first use.
+
+        For plans cheap to describe and dearer to turn into a PPoly (a trapezoid's phases): the
+        plan costs its closed form, the PPoly is built once when something evaluates it. ``build``
+        takes no arguments and returns a curve with ``x[0] == t0`` and ``x[-1] == tf``.
+        """
+        if not (math.isfinite(t0) and math.isfinite(tf) and tf > t0):
+            raise PlanningError(_BREAKPOINTS)
+        self = cls.__new__(cls)
+        self.joint_names = _names(joint_names, n)
+        self._curve, self._build, self._span = None, build, (t0, tf)
+        return self
+
+    @property
+    def curve(self):
+        """The curve (see the module docstring); a deferred trajectory builds it here, once."""
+        curve = self._curve
+        if curve is None:
+            curve = self._curve = self._build()
+        return curve
 
     # -- construction -----------------------------------------------------------------------
     @classmethod
@@ -125,17 +159,17 @@ class Trajectory:
     @property
     def t0(self):
         """Start time (s)."""
-        return float(self.curve.x[0])
+        return self._span[0]
 
     @property
     def tf(self):
         """End time (s)."""
-        return float(self.curve.x[-1])
+        return self._span[1]
 
     @property
     def duration(self):
         """tf - t0 (s)."""
-        return self.tf - self.t0
+        return self._span[1] - self._span[0]
 
     @property
     def breakpoints(self):

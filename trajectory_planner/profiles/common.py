@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from ..errors import PlanningError
+from ..errors import InfeasibleError, PlanningError
 from ..limits import as_endpoints as points
 from ..limits import as_limit, as_time
 
-__all__ = ['points', 'as_time', 'duration', 'optional_limits']
+__all__ = ['points', 'as_time', 'duration', 'rest_duration', 'optional_limits']
 
 
 def duration(t0, tf, what, degree=2):
@@ -21,6 +21,22 @@ def duration(t0, tf, what, degree=2):
         raise PlanningError(f'{what}: tf - t0 = {T:.3g} s is too long (or too short) to represent '
                             f'the polynomial coefficients')
     return t0, tf, T
+
+
+def rest_duration(t0, tf, Tmin, what, degree=2):
+    """(t0, T) of a rest-to-rest law whose shortest duration is ``Tmin``: T None (the caller
+    uses Tmin) without ``tf``, else tf - t0, refused when shorter than Tmin (InfeasibleError
+    naming the earliest tf) and rounded up to Tmin within 1e-12. No motion (Tmin = 0) needs tf.
+    """
+    if tf is None:
+        if Tmin == 0.0:
+            raise PlanningError(f'{what}: q0 equals qf; give tf for a motion that stays put')
+        return as_time(t0, 't0'), None
+    t0, tf, T = duration(t0, tf, what, degree)
+    if T < Tmin * (1.0 - 1e-12):
+        raise InfeasibleError(f'{what}: tf - t0 = {T:.12g} s is shorter than the minimum '
+                              f'{Tmin:.12g} s for these limits (tf >= {t0 + Tmin:.12g})')
+    return t0, max(T, Tmin)
 
 
 def optional_limits(vmax, amax, n, required=False, what=''):

@@ -11,6 +11,9 @@ slower (vc from a quadratic or linear equation in closed form, no iteration). Ph
 merged: every switch time is a breakpoint of the resulting PPoly, so velocity is continuous.
 """
 
+import functools
+import math
+
 import numpy as np
 from scipy.interpolate import PPoly
 
@@ -18,7 +21,7 @@ from ..errors import InfeasibleError, LimitError, PlanningError
 from ..limits import as_limit, as_vector, check_limits
 from ..timing import check_duration
 from ..trajectory import Trajectory
-from .common import as_time, duration, points
+from .common import duration, points, rest_duration
 
 __all__ = ['TrapezoidBatch', 'trapezoid_batch', 'trapezoid_min_times', 'trapezoid_from_state',
            'trapezoidal', 'lspb', 'brake', 'brake_time']
@@ -27,70 +30,132 @@ __all__ = ['TrapezoidBatch', 'trapezoid_batch', 'trapezoid_min_times', 'trapezoi
 # -- the per-joint closed forms (arrays of any common shape) -----------------------------------
 
 _TINY = 1e-300      # guards divisions whose numerator is then zero too (no motion, no phase)
+# constants as 0-d arrays: a ufunc converts a Python float operand on every call
+_ZERO, _HALF, _ONE, _TWO, _FOUR, _TINY_A = (np.array(v) for v in (0.0, 0.5, 1.0, 2.0, 4.0, _TINY))
 
 
-def _min_times(D, v0, vmax, amax):
+def _any(mask):
+    """mask.any(), without the cost of a reduction for a few joints."""
+    return True in mask.tolist() if mask.ndim == 1 else bool(mask.any())
+
+
+def _min_times(D, v0, vmax, amax, inv=None):
     """Shortest time Tj to move D from velocity v0 and stop, per joint, and the mirrored frame.
 
     The joint moves in direction s = sign(D - d_stop) after a possible stop, d_stop =
     v0 |v0| / (2 amax). Mirrored by s (Dm = s D >= the mirrored stopping distance, vm = s v0) it
     reaches vpeak = min(vmax, sqrt(amax Dm + vm^2 / 2)) >= vm when vm <= vmax, then cruises and
-    stops. Returns (Tj, frame) with frame = (s, Dm, vm, vm^2/2, 1/amax, vpeak) for :func:`_cruise`.
+    stops. Returns (Tj, frame) with frame = (s, Dm, vm, vm^2/2, 1/amax, vpeak, amax Dm + vm^2/2)
+    for :func:`_cruise` (``inv``: (1/amax, 1/(2 amax) or None) when the caller has them). ``v0``
+    None is rest: the terms in v0 vanish exactly (vm, vm^2/2 are None), the results are bit for
+    bit those of v0 = 0. In-place ufuncs on the arrays just made: a 6-joint plan costs the calls.
     """
-    ia = 1.0 / amax
-    s = np.copysign(1.0, D - (0.5 * ia) * v0 * np.abs(v0))
-    Dm = s * D
-    vm = s * v0
-    hv2 = 0.5 * vm * vm
-    vpeak = np.minimum(vmax, np.sqrt(np.maximum(amax * Dm + hv2, 0.0)))
-    t1 = np.abs(vpeak - vm) * ia
-    t3 = vpeak * ia
-    t2 = np.maximum(Dm - 0.5 * ((vm + vpeak) * t1 + vpeak * t3), 0.0) / np.maximum(vpeak, _TINY)
-    return t1 + t2 + t3, (s, Dm, vm, hv2, ia, vpeak)
+    ia, hia = (_ONE / amax, None) if inv is None else inv
+    if v0 is None:
+        s = np.copysign(_ONE, D)
+        Dm = s * D
+        vm = hv2 = None
+        c = amax * Dm                    # >= 0
+        vpeak = np.sqrt(c)
+        np.minimum(vmax, vpeak, out=vpeak)
+        t1 = t3 = vpeak * ia
+        t2 = vpeak * t3                  # ((vm + vpeak) t1 + vpeak t3) / 2 at vm = 0
+        t2 += t2
+        t2 *= _HALF
+    else:
+        w = (_HALF * ia if hia is None else hia) * v0
+        w *= np.abs(v0)
+        s = D - w
+        np.copysign(_ONE, s, out=s)
+        Dm = s * D
+        vm = s * v0
+        hv2 = _HALF * vm
+        hv2 *= vm
+        c = amax * Dm
+        c += hv2
+        vpeak = np.maximum(c, _ZERO)
+        np.sqrt(vpeak, out=vpeak)
+        np.minimum(vmax, vpeak, out=vpeak)
+        t1 = vpeak - vm
+        np.abs(t1, out=t1)
+        t1 *= ia
+        t3 = vpeak * ia
+        t2 = vm + vpeak
+        t2 *= t1
+        t2 += vpeak * t3
+        t2 *= _HALF
+    np.subtract(Dm, t2, out=t2)          # t2 = max(Dm - ((vm + vpeak) t1 + vpeak t3)/2, 0)/vpeak
+    np.maximum(t2, _ZERO, out=t2)
+    t2 /= np.maximum(vpeak, _TINY_A)
+    Tj = t1 + t2
+    Tj += t3
+    return Tj, (s, Dm, vm, hv2, ia, vpeak, c)
 
 
-def _cruise(T, frame, vmax, amax):
-    """Signed cruise velocity vc and phase lengths t1, t3 that cover D in exactly T >= Tj.
+def _cruise(T, frame, vmax, amax, own_time=None):
+    """Cruise velocity vc (mirrored: >= 0) and phase lengths t1, t3 that cover D in exactly T.
 
     In the mirrored frame vc >= 0 and the displacement of accelerate (vm -> vc) / cruise /
     decelerate (vc -> 0) is linear in vc for 0 <= vc <= vm (Dm = vc (T - vm/a) + vm^2/(2a)) and
     quadratic above (vc^2 - (aT + vm) vc + vm^2/2 + a Dm = 0, smaller root in the
     cancellation-free form 2c / (b + sqrt(b^2 - 4c))). vc is kept within [0, min(vmax,
     (vm + aT)/2)]: near the double root rounding could otherwise put it a few parts in 1e9 over
-    vmax, where the displacement is flat (the cruise lasts ~0 s).
+    vmax, where the displacement is flat (the cruise lasts ~0 s). The joints of ``own_time`` (a
+    mask: those that set T) keep their own profile's vpeak, and so its t1 and t3: at T = Tj the
+    quadratic has a double root, whose square root would cost half the digits of vc. At rest
+    (vm None) t1 is t3.
     """
-    s, Dm, vm, hv2, ia, _ = frame
-    b = amax * T + vm
-    c = hv2 + amax * Dm
-    up = 2.0 * c / np.maximum(b + np.sqrt(np.maximum(b * b - 4.0 * c, 0.0)), _TINY)
-    stop = hv2 * ia
-    linear = Dm < vm * T - stop                      # only when vm > 0: below cruising at vm
-    vc = np.where(linear, (Dm - stop) / np.maximum(T - vm * ia, _TINY), up)
-    vc = np.minimum(np.maximum(vc, 0.0), np.minimum(vmax, 0.5 * b))
-    return s * vc, np.abs(vc - vm) * ia, vc * ia
+    s, Dm, vm, hv2, ia, vpeak, c = frame
+    b = amax * T if vm is None else amax * T + vm
+    vc = b * b - _FOUR * c                       # vc = 2c / max(b + sqrt(max(b^2 - 4c, 0)))
+    np.maximum(vc, _ZERO, out=vc)
+    np.sqrt(vc, out=vc)
+    vc += b
+    np.maximum(vc, _TINY_A, out=vc)
+    np.divide(_TWO * c, vc, out=vc)
+    if vm is not None:                               # (at rest c >= 0: so is vc)
+        stop = hv2 * ia
+        linear = Dm < vm * T - stop                  # only when vm > 0: below cruising at vm
+        if _any(linear):
+            np.divide(Dm - stop, np.maximum(T - vm * ia, _TINY_A), out=vc, where=linear)
+        np.maximum(vc, _ZERO, out=vc)
+    np.minimum(vc, np.minimum(vmax, _HALF * b), out=vc)
+    if own_time is not None:
+        np.copyto(vc, vpeak, where=own_time)
+    t3 = vc * ia
+    if vm is None:
+        return vc, t3, t3
+    t1 = vc - vm
+    np.abs(t1, out=t1)
+    t1 *= ia
+    return vc, t1, t3
 
 
 def _phases(D, v0, vmax, amax, T=None, min_duration=0.0, own=None):
-    """Synchronized phases of moves D ((n,) or (N, n)) from v0: T, Tmin, vc, t1, t3.
+    """Synchronized phases of moves D ((n,) or (N, n)) from v0 (None: rest): T, Tmin, vc, s, t1,
+    t3, with vc mirrored (>= 0; the signed cruise velocity is s vc).
 
     T (scalar or (N,)) is the slowest joint's minimum time (at least ``min_duration``) unless
     given; ``own``: the :func:`_min_times` result when the caller has it already.
     """
     Tj, frame = _min_times(D, v0, vmax, amax) if own is None else own
-    Tmin = max(Tj.tolist(), default=0.0) if Tj.ndim == 1 else Tj.max(axis=-1, initial=0.0)
-    if T is None:
-        T = np.maximum(Tmin, min_duration) if Tj.ndim > 1 else max(Tmin, min_duration)
-    Tc = T if Tj.ndim == 1 else T[:, None]
-    vc, t1, t3 = _cruise(Tc, frame, vmax, amax)
-    # a joint that sets T moves on its own time-optimal profile: at T = Tj the quadratic of
-    # _cruise has a double root, whose square root would cost half the digits of vc
-    s, _, vm, _, ia, vpeak = frame
-    own_time = Tj == Tc
-    if np.any(own_time):
-        vc = np.where(own_time, s * vpeak, vc)
-        t1 = np.where(own_time, np.abs(vpeak - vm) * ia, t1)
-        t3 = np.where(own_time, vpeak * ia, t3)
-    return T, Tmin, vc, t1, t3
+    if Tj.ndim == 1:
+        vals = Tj.tolist()
+        Tmin = max(vals) if vals else 0.0
+        if T is None:                                   # max(Tmin, min_duration), NaN kept
+            T = min_duration if min_duration > Tmin else Tmin
+        Tc = np.array(T)                                # 0-d: cheaper ufunc operand
+        own_time = Tj == Tc if T == Tmin else None      # T > Tmin: no joint sets it
+    else:
+        Tmin = Tj.max(axis=-1, initial=0.0)
+        if T is None:
+            T = np.maximum(Tmin, min_duration)
+        Tc = T[:, None]
+        own_time = Tj == Tc
+        if not own_time.any():
+            own_time = None
+    vc, t1, t3 = _cruise(Tc, frame, vmax, amax, own_time)     # a joint that sets T: its own
+    return T, Tmin, vc, frame[0], t1, t3
 
 
 def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax):
@@ -106,7 +171,8 @@ def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax):
     xe = t0 + T
     b1 = t0 + t1
     if t0 != 0.0:
-        b1 = np.minimum(np.where(b1 - t0 < t1, np.nextafter(b1, np.inf), b1), xe)
+        b1 = np.where(b1 - t0 < t1, np.nextafter(b1, np.inf), b1)
+    b1 = np.minimum(b1, xe)                          # so that x[-1] is tf = t0 + T
     b2 = xe - t3
     b2 = np.maximum(np.where(xe - b2 < t3, np.nextafter(b2, -np.inf), b2), b1)
     h1 = b1 - t0
@@ -132,6 +198,24 @@ def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax):
     np.add(V, A * d, out=c[1])
     np.add(Q, (V + c[0] * d) * d, out=c[2])
     return PPoly.construct_fast(c, x)
+
+
+def _signed_ppoly(t0, T, q0, v0, qf, vc, s, t1, t3, amax):
+    """:func:`_ppoly` from the mirrored cruise velocity vc and the directions s."""
+    return _ppoly(t0, T, q0, v0, qf, s * vc, t1, t3, amax)
+
+
+def _trajectory(t0, T, q0, v0, qf, vc, s, t1, t3, amax, joint_names):
+    """The Trajectory of one synchronized move on [t0, t0 + T] (vc mirrored, s its directions);
+    its PPoly (:func:`_ppoly`) is built when first used (so q0, v0, qf and amax must be arrays
+    the caller will not change: copies). Phases that are not all finite (trusted inputs that
+    were not) build it at once, so that the breakpoints' check refuses it here as it always
+    did."""
+    args = (t0, T, q0, v0, qf, vc, s, t1, t3, amax)
+    if math.isfinite(t1.dot(t3)):       # inf or NaN anywhere makes the sum inf or NaN
+        return Trajectory.deferred(functools.partial(_signed_ppoly, *args), t0, t0 + T,
+                                   q0.size, joint_names)
+    return Trajectory(_signed_ppoly(*args), joint_names)
 
 
 class TrapezoidBatch:
@@ -208,6 +292,52 @@ def _batch_limits(value, shape, name):
     return arr
 
 
+@functools.lru_cache(maxsize=32)
+def _cached_limits(vraw, araw):
+    """Validated read-only (vmax, amax, 1/amax) from their bytes (see :func:`_robot_limits`)."""
+    n = len(vraw) // 8
+    vmax = as_limit(np.frombuffer(vraw), n, 'vmax')
+    return (vmax,) + _cached_amax(araw)[:2]
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_amax(araw):
+    """Read-only (amax, 1/amax, 1/(2 amax)) from amax's bytes, validated: a robot's constants."""
+    amax = as_limit(np.frombuffer(araw), len(araw) // 8, 'amax')
+    ia = _ONE / amax
+    hia = _HALF * ia
+    ia.flags.writeable = hia.flags.writeable = False
+    return amax, ia, hia
+
+
+def _amax_constants(amax):
+    """(amax, 1/amax, 1/(2 amax)) that nothing can change afterwards, not validated (the
+    from-state path trusts its inputs): (n,) float arrays of valid limits are kept by value
+    (read-only, :func:`_cached_amax`), anything else is copied and computed per call."""
+    if type(amax) is np.ndarray and amax.dtype == np.float64 and amax.ndim == 1:
+        try:
+            return _cached_amax(amax.tobytes())
+        except LimitError:
+            pass
+    amax = np.array(amax, dtype=float)
+    ia = _ONE / amax
+    return amax, ia, _HALF * ia
+
+
+def _robot_limits(vmax, amax, n):
+    """(vmax, amax, 1/amax): validated (n,) limits that nothing can change afterwards.
+
+    A robot plans with the same limits every time: (n,) float arrays are validated once and
+    kept by value (read-only, so a plan may keep them without a copy); other values (numbers,
+    lists) are validated and copied on every call.
+    """
+    if (type(vmax) is np.ndarray and type(amax) is np.ndarray and vmax.shape == amax.shape == (n,)
+            and vmax.dtype == amax.dtype == np.float64):
+        return _cached_limits(vmax.tobytes(), amax.tobytes())
+    vmax, amax = as_limit(vmax, n, 'vmax').copy(), as_limit(amax, n, 'amax').copy()
+    return vmax, amax, _ONE / amax
+
+
 def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
     """Plan N time-optimal synchronized trapezoids at once (no loop over N).
 
@@ -217,7 +347,8 @@ def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
     """
     q0 = np.asarray(q0, dtype=float)
     qf = np.asarray(qf, dtype=float)
-    v0 = np.zeros_like(q0) if v0 is None else np.asarray(v0, dtype=float)
+    rest = v0 is None
+    v0 = np.zeros_like(q0) if rest else np.asarray(v0, dtype=float)
     if q0.ndim != 2 or q0.shape != qf.shape or v0.shape != q0.shape:
         raise PlanningError(f'q0, qf, v0: expected (N, n) arrays of one shape, got {q0.shape}, '
                             f'{qf.shape} and {v0.shape}')
@@ -227,8 +358,11 @@ def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
         raise PlanningError(f'plan {i}, joint {j}: q0/qf/v0 must be finite')
     vmax = _batch_limits(vmax, q0.shape, 'vmax')
     amax = _batch_limits(amax, q0.shape, 'amax')
-    T, Tmin, vc, t1, t3 = _phases(qf - q0, v0, vmax, amax)
+    T, Tmin, vc, s, t1, t3 = _phases(qf - q0, None if rest else v0, vmax, amax)
+    vc *= s
     check_duration(Tmin, 'trapezoid_batch')
+    if t1 is t3:
+        t1 = t3.copy()
     a1 = np.copysign(amax, vc - v0) * (t1 > 0.0)
     a3 = np.copysign(amax, -vc) * (t3 > 0.0)
     return TrapezoidBatch(q0, v0, qf, T, vc, t1, t3, a1, a3, t0,
@@ -255,13 +389,16 @@ def trapezoid_from_state(q0, v0, qf, vmax, amax, t0=0.0, joint_names=None, min_d
     Inputs are trusted (n-vectors, positive limits): this is the planner's hot path; the public
     entry points validate. Returns a piecewise-quadratic Trajectory on [t0, t0 + T].
     """
-    q0, v0, qf = (np.asarray(a, dtype=float) for a in (q0, v0, qf))
-    vmax, amax = np.asarray(vmax, dtype=float), np.asarray(amax, dtype=float)
-    T, _, vc, t1, t3 = _phases(qf - q0, v0, vmax, amax, min_duration=min_duration)
+    q0, v0 = np.array(q0, dtype=float), np.array(v0, dtype=float)         # copies: see _trajectory
+    qf = np.array(qf, dtype=float)
+    amax, ia, hia = _amax_constants(amax)
+    vmax = np.asarray(vmax, dtype=float)
+    own = _min_times(qf - q0, v0, vmax, amax, (ia, hia))
+    T, _, vc, s, t1, t3 = _phases(None, v0, vmax, amax, min_duration=min_duration, own=own)
     if not T > 0:
         raise PlanningError('trapezoid_from_state: q0 equals qf at rest, there is no motion '
                             '(give min_duration > 0 to hold the position that long)')
-    return Trajectory(_ppoly(float(t0), T, q0, v0, qf, vc, t1, t3, amax), joint_names)
+    return _trajectory(float(t0), T, q0, v0, qf, vc, s, t1, t3, amax, joint_names)
 
 
 def trapezoidal(q0, qf, vmax, amax, t0=0.0, tf=None, joint_names=None):
@@ -271,29 +408,19 @@ def trapezoidal(q0, qf, vmax, amax, t0=0.0, tf=None, joint_names=None):
     cannot reach vmax); the motion lasts T = max over joints, or ``tf - t0`` when a ``tf`` at
     least that late is requested. Every joint keeps its full acceleration amax and cruises at the
     lower speed v = 2d / (T + sqrt(T^2 - 4d/amax)), d = |dq|, so that it arrives exactly at T
-    (stretched, never clipped). Within vmax/amax by construction.
+    (stretched, never clipped). Within vmax/amax by construction: ``traj.within_limits``.
     """
     q0, qf = points(q0, qf)
     n = q0.size
-    vmax, amax = as_limit(vmax, n, 'vmax'), as_limit(amax, n, 'amax')
-    t0 = as_time(t0, 't0')
-    zero = np.zeros(n)
+    vmax, amax, ia = _robot_limits(vmax, amax, n)
     D = qf - q0
-    own = _min_times(D, zero, vmax, amax)
-    Tmin = check_duration(own[0], 'trapezoidal')
-    if tf is None:
-        if Tmin == 0.0:
-            raise PlanningError('trapezoidal: q0 equals qf; give tf for a motion that stays put')
-        T = None
-    else:
-        t0, tf, T = duration(t0, tf, 'trapezoidal')
-        if T < Tmin * (1.0 - 1e-12):
-            raise InfeasibleError(f'trapezoidal: tf - t0 = {T:.12g} s is shorter than the '
-                                  f'minimum {Tmin:.12g} s for these limits (tf >= '
-                                  f'{t0 + Tmin:.12g})')
-        T = max(T, Tmin)
-    T, _, vc, t1, t3 = _phases(D, zero, vmax, amax, T, own=own)
-    return Trajectory(_ppoly(t0, T, q0, zero, qf, vc, t1, t3, amax), joint_names)
+    own = _min_times(D, None, vmax, amax, (ia, None))
+    t0, T = rest_duration(t0, tf, check_duration(own[0], 'trapezoidal'), 'trapezoidal')
+    T, _, vc, s, t1, t3 = _phases(D, None, vmax, amax, T, own=own)
+    traj = _trajectory(t0, T, q0.copy(), np.zeros(n), qf.copy(), vc, s, t1, t3, amax,
+                       joint_names)
+    traj.within_limits = (vmax, amax)
+    return traj
 
 
 def lspb(q0, qf, t0=0.0, tf=None, V=None, vmax=None, amax=None, joint_names=None):
