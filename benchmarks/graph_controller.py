@@ -11,10 +11,15 @@ joint_command stream, measured in the same run (lab_3dof).
 * planner goals preempted at 20 Hz for ``seconds``: the largest velocity step between
   consecutive joint_states (a jump shows as a step far above amax dt), the largest finite-
   difference acceleration against amax, and the joint_states this (best-effort) client missed
-  (gaps in the stamps; not the recorder's loss).
+  (gaps in the stamps; not the recorder's loss); the recorder runs beside the graph, and its
+  bag of the preemption window is checked for loss: joint_states stamps missing from sim_arm's
+  10 ms sequence, planned_trajectory messages against those this client received, and the
+  recorder's own received-but-not-written count.
 """
 
+import pathlib
 import signal
+import tempfile
 import time
 
 import numpy as np
@@ -24,7 +29,8 @@ from trajectory_planner.ros.graph import Client, Graph
 NAMES = ['joint1', 'joint2', 'joint3']
 A = [0.0, 0.0, 0.0]
 B = [1.2, -0.9, 1.0]
-AMAX = 4.0                       # lab_3dof
+VMAX = 2.0                       # lab_3dof
+AMAX = 4.0
 PUBLISH_PERIOD = 0.01            # s, sim_arm's joint_states (config/params.yaml)
 
 
@@ -46,14 +52,19 @@ def _goal(q0, q1, n, duration):
 
 
 def _accept_latency(client, action, goals, wait_result):
+    """Seconds from send_goal_async to the goal response, stamped in the response's done
+    callback (which the executor runs as the response arrives; the waiting loop spins in
+    10 ms steps and would round every latency up to them)."""
     lat = []
     for goal in goals:
+        answered = []
         t = time.perf_counter()
         sent = action.send_goal_async(goal)
+        sent.add_done_callback(lambda _f, a=answered: a.append(time.perf_counter()))
         client.wait(sent.done, 5.0)
-        if not sent.done() or not sent.result().accepted:
+        if not sent.done() or not sent.result().accepted or not answered:
             continue
-        lat.append(time.perf_counter() - t)
+        lat.append(answered[0] - t)
         if wait_result:
             res = sent.result().get_result_async()
             client.wait(res.done, 10.0)
@@ -115,13 +126,14 @@ def _tracking(client, t0, t1):
     return max(errs) if errs else float('nan')
 
 
-def bench_stall_and_preempt(env, execution, seconds):
-    """(tracking error without stall, with a 300 ms stall, preemption figures) for one
-    execution mode of the planner."""
+def bench_stall_and_preempt(env, execution, seconds, bag):
+    """(tracking error without stall, with a 300 ms stall, preemption figures, bag figures)
+    for one execution mode of the planner; the recorder writes the whole run to ``bag``."""
     import rclpy
     from control_msgs.msg import JointTrajectoryControllerState
-    graph = Graph(['planner', 'sim_arm'], env=env,
-                  params={'planner': {'execution': execution, 'switch_lead': 0.1}})
+    graph = Graph(['planner', 'sim_arm', 'recorder'], env=env,
+                  params={'planner': {'execution': execution, 'switch_lead': 0.1},
+                          'recorder': {'output': str(bag)}})
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     client = None
@@ -150,6 +162,8 @@ def bench_stall_and_preempt(env, execution, seconds):
                     errs.append(_tracking(client, t0 + 0.15, t0 + dur))
         # preempting at 20 Hz: alternate between two goals so that every one replaces a motion
         n0 = len(client.msgs['joint_states'])
+        p0 = len(client.msgs['planned_trajectory'])
+        t_first = client.now()
         end = time.monotonic() + seconds
         k = 0
         while time.monotonic() < end:
@@ -159,22 +173,48 @@ def bench_stall_and_preempt(env, execution, seconds):
             k += 1
             client.spin(0.05)
         client.spin(2.0)
+        t_last = client.now()
+        plans = len(client.msgs['planned_trajectory']) - p0     # reliable: every one published
         js = client.msgs['joint_states'][n0:]
         t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in js])
         qd = np.array([m.velocity for m in js])
+        q = np.array([m.position for m in js])
         order = np.argsort(t)
-        t, qd = t[order], qd[order]
+        t, q, qd = t[order], q[order], qd[order]
         dt = np.diff(t)
         keep = dt > 0
         acc = np.abs(np.diff(qd, axis=0))[keep] / dt[keep, None]
         # sim_arm publishes every 10 ms (publish_rate 100 Hz): the stamps this client missed
         missing = int(round((t[-1] - t[0]) / PUBLISH_PERIOD)) + 1 - len(np.unique(t))
-        return errs, (k, float(acc.max()), missing, len(js))
+        vel = np.abs(np.diff(q, axis=0))[keep] / dt[keep, None]      # a jump in q shows here
+        preempt = (k, float(acc.max()), missing, len(js), float(vel.max()))
     finally:
         if client is not None:
             client.close()
         rclpy.try_shutdown(context=ctx)
-        graph.stop()
+        graph.stop(order=['planner', 'sim_arm', 'recorder'])    # the recorder sees the end
+    return errs, preempt, bag_loss(bag, t_first, t_last, plans)
+
+
+def bag_loss(bag, t_first, t_last, plans):
+    """What the bag lost of the preemption window [t_first, t_last] (ROS time, s): joint_states
+    stamps missing from sim_arm's 10 ms sequence, planned_trajectory messages in the window
+    against the ``plans`` this client received (reliable), and the recorder's own count of
+    messages it received but did not write."""
+    from trajectory_planner.bag_reader import bag_info, read_messages
+    from trajectory_planner.cdr import header_stamp
+    stamps, n_plans = [], 0
+    for m in read_messages(bag, ['/joint_states', '/planned_trajectory']):
+        ts = header_stamp(m.data)
+        if m.topic == '/joint_states':
+            stamps.append(ts)
+        elif t_first <= ts <= t_last:
+            n_plans += 1
+    t = np.unique(np.array(stamps))
+    t = t[(t >= t_first) & (t <= t_last)]
+    missing = int(round((t[-1] - t[0]) / PUBLISH_PERIOD)) + 1 - t.size if t.size else -1
+    rec = bag_info(bag)['recorder'] or {}
+    return missing, t.size, n_plans, plans, rec.get('lost')
 
 
 def run(env, line, preempt_seconds=30.0):
@@ -193,14 +233,21 @@ def run(env, line, preempt_seconds=30.0):
              f'{rate.min():.1f} Hz, {max(s[1] for s in stats):.0f} us, '
              f'{max(s[2] for s in stats) / 1e3:.1f} ms',
              'stream: sim_arm loop line above', '>= 980 Hz')
-    results = {mode: bench_stall_and_preempt(env, mode, preempt_seconds)
-               for mode in ('action', 'stream')}
+    with tempfile.TemporaryDirectory(prefix='tp_bench_bag_') as tmp:
+        results = {mode: bench_stall_and_preempt(env, mode, preempt_seconds,
+                                                 pathlib.Path(tmp) / f'preempt_{mode}')
+                   for mode in ('action', 'stream')}
     (a0, a1), (s0, s1) = results['action'][0], results['stream'][0]
     line('tracking error max |reference - q| over a motion, no stall / 300 ms planner stall',
          f'{1e3 * a0:.2f} / {1e3 * a1:.2f} mrad', f'stream: {1e3 * s0:.2f} / {1e3 * s1:.2f} mrad',
          'stall changes it < 1 mrad')
     for mode in ('action', 'stream'):
-        k, acc, lost, n = results[mode][1]
-        line(f'{mode}: {k} goals preempted at 20 Hz: max |dqd/dt| on joint_states, missed',
-             f'{acc:.2f} rad/s^2 (amax {AMAX:g}), {lost} missed', f'{n} received (best effort)',
-             '<= amax')
+        k, acc, lost, n, vel = results[mode][1]
+        line(f'{mode}: {k} goals preempted at 20 Hz: max |dq/dt|, |dqd/dt| on joint_states',
+             f'{vel:.4f} rad/s (vmax {VMAX:g}), {acc:.4f} rad/s^2 (amax {AMAX:g})',
+             f'{n} received, {lost} missed (best effort)', '<= vmax, <= amax')
+        missing, n_js, n_plans, plans, rec_lost = results[mode][2]
+        line(f'{mode}: the bag of those {preempt_seconds:g} s: joint_states missing, '
+             f'planned_trajectory',
+             f'{missing} of {n_js + missing} missing, {n_plans} of {plans} plans, '
+             f'recorder lost {rec_lost}', 'plans: as this client received them', 'nothing lost')

@@ -7,9 +7,13 @@
 
 planner:
   ros__parameters:
-    profile: trapezoidal         # goal law: trapezoidal (time-optimal) | quintic (C2) | cubic
-    via_method: cubic            # waypoints: cubic (heuristic via velocities, the lab's Task B)
-                                 #   | spline (C2) | quintic | polynomial | lspb
+    # profile (default auto): the goal law, auto = scurve (time-optimal, jerk-limited, C2) when
+    #   the robot has jerk limits (the builtin ones do), else trapezoidal (time-optimal) |
+    #   scurve | trapezoidal | quintic (C2) | cubic. max_jerk / jerk_scale (default 1.0): as
+    #   max_velocity / velocity_scale below.
+    # via_method (default cubic): timed waypoints: cubic (heuristic via velocities, the lab's
+    #   Task B) | scurve (jerk-limited, C2) | spline (C2) | quintic | polynomial | lspb.
+    # Both not set here, so that `-p` can override them (see execution below).
     untimed_via_method: time_optimal  # waypoints with all times 0: the fastest motion along
                                       #   the path through them (or any via_method value)
     velocity_scale: 0.9          # fraction of the robot's velocity limits used for planning:
@@ -52,7 +56,7 @@ kinematics:
 recorder:
   ros__parameters:
     topics: [joint_states, joint_command, planned_trajectory, goal, waypoints, ee_pose,
-             jacobian, robot_markers, robot_description, /diagnostics,
+             jacobian, robot_markers, robot_description, /tf, /tf_static, /diagnostics,
              sim_arm/controller_state]
     compression: zstd
     flush_interval: 1.0

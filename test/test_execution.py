@@ -152,6 +152,36 @@ def test_replacement_at_its_start_time_is_continuous():
     assert e.active_tag == 'b'
 
 
+def test_a_replacement_of_a_pending_trajectory_that_starts_first_runs_it_until_then():
+    # a goal planned from the state the previous plan has at the new start: that previous plan
+    # must run from its own start until then, even when it had not started at the submission
+    # (planner goals closer together than switch_lead)
+    e = executor()
+    pts = e.validate(NAMES, [0.0, 2.0], [[0, 0, 0], [2, 1, -0.5]], [[0, 0, 0], [0, 0, 0]])
+    assert e.submit(pts, 1.0, now=0.5, tag='a') == []
+    out = e.submit(e.validate(NAMES, [0.0, 1.5], [executor_ref(1.0, 3.0, 1.5), [-1, 0, 0]],
+                              [[0, 0, 0], [0, 0, 0]]), start_time=1.5, now=0.6, tag='b')
+    assert [(o.tag, o.status) for o in out] == [('a', 'aborted')]
+    assert e.active_tag == 'b'
+    for t, want in ((0.9, np.zeros(3)), (1.2, executor_ref(1.0, 3.0, 1.2)),
+                    (1.5 - 1e-9, executor_ref(1.0, 3.0, 1.5 - 1e-9))):
+        ref, outcomes = e.update(t, *e.reference(t)[:2])
+        np.testing.assert_allclose(ref[0], want, atol=1e-12)
+        assert outcomes == []                 # 'a' was reported at the submission, once
+    # from 1.5 on 'b', whose first point is where 'a' is then: q continuous
+    ref, _ = e.update(1.5 + 1e-9, *e.reference(1.5)[:2])
+    np.testing.assert_allclose(ref[0], executor_ref(1.0, 3.0, 1.5), atol=1e-7)
+    np.testing.assert_allclose(e.reference(3.0)[0], [-1, 0, 0], atol=1e-12)
+    # a pending one that would start after the new one is simply replaced
+    e = executor()
+    e.submit(pts, 2.0, now=0.5, tag='a')
+    e.submit(pts, 1.0, now=0.6, tag='b')
+    np.testing.assert_allclose(e.update(1.5, np.zeros(3), np.zeros(3))[0][0],
+                               executor_ref(1.0, 3.0, 1.5))
+    np.testing.assert_allclose(e.update(2.5, np.zeros(3), np.zeros(3))[0][0],
+                               executor_ref(1.0, 3.0, 2.5))
+
+
 def executor_ref(t0, t1, t):
     """Position of the cubic rest-to-rest [0,0,0] -> [2,1,-0.5] on [t0, t1] at t."""
     s = (t - t0) / (t1 - t0)
@@ -260,7 +290,9 @@ def test_points_for_reproduce_a_trapezoid_and_a_quintic():
                            (profiles.quintic([0, 0, 0], [1.2, -0.9, 1.0], tf=1.5), True)):
         t, q, qd, qdd = ex.points_for(traj, 100)
         assert (qdd is not None) == with_acc
-        assert np.all(np.isin(traj.breakpoints - traj.t0, t))
+        # every breakpoint, at the nanosecond a message carries
+        assert np.abs(t[:, None] - (traj.breakpoints - traj.t0)).min(axis=0).max() <= 5e-10
+        np.testing.assert_array_equal(t, np.round(t * 1e9) * 1e-9)
         e = ex.TrajectoryExecutor(NAMES, None, None, None)
         e.submit(e.validate(NAMES, t, q, qd, [] if qdd is None else qdd), 0.0, now=0.0)
         ts = np.linspace(0, traj.tf, 3001)
@@ -269,6 +301,27 @@ def test_points_for_reproduce_a_trapezoid_and_a_quintic():
         np.testing.assert_allclose(ref[:, 1], traj.velocity(ts), atol=1e-7)
         peak = np.abs(traj.acceleration(ts)).max()
         assert np.abs(ref[:, 2]).max() <= peak * (1 + 1e-6)
+
+
+def test_points_for_switches_closer_than_a_nanosecond():
+    # two joints' phase switches 1e-10 s apart (as synchronized S-curves have): the message
+    # times have nanoseconds, so one point there, not two equal times (INVALID_GOAL); the end
+    # point stays. q = t^3 on every piece (local Taylor coefficients about each start s).
+    from trajectory_planner.trajectory import Trajectory
+    for x, kept in (([0.0, 0.5, 0.5 + 1e-10, 1.0], [0.5]), ([0.0, 0.5, 1.0 - 1e-10, 1.0], [0.5]),
+                    ([0.0, 0.5 - 6e-9, 0.5 + 6e-9, 1.0], [0.5 - 6e-9, 0.5 + 6e-9])):  # 12 ns
+        c = np.array([[[s ** 3] * 2, [3 * s * s] * 2, [3 * s] * 2, [1.0] * 2] for s in x[:-1]])
+        traj = Trajectory.from_power_coeffs(x, c, NAMES[:2])
+        t, q, qd, qdd = ex.points_for(traj, 100)
+        ns = np.round(t * 1e9)
+        assert np.all(np.diff(ns) > 0) and t[-1] == 1.0 and qdd is not None
+        assert np.diff(t).min() >= 1e-8 and all(np.abs(t - b).min() <= 5e-10 for b in kept)
+        np.testing.assert_allclose(q[:, 0], t ** 3, atol=1e-15)
+        e = ex.TrajectoryExecutor(NAMES[:2], None, None, None)
+        e.submit(e.validate(NAMES[:2], ns * 1e-9, q, qd, qdd), 0.0, now=0.0)
+        ts = np.linspace(0.0, 1.0, 1001)
+        ref = np.array([e.reference(v)[0] for v in ts])
+        np.testing.assert_allclose(ref[:, 0], ts ** 3, atol=1e-8)
 
 
 def test_a_late_trajectory_is_joined_without_a_jump():
@@ -310,3 +363,25 @@ def test_a_late_trajectory_from_rest_is_delayed():
     np.testing.assert_allclose(e.reference(2.03)[0], [0.5, 0, 0])
     np.testing.assert_allclose(e.reference(3.03)[0], [1.0, 0, 0])
     np.testing.assert_allclose(e.reference(2.53)[0], [0.75, 0, 0])
+
+
+def test_points_for_an_s_curve_reproduce_it_at_message_nanoseconds():
+    # a replan from an accelerating S-curve: its switches fall anywhere, some within a
+    # millisecond of a 100 Hz sample. The controller gets the points as a message carries them
+    # (times in whole nanoseconds) and reproduces the plan, never above its acceleration limit
+    from trajectory_planner.online import plan_goal
+    vmax, amax, jmax = np.full(3, 1.8), np.full(3, 3.6), np.full(3, 40.0)
+    b, _ = plan_goal('scurve', np.zeros(3), np.zeros(3), np.zeros(3), np.array([1.2, -0.9, 1.0]),
+                     vmax, amax, 0.0, NAMES, jmax)
+    for switch in (0.05, 0.0914, 0.2, 0.35):
+        c, _ = plan_goal('scurve', *b.state(switch), np.array([-0.4, 0.5, -0.6]), vmax, amax,
+                         switch, NAMES, jmax)
+        t, q, qd, qdd = ex.points_for(c, 100.0)
+        ns = np.array([int(round(x * 1e9)) for x in t])          # sec_to_duration's rounding
+        np.testing.assert_array_equal(ns * 1e-9, t)
+        e = ex.TrajectoryExecutor(NAMES)
+        e.submit(e.validate(NAMES, ns * 1e-9, q, qd, qdd), 1.0, now=0.0)
+        ts = np.arange(0.0, c.duration, 1e-3)
+        ref = np.array([e.reference(1.0 + x)[2] for x in ts])
+        np.testing.assert_allclose(ref, c.acceleration(switch + ts), atol=1e-7)
+        assert np.abs(ref).max() <= 3.6 * (1 + 1e-8)

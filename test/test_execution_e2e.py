@@ -4,7 +4,6 @@ The planner sends each plan as one goal and the controller interpolates it local
 no longer depends on the planner while it moves: killed (SIGKILL) or stopped (SIGSTOP) in the
 middle of a motion, the motion completes as planned. Every wait is for the event asserted on.
 """
-import os
 import signal
 import subprocess
 import sys
@@ -16,8 +15,7 @@ rclpy = pytest.importorskip('rclpy')
 pytest.importorskip('control_msgs')
 
 from control_msgs.msg import JointTrajectoryControllerState  # noqa: E402
-
-from trajectory_planner.ros.graph import Client, Graph, private_env  # noqa: E402
+from helpers import live_graph  # noqa: E402
 
 NAMES = ['joint1', 'joint2', 'joint3']
 A = [0.0, 0.0, 0.0]
@@ -29,26 +27,13 @@ STARTUP = 60.0
 def graph(tmp_path):
     # a start 0.3 s after planning: every plan reaches the controller before it starts, also on
     # a loaded machine, so that two runs of one motion track alike (a late plan is joined)
-    g = Graph(['planner', 'sim_arm'], env=private_env(os.environ['ROS_DOMAIN_ID']),
-              params={'planner': {'switch_lead': 0.3}},
-              log_dir=tmp_path / 'logs')
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    client = None
-    try:
-        g.start()
-        client = Client(name='exec_e2e_client', context=ctx, keep_commands=False)
+    with live_graph(['planner', 'sim_arm'], tmp_path / 'logs', 'exec_e2e_client',
+                    params={'planner': {'switch_lead': 0.3}}, startup=STARTUP,
+                    keep_commands=False) as client:
         client.ctrl = []
         client.node.create_subscription(JointTrajectoryControllerState,
                                         'sim_arm/controller_state', client.ctrl.append, 100)
-        assert client.wait_ready(timeout=STARTUP), g.log_tail('planner')
-        client.graph = g
         yield client
-    finally:
-        if client is not None:
-            client.close()
-        rclpy.try_shutdown(context=ctx)
-        g.stop(timeout=5.0)
 
 
 def results(client, since=0):
@@ -130,3 +115,66 @@ def test_a_stalled_planner_does_not_change_the_tracking(graph):
             if target is A:
                 errs.append(tracking_error(graph, t0 + 0.15, t0 + duration))
     assert abs(errs[1] - errs[0]) < 1e-3, errs
+
+
+def test_a_goal_during_an_s_curve_keeps_q_qd_qdd_continuous_and_sim_arm_within_its_limits(
+        graph):
+    """The default goal law with lab_3dof's jerk limits is the S-curve: a second goal sent while
+    the first accelerates starts from the first one's setpoint (q, qd and qdd), the reference
+    the controller follows stays C2 (its jerk within the limit between every two
+    controller_state samples) and sim_arm never has to limit the motion."""
+    from trajectory_planner.kinematics import load_robot
+    from trajectory_planner.online import plan_goal
+    lim = load_robot('lab_3dof').limits
+    vmax, amax, jmax = 0.9 * lim.velocity, 0.9 * lim.acceleration, lim.jerk   # params.yaml
+    C = [-0.4, 0.5, -0.6]
+    # the controller's state reaches this client (discovery can lag on a loaded machine)
+    assert graph.wait(lambda: len(graph.ctrl) > 5, 30.0)
+    n_diag, n_ctrl = len(graph.msgs['diagnostics']), len(graph.ctrl)
+    plan_b, dur_b, _ = move(graph, B)
+    plan_c, dur_c, _ = move(graph, C)            # at once: B is still accelerating then
+    assert graph.wait_settled(C, NAMES, dur_c + 10.0, tol=0.01), (
+        graph.last_state(), results(graph, n_diag), [
+            (st.name, st.message) for arr in graph.msgs['diagnostics'][n_diag:]
+            for st in arr.status if st.level])
+
+    def stamp(msg):
+        return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    switch = stamp(plan_c) - stamp(plan_b)
+    assert 0.0 < switch < dur_b
+    # B as the planner planned it (S-curve from its first point at rest), evaluated at C's start
+    p0 = plan_b.points[0]
+    assert not any(p0.velocities) and not any(p0.accelerations)
+    ref_b, _ = plan_goal('scurve', np.array(p0.positions), np.zeros(3), np.zeros(3),
+                         np.array(B), vmax, amax, 0.0, jmax=jmax)
+    assert ref_b.duration == pytest.approx(dur_b, abs=1e-6)
+    q, qd, qdd = ref_b.state(switch)
+    c0 = plan_c.points[0]
+    np.testing.assert_allclose(c0.positions, q, atol=1e-6)
+    np.testing.assert_allclose(c0.velocities, qd, atol=1e-6)
+    np.testing.assert_allclose(c0.accelerations, qdd, atol=1e-5)
+    assert np.abs(qdd).max() > 0.5                  # a replan while accelerating: C2 matters
+    # the reference the arm followed: qd and qdd continuous across the switch
+    ref = [(stamp(m), np.array(m.reference.velocities), np.array(m.reference.accelerations))
+           for m in graph.ctrl[n_ctrl:]]
+    t = np.array([r[0] for r in ref])
+    v, a = np.array([r[1] for r in ref]), np.array([r[2] for r in ref])
+    dt = np.diff(t)
+    ok = dt > 0
+    assert t[0] < stamp(plan_c) < t[-1] and ok.sum() > 20
+    # (stamps as float seconds since the epoch resolve ~0.2 us, 1e-5 of an interval; a
+    # trapezoid's step would be 3.6 rad/s^2 in 20 ms, 4.5 x the jerk limit)
+    slack = 1 + 1e-4
+    rj = (np.abs(np.diff(a, axis=0))[ok] / (jmax * dt[ok, None])).max(axis=1)
+    k = int(np.argmax(rj))
+    late = [st.message for arr in graph.msgs['diagnostics'][n_diag:] for st in arr.status
+            if st.name == 'sim_arm: trajectory' and st.level]
+    assert rj[k] <= slack, (f'mean jerk {rj[k]:.6f} x the limit {t[1:][ok][k] - stamp(plan_c):.3f} '
+                            f's after the switch', a[1:][ok][k - 1:k + 1], late)
+    assert np.all(np.abs(np.diff(v, axis=0))[ok] <= amax * dt[ok, None] * slack)
+    # sim_arm did not limit anything; B was preempted, C reached
+    limited = [st.message for arr in graph.msgs['diagnostics'][n_diag:] for st in arr.status
+               if st.name == 'sim_arm: limits' and st.level]
+    assert limited == []
+    assert graph.wait(lambda: ('SUCCEEDED', '0') in [r[:2] for r in results(graph, n_diag)],
+                      10.0), results(graph, n_diag)

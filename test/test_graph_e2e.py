@@ -7,14 +7,15 @@ and the processes are stopped in the fixture's finally (SIGINT, SIGTERM, SIGKILL
 
 import importlib.util
 import math
-import os
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
-from trajectory_planner.ros.graph import Client, Graph, private_env  # noqa: E402
+from helpers import live_graph  # noqa: E402
+
+from trajectory_planner.ros.graph import Graph  # noqa: E402
 
 NAMES = ['joint1', 'joint2', 'joint3']
 QMAX = math.pi
@@ -66,31 +67,17 @@ def _commands(client, since_t=None):
 
 @pytest.fixture(scope='module')
 def graph(tmp_path_factory):
-    logs = tmp_path_factory.mktemp('graph_logs')
     nodes = ['planner', 'sim_arm'] + (['kinematics'] if HAVE_KIN else [])
-    env = private_env(os.environ['ROS_DOMAIN_ID'])
     # these tests follow the planner's setpoint stream (joint_command), which stays supported;
-    # the default path, through sim_arm's follow_joint_trajectory, is test_execution_e2e's
-    g = Graph(nodes, env=env, log_dir=logs, params={'planner': {'execution': 'stream'}})
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    client = None
-    try:
-        g.start()
-        client = Client(name='e2e_client', context=ctx)
-        # three processes importing numpy/scipy/rclpy: on a loaded machine that alone can
-        # take longer than 30 s
-        if not client.wait_ready(timeout=STARTUP):
-            pytest.fail(f'graph not ready in {STARTUP:g} s; dead: {g.dead()}; planner log:\n'
-                        f'{g.log_tail("planner")}')
-        client.graph = g
+    # the default path, through sim_arm's follow_joint_trajectory, is test_execution_e2e's.
+    # Their closed forms are the trapezoid's: the goal law is set to it (the default for a
+    # robot with jerk limits is the S-curve, test_execution_e2e and test_jerk_limits).
+    # Three processes importing numpy/scipy/rclpy: on a loaded machine that alone can take
+    # longer than 30 s (STARTUP)
+    with live_graph(nodes, tmp_path_factory.mktemp('graph_logs'), 'e2e_client',
+                    params={'planner': {'execution': 'stream', 'profile': 'trapezoidal'}},
+                    startup=STARTUP) as client:
         yield client
-    finally:
-        if client is not None:
-            client.close()
-        rclpy.try_shutdown(context=ctx)
-        codes = g.stop(timeout=5.0)
-        assert all(c is not None for c in codes.values())
 
 
 def _end(plan):

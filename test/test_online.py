@@ -4,10 +4,12 @@ the sampling of a plan for the planner node."""
 import numpy as np
 import pytest
 
-from trajectory_planner.errors import PlanningError
+from trajectory_planner.errors import InfeasibleError, PlanningError
+from trajectory_planner.limits import check_limits
 from trajectory_planner.multipoint import piecewise_quintic, plan_via
 from trajectory_planner.online import (
     MAX_PLAN_SAMPLES,
+    MeasuredState,
     plan_goal,
     poly_from_state,
     sample_plan,
@@ -105,3 +107,90 @@ def test_a_plan_too_long_to_sample_is_refused_before_allocating(tf):
         sample_plan(traj, 200.0)
     ok = plan_via([[0.0], [0.1]], [0.0, (MAX_PLAN_SAMPLES - 1) / 200.0], method='cubic')
     assert sample_plan(ok, 200.0)[0].size == MAX_PLAN_SAMPLES
+
+
+def test_time_optimal_waypoints_from_a_state_the_path_cannot_stop_brake_first():
+    # moving at 1 rad/s straight at a waypoint 0.1 rad ahead, amax 1: stopping takes 0.5 rad,
+    # so no motion along the path through the waypoint can absorb v0. The arm brakes (1 s, to
+    # q = 0.5) and then goes back to 0.1 as the time-optimal triangle 2 sqrt(0.4 / 1) s.
+    vmax, amax = np.array([1.0, 1.0]), np.array([1.0, 1.0])
+    Q = np.array([[0.0, 0.0], [0.1, 0.0]])
+    v0 = np.array([1.0, 0.0])
+    with pytest.raises(InfeasibleError):
+        plan_via(Q, None, 'time_optimal', vmax, amax, v0=v0)
+    traj = via_from_state(Q, 'time_optimal', vmax, amax, v0, np.zeros(2), t0=2.0)
+    assert traj.t0 == 2.0
+    assert traj.duration == pytest.approx(1.0 + 2.0 * np.sqrt(0.4), rel=1e-9)
+    q, qd, _ = traj.state(2.0)
+    np.testing.assert_allclose(q, [0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(qd, v0, atol=1e-15)
+    np.testing.assert_allclose(traj.position(3.0), [0.5, 0.0], atol=1e-12)
+    q, qd, _ = traj.state(traj.tf)
+    np.testing.assert_allclose(q, Q[-1], atol=1e-12)
+    np.testing.assert_allclose(qd, 0.0, atol=1e-12)
+    t = np.linspace(2.0, traj.tf, 20001)
+    assert np.abs(np.diff(traj.position(t), axis=0)).max() < 1e-3     # q continuous
+    assert np.abs(np.diff(traj.velocity(t), axis=0)).max() < 1e-3     # qd continuous
+    assert check_limits(traj, vmax, amax).ok
+
+
+# -- the measured state the planner plans from -------------------------------------------------
+def _monitor(**kw):
+    lim = np.array([[-1.0, 1.0], [-2.0, 2.0]])
+    return MeasuredState(['a', 'b'], lim, np.array([1.0, 2.0]), **kw)
+
+
+def test_measured_state_refuses_samples_outside_the_limits_with_the_reason():
+    m = _monitor(position_margin=0.05, velocity_margin=0.1)
+    assert m.update(0.0, np.array([1.04, 0.0]), np.zeros(2)) == ('ok', '')   # within the margin
+    status, text = m.update(0.01, np.array([0.0, 2.06]), np.zeros(2))
+    assert status == 'refused' and 'b = 2.06' in text and '[-2, 2]' in text
+    status, text = m.update(0.02, np.array([1.0, 0.0]), np.array([0.0, 1e300]))
+    assert status == 'refused' and 'velocity' in text and 'b = 1e+300' in text
+    status, text = m.update(0.03, np.array([np.nan, 0.0]), np.zeros(2))
+    assert status == 'refused' and 'a = nan is not finite' in text
+    assert m.update(0.04, np.array([1.0, 0.0]), np.array([1.1, 0.0]))[0] == 'ok'  # 10 % over
+
+
+def test_measured_state_ignores_one_spoofed_sample_and_keeps_the_state():
+    m = _monitor(jump_tolerance=0.05)
+    q = np.array([0.2, -0.3])
+    assert m.update(0.0, q, np.zeros(2))[0] == 'ok'
+    # 10 ms later a joint moving at its limit (1 rad/s) covers 0.01 rad (+ 0.05 tolerance)
+    assert m.update(0.01, q + [0.059, 0.0], np.zeros(2))[0] == 'ok'
+    status, text = m.update(0.02, q - [1.0, 0.0], np.zeros(2))
+    assert status == 'refused' and 'a jumped' in text
+    assert m.update(0.03, q + [0.06, 0.0], np.zeros(2))[0] == 'ok'
+    np.testing.assert_array_equal(m.last[1], q + [0.06, 0.0])
+
+
+def test_measured_state_takes_a_confirmed_jump_as_a_restart():
+    m = _monitor(confirm=2)
+    assert m.update(0.0, np.array([0.9, 1.5]), np.zeros(2))[0] == 'ok'
+    fresh = np.array([0.0, 0.0])
+    assert m.update(0.01, fresh, np.zeros(2))[0] == 'refused'
+    assert m.update(0.02, fresh, np.zeros(2))[0] == 'refused'
+    status, text = m.update(0.03, fresh, np.zeros(2))
+    assert status == 'restart' and 'restarted or reset' in text and 'b 1.5 -> 0' in text
+    np.testing.assert_array_equal(m.last[1], fresh)
+    assert m.update(0.04, fresh, np.zeros(2))[0] == 'ok'
+
+
+def test_measured_state_refuses_an_older_stamp_unless_the_clock_stays_set_back():
+    m = _monitor(confirm=1)
+    q = np.array([0.1, 0.1])
+    assert m.update(10.0, q, np.zeros(2))[0] == 'ok'
+    status, text = m.update(9.0, q, np.zeros(2))
+    assert status == 'refused' and 'before the previous sample' in text
+    assert m.update(9.01, q, np.zeros(2))[0] == 'restart'
+    assert m.update(9.02, q, np.zeros(2))[0] == 'ok'
+
+
+def test_measured_state_after_a_silence_is_taken_as_a_restart():
+    m = _monitor(timeout=0.5)
+    assert m.update(0.0, np.array([0.9, 1.5]), np.zeros(2))[0] == 'ok'
+    # 1 s later at q = 0: within what the velocity limits allow in 1 s, but the arm was silent
+    status, text = m.update(1.0, np.zeros(2), np.zeros(2))
+    assert status == 'resumed' and 'resumed after 1.000 s' in text
+    assert m.update(1.01, np.zeros(2), np.zeros(2))[0] == 'ok'
+    assert m.update(1.4, np.zeros(2), np.zeros(2))[0] == 'ok'          # a gap under the timeout

@@ -204,13 +204,24 @@ def test_node_parameters_are_validated(ros):
     assert node.set_parameters([Parameter('velocity_scale', value=0.5)])[0].successful
     np.testing.assert_allclose(node.limits()[0], 0.5 * np.array([2.0, 2.0, 2.0]))
     assert node.set_parameters([Parameter('velocity_scale', value=1.0)])[0].successful
-    assert node.get_parameter('profile').value == 'trapezoidal'
-    # the command stream's rate can change at run time (the timer is rebuilt)
+    # the goal law: auto, the S-curve for lab_3dof (jerk limits 40 rad/s^3), within max_jerk
+    assert node.get_parameter('profile').value == 'auto'
+    np.testing.assert_allclose(node.jerk_limits(), [40.0, 40.0, 40.0])
+    over = node.set_parameters([Parameter('max_jerk', value=[10.0, 50.0, 10.0])])[0]
+    assert not over.successful and "max_jerk[1] (joint2) = 50: must be at most the robot's" \
+        in over.reason
+    assert not node.set_parameters([Parameter('jerk_scale', value=0.0)])[0].successful
+    assert node.set_parameters([Parameter('max_jerk', value=[10.0, 20.0, 30.0]),
+                                Parameter('jerk_scale', value=0.5)])[0].successful
+    np.testing.assert_allclose(node.jerk_limits(), [5.0, 10.0, 15.0])
+    assert node.set_parameters([Parameter('max_jerk', value=[40.0] * 3),
+                                Parameter('jerk_scale', value=1.0)])[0].successful
+    # the command stream's rate can change at run time (its thread's period)
     assert node.set_parameters([Parameter('command_rate', value=50.0)])[0].successful
-    assert node._timer.timer_period_ns == 20_000_000
+    assert node._stream.period == pytest.approx(0.02, rel=1e-12)
     assert not node.set_parameters([Parameter('command_rate', value=0.0)])[0].successful
     assert node.set_parameters([Parameter('command_rate', value=200.0)])[0].successful
-    assert node._timer.timer_period_ns == 5_000_000
+    assert node._stream.period == pytest.approx(0.005, rel=1e-12)
 
 
 def test_node_refuses_without_joint_states_then_plans_from_them(ros):
@@ -230,9 +241,17 @@ def test_node_refuses_without_joint_states_then_plans_from_them(ros):
     assert list(msg.joint_names) == ['joint1', 'joint2', 'joint3']
     np.testing.assert_allclose(msg.points[0].positions, start)
     np.testing.assert_allclose(msg.points[-1].positions, [1.1, 0.2, 0.0], atol=1e-9)
-    # rest to rest at vmax 2, amax 4: joint1 moves 1.0 -> triangle of 2 sqrt(1/4) = 1 s
+    # rest to rest at vmax 2, amax 4, jmax 40 (the default law, auto, is the S-curve for
+    # lab_3dof): Ruckig's duration for joint1's 1.0 rad, the longest move
+    ruckig = pytest.importorskip('ruckig')
+    inp = ruckig.InputParameter(1)
+    inp.current_position, inp.target_position = [0.1], [1.1]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [2.0], [4.0], [40.0]
+    out = ruckig.Trajectory(1)
+    ruckig.Ruckig(1).calculate(inp, out)
     t_end = msg.points[-1].time_from_start
-    assert t_end.sec + t_end.nanosec * 1e-9 == pytest.approx(1.0, abs=1e-6)
+    assert t_end.sec + t_end.nanosec * 1e-9 == pytest.approx(out.duration, abs=1e-6)
+    assert out.duration > 1.0             # the trapezoid's triangle, 2 sqrt(1/4), is faster
     assert ros['spin_until'](lambda: len(ros['cmd']) > 3)
     assert len(ros['cmd'][-1].points) == 1
 
@@ -331,3 +350,124 @@ def test_untimed_waypoints_take_the_fastest_motion_along_their_path(ros):
     t_end = msg.points[-1].time_from_start
     assert t_end.sec + t_end.nanosec * 1e-9 == pytest.approx(ref.duration, abs=2e-9)
     np.testing.assert_allclose(msg.points[-1].positions, Q[-1], atol=1e-9)
+
+
+def test_the_stream_sends_nothing_past_the_state_a_new_plan_starts_from(ros):
+    # the stream runs in its own thread: while a replacing plan is made from the running
+    # plan's state at t (here the hold alone, as a handler starts it), no setpoint stamped
+    # after t may go out of the old plan; the two plans' setpoints would not join
+    from trajectory_planner import profiles
+    planner = ros['planner']
+
+    def stamps():           # on the planner's clock (plan time: s since its epoch)
+        return [(m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec - planner._epoch_ns)
+                * 1e-9 for m in ros['cmd']]
+
+    t0 = planner._now()
+    planner._accept(profiles.trapezoidal([0.0] * 3, [0.3] * 3, 1.0, 2.0, t0=t0,
+                                         joint_names=planner.joint_names), 'goal', 'test')
+    assert ros['spin_until'](lambda: any(s > t0 + 0.02 for s in stamps()))
+    hold = planner._plan_time()
+    assert ros['spin_until'](lambda: planner._now() > hold + 0.1)      # 20 periods held
+    held = [s for s in stamps() if s > hold]
+    planner._release()
+    assert held == []
+    assert ros['spin_until'](lambda: any(s > hold for s in stamps()))  # and it resumes
+
+
+def test_an_expensive_request_starts_later_and_the_stream_runs_on_meanwhile(ros):
+    # waypoints that took 10 ms per point to plan: the next 10-point request starts
+    # 1.5 x 100 ms later, and until then the running plan is streamed on, not held
+    from trajectory_planner import profiles
+    planner = ros['planner']
+
+    def commands(after):
+        out = []
+        for m in ros['cmd']:
+            t = (m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec - planner._epoch_ns) * 1e-9
+            if t > after:
+                out.append((t, np.array(m.points[0].positions)))
+        return out
+
+    t0 = planner._now()
+    a = profiles.trapezoidal([0.0] * 3, [0.5] * 3, 1.0, 2.0, t0=t0,
+                             joint_names=planner.joint_names)
+    planner._accept(a, 'goal', 'test')
+    assert ros['spin_until'](lambda: commands(t0 + 0.02))
+    planner._cost['waypoints'] = 0.01
+    now = planner._now()
+    t_s = planner._plan_time(10, 'waypoints')
+    assert t_s == pytest.approx(now + 0.15, abs=0.01)
+    # the stream goes on up to the plan's start, on the running plan
+    assert ros['spin_until'](lambda: any(t > t_s - 0.02 for t, _ in commands(now)))
+    for t, q in commands(now):
+        assert t <= t_s
+        np.testing.assert_allclose(q, a.position(t), atol=1e-12)
+    # a plan starting at t_s installed before then: the running one until t_s, then it
+    b = profiles.trapezoid_from_state(a.position(t_s + 0.2), a.velocity(t_s + 0.2), [0.0] * 3,
+                                      1.0, 2.0, t0=t_s + 0.2, joint_names=planner.joint_names)
+    t_in = planner._now()
+    planner._accept(b, 'waypoints', 'test')
+    planner._release()
+    assert ros['spin_until'](lambda: any(t > b.t0 + 0.05 for t, _ in commands(t_in)))
+    for t, q in commands(t_in):
+        np.testing.assert_allclose(q, (a if t < b.t0 else b).position(t), atol=1e-12)
+
+
+def test_a_plan_from_rest_starts_where_the_stream_is(ros):
+    # at rest nothing is held while a request is planned; the plan (a trapezoid: qdd steps
+    # at its start) is moved to start where the stream is, so the setpoints join within amax
+    from trajectory_planner import profiles
+    planner = ros['planner']
+    assert ros['spin_until'](lambda: not planner.moving(planner._now()), timeout=30.0)
+    q_rest = planner.setpoint(planner._now())[0]
+
+    def commands(after):
+        out = []
+        for m in ros['cmd']:
+            t = (m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec - planner._epoch_ns) * 1e-9
+            if t >= after:
+                out.append((t, m.points[0].velocities))
+        return out
+
+    t_plan = planner._plan_time()
+    assert planner._hold is None
+    assert ros['spin_until'](lambda: any(t > t_plan + 0.03 for t, _ in commands(t_plan)))
+    amax = 2.0
+    b = profiles.trapezoidal(q_rest, q_rest + 0.3, 1.0, amax, t0=t_plan,
+                             joint_names=planner.joint_names)
+    planner._accept(b, 'goal', 'test')
+    planner._release()
+    assert planner._traj.t0 > t_plan + 0.03                 # moved to where the stream was
+    assert ros['spin_until'](lambda: any(t > planner._traj.t0 + 0.05 for t, _ in
+                                         commands(t_plan)))
+    rows = commands(t_plan)
+    t = np.array([r[0] for r in rows])
+    qd = np.array([r[1] for r in rows])
+    ok = np.diff(t) > 0
+    assert np.all(np.abs(np.diff(qd, axis=0))[ok] <= amax * np.diff(t)[ok, None] + 1e-9)
+
+
+def test_after_a_plan_the_stream_plans_from_its_held_end_not_the_settling_arm(ros):
+    # the arm still settles after the end (joint_states 5e-4 rad off, 0.02 rad/s, above
+    # rest_velocity): the stream holds the end, and the next plan must start there at rest, or
+    # its first setpoints would jump by the arm's transient
+    from trajectory_planner import profiles
+    planner = ros['planner']
+    JS = ros['JointState']
+    t0 = planner._now()
+    planner._accept(profiles.trapezoidal([0.0] * 3, [0.2] * 3, 1.0, 2.0, t0=t0,
+                                         joint_names=planner.joint_names), 'goal', 'test')
+    assert ros['spin_until'](lambda: not planner.moving(planner._now()), timeout=30.0)
+    end = planner._traj.position(planner._traj.tf)
+    np.testing.assert_allclose(end, [0.2] * 3, atol=1e-12)
+    ros['js'].publish(JS(name=['joint1', 'joint2', 'joint3'], position=list(end - 5e-4),
+                         velocity=[0.02, -0.02, 0.02]))
+    assert ros['spin_until'](lambda: planner._measured is not None and
+                             planner._measured[2][0] == 0.02)
+    n = len(ros['plan'])
+    ros['goal'].publish(JS(name=['joint1', 'joint2', 'joint3'], position=[0.5, 0.0, 0.3]))
+    assert ros['spin_until'](lambda: len(ros['plan']) > n)
+    first = ros['plan'][-1].points[0]
+    np.testing.assert_allclose(first.positions, end, rtol=0, atol=1e-12)
+    assert list(first.velocities) == [0.0] * 3

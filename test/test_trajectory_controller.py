@@ -20,8 +20,7 @@ pytest.importorskip('control_msgs')
 from action_msgs.msg import GoalStatus  # noqa: E402
 from control_msgs.action import FollowJointTrajectory  # noqa: E402
 from control_msgs.msg import JointTolerance, JointTrajectoryControllerState  # noqa: E402
-from helpers import spin_until_shutdown, wait_until  # noqa: E402
-from rclpy.action import ActionClient  # noqa: E402
+from helpers import locked_action_client, spin_until_shutdown, wait_until  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import JointTrajectoryPoint  # noqa: E402
@@ -42,10 +41,10 @@ class Client:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx)
         self.node = rclpy.create_node('fjt_test_client', context=self.ctx)
-        self.action = ActionClient(self.node, FollowJointTrajectory,
-                                   '/sim_arm/follow_joint_trajectory')
+        self.action = locked_action_client(self.node, FollowJointTrajectory,
+                                           '/sim_arm/follow_joint_trajectory')
         self.lock = threading.Lock()
-        self.states, self.ctrl = [], []
+        self.states, self.ctrl, self.state_stamps = [], [], []
         self.node.create_subscription(JointState, '/joint_states', self._on_state, 100)
         self.node.create_subscription(JointTrajectoryControllerState,
                                       '/sim_arm/controller_state', self._on_ctrl, 100)
@@ -58,10 +57,24 @@ class Client:
     def _on_state(self, msg):
         with self.lock:
             self.states.append((np.array(msg.position), np.array(msg.velocity)))
+            self.state_stamps.append(stamp_s(msg))
 
     def _on_ctrl(self, msg):
         with self.lock:
             self.ctrl.append(msg)
+
+    def now(self):
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def settled_after(self, t):
+        """The first joint_states and controller_state stamped after ``t`` (s): what the arm
+        and the controller report once the result is in, not a message already under way."""
+        def later():
+            with self.lock:
+                q = next((s for s, ts in zip(self.states, self.state_stamps) if ts > t), None)
+                c = next((m for m in self.ctrl if stamp_s(m) > t), None)
+            return (q, c) if q is not None and c is not None else None
+        return wait_until(later, 5.0, what=f'joint_states and controller_state stamped after {t}')
 
     def execute(self, goal, timeout):
         """Send ``goal``; returns (goal accepted, status, result) once the result is in."""
@@ -96,6 +109,10 @@ def arm(tmp_path_factory):
         graph.stop()
 
 
+def stamp_s(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def goal_from_points(names, points, **kw):
     goal = FollowJointTrajectory.Goal()
     goal.trajectory.joint_names = list(names)
@@ -126,9 +143,7 @@ def test_task_b_succeeds_within_the_goal_tolerance(arm):
     accepted, status, result = arm.execute(goal, 20.0)
     assert accepted and status == GoalStatus.STATUS_SUCCEEDED, result
     assert result.error_code == FollowJointTrajectory.Result.SUCCESSFUL
-    with arm.lock:
-        q, _ = arm.states[-1]
-        ctrl = arm.ctrl[-1]
+    (q, _), ctrl = arm.settled_after(arm.now())
     assert np.max(np.abs(q - Q_C)) < 0.005
     # the controller state carries reference, feedback, error and output
     assert list(ctrl.joint_names) == NAMES
@@ -155,12 +170,8 @@ def test_unknown_joint_is_invalid_joints_and_the_arm_holds(arm):
         assert status == GoalStatus.STATUS_ABORTED and code in result.error_string
         assert result.error_code == FollowJointTrajectory.Result.INVALID_GOAL
     # the reference did not move (it holds where the last goal ended), the arm only settles
-    n_ctrl = len(arm.ctrl)
-    wait_until(lambda: len(arm.ctrl) > n_ctrl, 5.0, what='a new controller_state')
-    with arm.lock:
-        q_after = arm.states[-1][0]
-        ref = np.array(arm.ctrl[-1].reference.positions)
-    np.testing.assert_allclose(ref, Q_C, atol=1e-9)
+    (q_after, _), ctrl = arm.settled_after(arm.now())
+    np.testing.assert_allclose(ctrl.reference.positions, Q_C, atol=1e-9)
     np.testing.assert_allclose(q_after, q_before, atol=1e-4)
 
 

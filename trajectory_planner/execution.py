@@ -14,8 +14,8 @@ splines``): positions only -> linear; positions and velocities -> cubic Hermite;
 velocities and accelerations -> quintic. ``'none'`` holds each point until the next one.
 
 Start and replacement: a trajectory starts at ``start_time`` (the message's header stamp; 0 =
-on arrival). It replaces the running one at that time, not before. If its first point is later
-than that time, the segment from the current reference (q, qd, qdd) to the first point is a
+on arrival). It replaces the running one (or a pending one that starts first) at that time. A
+first point later than that time is reached from the current reference (q, qd, qdd) by a
 quintic, so position, velocity and acceleration are continuous across the switch; a first point
 at time 0 is taken as given (it should equal the current reference, as the planner node sends
 it). A trajectory that arrives after its start time is delayed to its arrival when it starts at
@@ -259,11 +259,12 @@ class _Run:
     """One trajectory the executor has accepted: its interpolated Trajectory on the executor
     clock, the time it takes over, its end time and tolerances."""
 
-    __slots__ = ('tag', 'points', 'start', 'switch', 'traj', 'end', 'tol', 'basis', 'given_mask')
+    __slots__ = ('tag', 'points', 'start', 'switch', 'traj', 'end', 'tol', 'basis', 'given_mask',
+                 'before')
 
     def __init__(self, tag, points, start, switch, tol):
         self.tag, self.points, self.start, self.switch, self.tol = tag, points, start, switch, tol
-        self.traj = None
+        self.traj = self.before = None     # before: a pending run that starts first
         self.end = start + float(points.times[-1])
         self.basis = None       # the reference (q, qd, qdd) it was built from, at switch
         self.given_mask = points.given
@@ -331,6 +332,9 @@ class TrajectoryExecutor:
             if old is not None and old.tag is not None:
                 replaced.append(Outcome(old.tag, 'aborted', INVALID_GOAL,
                                         'preempted by a new trajectory'))
+        if self.pending is not None and self.pending.switch < run.switch:
+            # a pending one that starts first still runs until this one's start, as a running one
+            self.pending.tag, run.before = None, self.pending
         self.pending = run
         if run.switch <= now:
             self._activate(now)
@@ -392,8 +396,9 @@ class TrajectoryExecutor:
         trajectory at its start, checks the tolerances. Returns ``(reference, outcomes)``,
         reference = (q, qd, qdd)."""
         outcomes = []
-        if self.pending is not None and now >= self.pending.switch:
-            self._activate(now)
+        due = next((r for r in self._queue() if now >= r.switch), None)
+        if due is not None:
+            self._activate(now, due)
         run = self.active
         ref = self._reference_at(now)
         if run is not None and run.tag is None:
@@ -426,7 +431,16 @@ class TrajectoryExecutor:
         return ref, outcomes
 
     # -- internals ----------------------------------------------------------------------------
+    def _queue(self):                 # the pending runs, the latest start first
+        r = self.pending
+        while r is not None:
+            yield r
+            r = r.before
+
     def _reference_at(self, t):
+        for r in self._queue():       # what will run at t: a pending run from its switch on
+            if t >= r.switch and r.traj is not None:
+                return r.traj.state(t)
         if self.active is not None:
             return self.active.traj.state(t)
         if self._stop is not None:
@@ -513,14 +527,16 @@ class TrajectoryExecutor:
         return (np.concatenate([[t0, tb], breaks[k + 1:]]),
                 np.concatenate([pre[None], end[None], coeffs[k + 1:]]))
 
-    def _activate(self, now):
-        run = self.pending
-        self.pending = None
+    def _activate(self, now, run=None):
+        run = self.pending if run is None else run
+        if run is self.pending:
+            self.pending = None
+        else:                         # an earlier pending one: the later ones still wait
+            next(r for r in self._queue() if r.before is run).before = None
         basis = self._reference_at(run.switch)
         if not all(np.array_equal(a, b) for a, b in zip(basis, run.basis)):
             self._build(run, basis)      # the running trajectory changed since submit
-        self.active = run
-        self._stop = None
+        self.active, self._stop, run.before = run, None, None
 
     def _brake(self, q, qd, now):
         """Synchronized stop from (q, qd) at ``now`` within the acceleration limits, then hold."""
@@ -551,14 +567,13 @@ def _shift(c, s):
 
 def points_for(traj, rate, jump_tol=1e-9):
     """The points that make a trajectory controller reproduce ``traj``: (t (N,) s from its
-    start, q, qd, qdd or None), at ``rate`` Hz plus every breakpoint of ``traj``, so that no
-    segment between two points contains one.
-
-    Where ``traj``'s acceleration jumps at a breakpoint (a trapezoid's switches) a point cannot
-    carry it (one acceleration per point), so no accelerations are given: the controller's
-    cubic Hermite segments then reproduce piecewise quadratics exactly and cubics closely.
-    Otherwise (C2 plans: quintics, splines) the accelerations are given and the segments are
-    quintics.
+    start, q, qd, qdd or None), at ``rate`` Hz plus every breakpoint of ``traj`` (no segment
+    between two points contains one), each t in whole nanoseconds as a message carries it and
+    sampled there (0.5 ns of rounding would bend a quintic segment shorter than 1 ms by 1e-3
+    rad/s^2). Where ``traj``'s acceleration jumps at a breakpoint (a trapezoid's switches) no
+    accelerations are given (one per point): the controller's cubic Hermite segments then
+    reproduce piecewise quadratics exactly and cubics closely; otherwise (C2 plans) they are,
+    and the segments are quintics.
     """
     t_uni = traj.times(rate)
     bp = traj.breakpoints
@@ -567,7 +582,13 @@ def points_for(traj, rate, jump_tol=1e-9):
     near = np.isin(t, t_uni) & ~np.isin(t, bp) & (
         np.min(np.abs(t[:, None] - bp[None, :]), axis=1) < 1e-6)
     t = t[~near]
-    _, q, qd, qdd = traj.sample_at(t)
+    # and the later of two breakpoints closer than 10 ns (two joints' switches 1e-10 s apart:
+    # equal times in a message's nanoseconds); the end stays, the one before it goes
+    keep = np.concatenate([[True], np.diff(t) >= 1e-8])
+    if not keep[-1]:
+        keep[-2:] = False, True
+    rel = np.round((t[keep] - traj.t0) * 1e9) * 1e-9
+    _, q, qd, qdd = traj.sample_at(traj.t0 + rel)
     inner = bp[1:-1]
     if inner.size:
         left = traj.acceleration(inner - 1e-7)
@@ -575,4 +596,4 @@ def points_for(traj, rate, jump_tol=1e-9):
         scale = max(float(np.max(np.abs(qdd))), 1.0)
         if np.max(np.abs(right - left)) > 1e-4 * scale + jump_tol:
             qdd = None
-    return t - traj.t0, q, qd, qdd
+    return rel, q, qd, qdd

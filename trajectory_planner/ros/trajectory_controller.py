@@ -30,6 +30,12 @@ from ..errors import PlanningError, TrajectoryRejectedError
 from .convert import duration_to_sec, tolerance_tuples, trajectory_fields, trajectory_point
 
 LATE_WARNING = 0.005     # s: a trajectory arriving this long after its start time is reported
+# s a finished goal's result stays available to get_result (rclpy: 900). Every goal the server
+# keeps is in each status array it publishes (3 per goal: accepted, executing, done), and every
+# client deserializes all of them: at 20 goals/s, 30 s made 600-entry arrays some 60 times a
+# second, the planner's largest cost and its memory peaks. Clients ask for the result when the
+# goal is accepted (rclpy, rclcpp, MoveIt), long before this.
+RESULT_TIMEOUT = 5
 
 
 class TrajectoryInterface:
@@ -54,7 +60,10 @@ class TrajectoryInterface:
         self.server = ActionServer(
             node, FollowJointTrajectory, '~/follow_joint_trajectory',
             execute_callback=self._execute, goal_callback=lambda goal: GoalResponse.ACCEPT,
-            handle_accepted_callback=self._on_accepted, cancel_callback=self._on_cancel)
+            handle_accepted_callback=self._on_accepted, cancel_callback=self._on_cancel,
+            # rclpy keeps every finished goal (its whole trajectory) this long: 900 s by
+            # default, which at 20 goals/s grew sim_arm's memory for a quarter of an hour
+            result_timeout=RESULT_TIMEOUT)
         node.create_subscription(JointTrajectory, '~/joint_trajectory', self._on_topic, 10)
         self.state_pub = node.create_publisher(JointTrajectoryControllerState,
                                                '~/controller_state', 10)
@@ -90,8 +99,12 @@ class TrajectoryInterface:
         late = now - start if start > 0 else 0.0
         if late > LATE_WARNING:
             self.counts['late'] += 1
-            self.node.diag.warn('trajectory', f'arrived {late * 1e3:.1f} ms after its start '
-                                'time (header.stamp): it starts where it is by then', log=True)
+            # one message text, the figure as a value: the diagnostics throttle then holds a
+            # stream of late goals (20/s in a soak) to one line per interval instead of a log
+            # line and a /diagnostics message each, which took the CPU from the control loop
+            self.node.diag.warn('trajectory', 'arrived after its start time (header.stamp): it '
+                                'starts where it is by then', log=True, late_ms=f'{late * 1e3:.1f}',
+                                late_count=self.counts['late'])
         self.accept_latency.append(time.perf_counter() - arrival)
         del self.accept_latency[:-1000]
         return replaced
@@ -121,9 +134,14 @@ class TrajectoryInterface:
         self.counts['goals'] += 1
         tag = next(self._tags)
         self._goals[tag] = goal_handle
+        request = goal_handle.request
+        # rclpy's ActionServer keeps every goal handle, and with it the goal message, until
+        # the result expires (RESULT_TIMEOUT after the goal ended): a 500-point goal is some
+        # 360 kB of Python objects, 20 goals/s grew sim_arm by 70 MB in a minute. The
+        # trajectory is copied into the executor here and nothing reads the request again.
+        goal_handle._goal_request = None
         try:
-            replaced = self._accept(goal_handle.request.trajectory, tag=tag,
-                                    goal=goal_handle.request)
+            replaced = self._accept(request.trajectory, tag=tag, goal=request)
         except (TrajectoryRejectedError, PlanningError) as exc:
             self.counts['rejected'] += 1
             code = getattr(exc, 'code', execution.INVALID_GOAL)
