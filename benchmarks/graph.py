@@ -26,6 +26,14 @@
    tracking error over a motion without and with a 300 ms planner stall, and goals preempted at
    20 Hz (velocity steps, lost joint_states), each next to the streaming path (sections 1-2 use
    ``execution: stream``).
+6. The services (``graph_services``): kinematics/compute_fk round trips, the same q 1,000
+   times, then 1,000 random q, and kinematics/compute_ik round trips to 200 random reachable
+   poses, each next to the same answer computed in this process (``--services-only``: just
+   these lines).
+7. The joint_command stream while inputs of every size arrive (``graph_inputs``): the gaps
+   between its stamps under the seeded malformed messages of ``trajectory_planner.ros.fuzz``
+   and under back-to-back ``planner/plan`` calls, next to the same stream with no input
+   (``--inputs-only``: just these lines).
 Targets: latency p99 < 10 ms; loop rate >= 98 % of 1 kHz; zero loss; conversion < 3 ms.
 """
 
@@ -259,7 +267,12 @@ def main():
     ap.add_argument('--robot', default='puma560')
     ap.add_argument('--realtime-priority', type=int, default=0,
                     help='SCHED_FIFO priority for all threads of the planner and sim_arm '
-                         'processes, as chrt -a -f would on a control host (0 = off)')
+                         'processes, as chrt -a -f would on a control host (0 = off); in '
+                         "section 7 the planner's joint_command thread only")
+    ap.add_argument('--services-only', action='store_true',
+                    help='only the compute_fk / compute_ik round trips (section 6)')
+    ap.add_argument('--inputs-only', action='store_true',
+                    help='only the joint_command stream under inputs (section 7)')
     args = ap.parse_args()
 
     env = private_env()
@@ -279,6 +292,19 @@ def main():
     print(f'graph benchmark: robot {robot.name} ({len(names)} joints), ROS_DOMAIN_ID='
           f'{env["ROS_DOMAIN_ID"]}, python {sys.version.split()[0]}, {os.cpu_count()} CPUs')
     print(f'{"":<72} {"ours":<30} {"reference (same run)":<42} target')
+
+    from graph_inputs import run as inputs_lines
+    from graph_services import run as services_lines
+    if args.inputs_only:
+        inputs_lines(env, line, realtime_priority=args.realtime_priority)
+        return 0
+    if args.services_only:
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            services_lines(env, line, args.robot)
+        finally:
+            rclpy.try_shutdown()
+        return 0
 
     # conversion first (no graph running)
     conv = bench_conversion(1000, 6)
@@ -305,6 +331,7 @@ def main():
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     client = None
     try:
+        services_lines(env, line, args.robot)
         graph.start()
         if args.realtime_priority > 0:
             time.sleep(1.0)          # let the DDS threads start, then raise them all
@@ -367,6 +394,7 @@ def main():
         line('sim_arm loop at 1 kHz', 'no loop diagnostics received', '')
     from graph_controller import run as controller_lines
     controller_lines(env, line, args.preempt_seconds)
+    inputs_lines(env, line, realtime_priority=args.realtime_priority)
     rec = measure_recorder(rate_hz=1000.0, duration_s=args.recorder_seconds, n_joints=6)
     line(f'recorder 1 kHz joint_states, {args.recorder_seconds:g} s',
          f'lost {rec["lost"]} of {rec["published"]}, CPU {rec["cpu_percent"]:.0f} %',

@@ -1,4 +1,7 @@
-"""Helpers shared by the ROS tests: bounded waits that say what they waited for."""
+"""Helpers shared by the ROS tests: bounded waits that say what they waited for, and a live
+graph with a client."""
+import contextlib
+import os
 import time
 
 
@@ -39,3 +42,74 @@ def spin_until_shutdown(executor, context):
             if not context.ok():
                 return
             raise
+
+
+def locked_action_client(node, action_type, name):
+    """An rclpy ActionClient safe to call from one thread while another spins it.
+
+    rclpy's ActionClient (Jazzy) records a request's sequence number only after sending it. With
+    the executor in a background thread, a fast answer (a goal aborted as it arrives) can be
+    taken and looked up before that, and is then dropped with 'Ignoring unexpected result
+    response': the client waits for a result that never comes. One lock around sending and
+    handling closes that window.
+    """
+    import threading
+
+    from rclpy.action import ActionClient
+
+    class LockedActionClient(ActionClient):
+        def __init__(self, *args, **kwargs):
+            self._race_lock = threading.RLock()
+            super().__init__(*args, **kwargs)
+
+        def send_goal_async(self, *args, **kwargs):
+            with self._race_lock:
+                return super().send_goal_async(*args, **kwargs)
+
+        def _get_result_async(self, goal_handle):
+            with self._race_lock:
+                return super()._get_result_async(goal_handle)
+
+        def _cancel_goal_async(self, goal_handle):
+            with self._race_lock:
+                return super()._cancel_goal_async(goal_handle)
+
+        async def execute(self, taken_data):
+            with self._race_lock:
+                return await super().execute(taken_data)
+
+    return LockedActionClient(node, action_type, name)
+
+
+@contextlib.contextmanager
+def live_graph(nodes, log_dir, name, params=None, startup=120.0, ready=None, **client_kw):
+    """A Graph of ``nodes`` (processes, logs in ``log_dir``) on this session's ROS_DOMAIN_ID,
+    localhost only, and a ``ros.graph.Client`` called ``name`` in an rclpy context of its own
+    (``client_kw`` go to it; ``client.graph`` is the Graph). Yields the client once
+    ``ready(client)`` holds (default: the planner answers, ``Client.wait_ready``) within
+    ``startup`` s, else fails the test with the planner's log. On exit the client, the context
+    and every node are shut down, and every node must have exited."""
+    import pytest
+    import rclpy
+
+    from trajectory_planner.ros.graph import Client, Graph, private_env
+    g = Graph(list(nodes), env=private_env(os.environ['ROS_DOMAIN_ID']), log_dir=log_dir,
+              params=params)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    client = None
+    try:
+        g.start()
+        client = Client(name=name, context=ctx, **client_kw)
+        client.graph = g
+        up = client.wait_ready(timeout=startup) if ready is None else ready(client, startup)
+        if not up:
+            pytest.fail(f'graph not ready in {startup:g} s; dead: {g.dead()}; planner log:\n'
+                        f'{g.log_tail("planner")}')
+        yield client
+    finally:
+        if client is not None:
+            client.close()
+        rclpy.try_shutdown(context=ctx)
+        codes = g.stop(timeout=5.0)
+        assert all(c is not None for c in codes.values()), codes

@@ -14,7 +14,9 @@ seconds, and the throttled reports of any one ``what`` to ``max_rate`` per secon
 differ only in a number would otherwise all go out; ``throttle=False`` reports are never dropped
 and do not count); the next one that goes out carries ``suppressed`` = how many
 were dropped, so a 1 kHz stream of bad input cannot flood ``/diagnostics`` or the log (rclpy
-logging costs about 1 ms per call). Safe to call from any thread.
+logging costs about 1 ms per call). A message longer than :data:`MAX_MESSAGE` characters is cut
+there (the log line and the status alike), with its full length noted. Safe to call from any
+thread.
 """
 
 import threading
@@ -28,6 +30,15 @@ WARN = DiagnosticStatus.WARN
 ERROR = DiagnosticStatus.ERROR
 STALE = DiagnosticStatus.STALE
 LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+MAX_MESSAGE = 1000   #: characters of a report's message (longer ones are cut, length noted)
+
+
+def bounded(message):
+    """``message`` as text of at most MAX_MESSAGE characters plus the note of its length."""
+    text = str(message)
+    if len(text) <= MAX_MESSAGE:
+        return text
+    return f'{text[:MAX_MESSAGE]}... ({len(text):,} characters)'
 
 
 class Diagnostics:
@@ -60,7 +71,8 @@ class Diagnostics:
     def report(self, level, what, message, log=None, throttle=True, **values):
         """Publish one status (and log it: WARN/ERROR by default); returns False if throttled."""
         now = time.monotonic()
-        key = (what, level, str(message))
+        message = bounded(message)
+        key = (what, level, message)
         with self._lock:
             self.counts[level] = self.counts.get(level, 0) + 1
             last = self._last.get(key)

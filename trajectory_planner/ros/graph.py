@@ -24,7 +24,7 @@ from pathlib import Path
 
 from ..cdr import header_stamp
 
-NODES = ('planner', 'sim_arm', 'kinematics', 'recorder', 'replay')
+NODES = ('planner', 'sim_arm', 'kinematics', 'recorder', 'replay', 'view')
 
 
 def default_params_file():
@@ -210,6 +210,7 @@ class Graph:
 
     def stop(self, timeout=5.0, order=None):
         """SIGINT every node, then SIGTERM, then SIGKILL; each step waits at most ``timeout``.
+        Before SIGKILL, SIGUSR1 has a node's stacks written to its log (see runtime.run_node).
 
         ``order`` (node names) are interrupted first, one after the other (e.g. the recorder
         last so that it sees everything). Returns {name: returncode}.
@@ -220,6 +221,10 @@ class Graph:
             alive = [n for n in names if self.procs[n].poll() is None]
             if not alive:
                 break
+            if sig == signal.SIGKILL:          # first the stacks of what did not stop, for its log
+                for n in alive:
+                    self.signal(n, signal.SIGUSR1)
+                time.sleep(0.5)
             for n in alive:
                 self.signal(n, sig)
             deadline = time.monotonic() + timeout

@@ -9,6 +9,7 @@ these helpers turn such an error into the shutdown it is, so that ``main()`` end
 cleanly with exit code 0. An error while the context is still running is re-raised unchanged.
 """
 
+import faulthandler
 import gc
 import os
 import signal
@@ -96,7 +97,7 @@ START_ERRORS = (ParameterException, ValueError, OSError)
 
 
 def run_node(make_node, name, args=None, *, executor=make_executor, until=None, work=None,
-             flag_signals=False, errors=(), freeze_gc=True):
+             flag_signals=None, errors=(), freeze_gc=True):
     """The ``main()`` of a node: init rclpy, build the node with ``make_node()``, spin it until
     Ctrl-C, SIGTERM or shutdown, and clean up (``destroy_node``, ``try_shutdown``).
 
@@ -110,11 +111,19 @@ def run_node(make_node, name, args=None, *, executor=make_executor, until=None, 
     SingleThreadedExecutor (raw subscriptions fail in the EventsExecutor of the Jazzy wheels).
     ``until(node)``: also stop spinning when it returns true. ``work(node)``: run in the main
     thread while the node spins in a background thread; the node ends when it returns.
-    ``flag_signals``: SIGINT/SIGTERM only set a flag that the spin loop checks between
-    callbacks, instead of rclpy's handlers raising KeyboardInterrupt wherever the main thread
-    is (which could land inside a callback). ``freeze_gc``: :func:`quiet_gc` once the node is
-    built.
+    ``flag_signals`` (default: when there is no ``work``): SIGINT/SIGTERM only set a flag that
+    the spin loop checks between callbacks (within 0.1 s), instead of rclpy's handlers raising
+    KeyboardInterrupt wherever the main thread is: inside a callback, or inside the
+    conversion of a message the executor is taking, which the Jazzy wheels then turn into a
+    TypeError or RuntimeError ('Unable to convert function return value to a Python type', the
+    planner's exit 1 after 60 s of preempting goals). ``freeze_gc``: :func:`quiet_gc` once the
+    node is built.
     """
+    if flag_signals is None:
+        flag_signals = work is None
+    # a node that does not stop can be asked where it is: SIGUSR1 writes every thread's stack
+    # to stderr (its log; Graph.stop does so before it kills a node)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     signalled = []
     previous = {}
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO if flag_signals
