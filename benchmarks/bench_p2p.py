@@ -73,11 +73,14 @@ def run(n_plans=N_PLANS, repeats=7):
     t_batch = _median_time(lambda: profiles.trapezoid_batch(q0, qf, VMAX, AMAX), repeats)
     ours_us = t_batch / n_plans * 1e6
     t_single = _median_time(lambda: profiles.trapezoidal(q0[0], qf[0], VMAX, AMAX), repeats)
-    res = {'plans': n_plans, 'ours_us_per_plan': ours_us, 'single_trajectory_us': t_single * 1e6}
+    t_built = _median_time(lambda: profiles.trapezoidal(q0[0], qf[0], VMAX, AMAX).curve, repeats)
+    res = {'plans': n_plans, 'ours_us_per_plan': ours_us, 'single_trajectory_us': t_single * 1e6,
+           'single_with_ppoly_us': t_built * 1e6}
     print(f'(c) {n_plans} rest-to-rest {q0.shape[1]}-joint time-optimal synchronized trapezoids '
           f'in one batch: ours {ours_us:.3f} us/plan amortized (median of {repeats}; '
           f'target < 5 us)')
-    print(f'    one plan as a checked Trajectory (profiles.trapezoidal): {t_single * 1e6:.0f} us')
+    print(f'    one plan as a checked Trajectory (profiles.trapezoidal): {t_single * 1e6:.0f} us; '
+          f'with its PPoly built (built on first use): {t_built * 1e6:.0f} us')
     ref = ruckig_durations(q0, qf, VMAX, AMAX)
     if ref is None:
         print('    Ruckig: not installed (pip install ruckig) -- no reference figure')

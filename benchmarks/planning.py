@@ -1,12 +1,15 @@
 """Planning benchmarks, each next to its reference measured in the same run.
 
 - one 6-joint time-optimal trapezoid from a moving state (the planner's goal path) and one
-  rest-to-rest ``profiles.trapezoidal``, per call, next to Ruckig's per-call time on the same
-  moves (second order: max_jerk = inf) and their durations' largest relative difference;
+  rest-to-rest ``profiles.trapezoidal``, per call, timed in turns with Ruckig on the same moves
+  (second order: max_jerk = inf; CPU time, ratio: median of the turns' ratios) and their
+  durations' largest relative difference;
 - via points timed from the limits, next to TOPP-RA and scipy (``bench_splines`` (a), (b));
 - 10,000 rest-to-rest plans as one batch, next to Ruckig (``bench_p2p`` (c));
 - the time-optimal motion along via points next to TOPP-RA (``topp``): durations, planning
-  times and exact/sampled peaks on random walks and one smooth path sampled ever more densely.
+  times and exact/sampled peaks on random walks and one smooth path sampled ever more densely;
+- jerk-limited plans (``jerk``): one 6-joint S-curve per call and a 10,000-plan batch next to
+  Ruckig, and jerk-limited via points next to Ruckig stopping at every via and TOPP-RA.
 
 Run: ``.venv/bin/python benchmarks/planning.py`` (Ruckig comes with the ``test`` extra, TOPP-RA
 with ``bench``). Figures are medians of several runs; the machine is shared, so compare ratios.
@@ -28,6 +31,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 import bench_p2p  # noqa: E402
 import bench_splines  # noqa: E402
+import jerk as jerk_bench  # noqa: E402
 import topp as topp_bench  # noqa: E402
 
 from trajectory_planner import profiles  # noqa: E402
@@ -46,19 +50,32 @@ def moving_moves(count=200, seed=1):
     return q0, v0, qf
 
 
-def per_call(fn, args, repeats=7):
-    """Median over ``repeats`` runs of the mean time (s) of fn(*a) over all argument tuples."""
-    times = []
+def in_turns(runs, repeats=25):
+    """Per-call CPU times (s) of several (fn, args) timed in turns, and their ratios to the first.
+
+    Each repeat runs every fn over all its argument tuples twice, one fn right after the other,
+    and times the second pass on this process's CPU time (``time.process_time``: the time other
+    processes of a shared machine take is not counted; the first pass warms the caches, which
+    the other fn filled: Ruckig timed right after our plans reads 10-20% slower). Returns the
+    medians over repeats of each one's mean time per call, and the median over repeats of each
+    one's time divided by the first one's in the same repeat.
+    """
+    times = [[] for _ in runs]
     for _ in range(repeats):
-        t = time.perf_counter()
-        for a in args:
-            fn(*a)
-        times.append((time.perf_counter() - t) / len(args))
-    return statistics.median(times)
+        for (fn, args), out in zip(runs, times):
+            for a in args:
+                fn(*a)
+            t = time.process_time()
+            for a in args:
+                fn(*a)
+            out.append((time.process_time() - t) / len(args))
+    ratios = [statistics.median(x / r for x, r in zip(out, times[0])) for out in times]
+    return [statistics.median(out) for out in times], ratios
 
 
 def ruckig_reference(q0, v0, qf):
-    """Ruckig's per-call time (s) and durations on the same moves, or None without ruckig."""
+    """(call, args, durations, version): one Ruckig plan per call on the same moves (second
+    order: max_jerk = inf), durations filled in by the calls; None without ruckig."""
     try:
         import ruckig
     except ImportError:
@@ -80,11 +97,11 @@ def ruckig_reference(q0, v0, qf):
 
     args = [(i, a, v, b) for i, (a, v, b) in enumerate(zip(q0.tolist(), v0.tolist(),
                                                            qf.tolist()))]
-    return per_call(call, args), durations, getattr(ruckig, '__version__', '')
+    return call, args, durations, getattr(ruckig, '__version__', '')
 
 
 def single_plans():
-    """Print one-plan figures next to Ruckig; returns them as a dict."""
+    """Print one-plan figures next to Ruckig, timed in turns with it; returns them as a dict."""
     q0, v0, qf = moving_moves()
     rest = np.zeros_like(v0)
     res = {}
@@ -94,19 +111,19 @@ def single_plans():
             ('profiles.trapezoidal (rest to rest)', lambda a, v, b: profiles.trapezoidal(
                 a, b, VMAX, AMAX), rest)):
         args = list(zip(q0, starts, qf))
-        ours = per_call(fn, args)
         ours_T = np.array([fn(*a).duration for a in args])
         ref = ruckig_reference(q0, starts, qf)
-        line = f'one 6-joint plan, {label:38s} ours {ours * 1e6:8.1f} us/call'
-        res[label] = {'ours_us': ours * 1e6}
+        label = f'one 6-joint plan, {label:38s}'
         if ref is None:
-            print(line + '   Ruckig: not installed')
+            res[label] = {'ours_us': in_turns([(fn, args)])[0][0] * 1e6}
+            print(f'{label} ours {res[label]["ours_us"]:8.1f} us/call   Ruckig: not installed')
             continue
-        t_ref, T_ref, version = ref
+        call, rargs, T_ref, version = ref
+        (t_ref, ours), (_, ratio) = in_turns([(call, rargs), (fn, args)])
         rel = float(np.max(np.abs(ours_T - T_ref) / T_ref))
-        res[label].update(ruckig_us=t_ref * 1e6, ratio=ours / t_ref, max_rel=rel)
-        print(f'{line}   Ruckig {version} {t_ref * 1e6:6.2f} us/call   ratio {ours / t_ref:5.1f}x'
-              f'   durations max rel diff {rel:.1e}')
+        res[label] = dict(ours_us=ours * 1e6, ruckig_us=t_ref * 1e6, ratio=ratio, max_rel=rel)
+        print(f'{label} ours {ours * 1e6:8.1f} us/call   Ruckig {version} {t_ref * 1e6:6.2f} '
+              f'us/call   ratio {ratio:5.1f}x   durations max rel diff {rel:.1e}')
     return res
 
 
@@ -128,6 +145,7 @@ def main():
     _section('splines (a) and (b)', bench_splines.run)
     _section('p2p (c)', bench_p2p.run)
     _section('time-optimal along via points, next to TOPP-RA', topp_bench.run)
+    _section('jerk-limited, next to Ruckig and TOPP-RA', jerk_bench.run)
     return 0
 
 

@@ -10,7 +10,9 @@ their ratio (target: ours at least 10x faster), and each side's peak |qd|/vmax a
 from the exact pieces (our degree-6 pieces; TOPP-RA's output spline, both through
 ``peaks.peak_abs``) and from 10 kHz samples (target for ours: never above 1 + 1e-9). The last
 line compares the smooth path's durations across samplings (target: within 1%); the row "fine
-grid" plans the 50 samples with ``resolution=1e-4, turn=0.01``. TOPP-RA gets
+grid" plans the 50 samples with ``resolution=1e-4, turn=0.01``, the row "first order" with
+``order=1`` (sdd constant per interval: faster, its duration first order in the grid step).
+TOPP-RA gets
 its usual set-up: ``SplineInterpolator`` on a uniform path parameter, its own grid, and its
 spline parametrizer. Nothing here asserts timings.
 
@@ -116,6 +118,8 @@ def run():
               for n in (50, 200, 1000, 5000)]
     # the same 50 samples on a 10x finer grid: what a finer grid buys in duration, at what cost
     cases += [('smooth 50, fine grid', smooth_path(50), 5, {'resolution': 1e-4, 'turn': 0.01})]
+    # the first-order law (sdd constant per interval) on its default grid: the previous default
+    cases += [('smooth 50, first order', smooth_path(50), 5, {'order': 1})]
     print('peaks are max |qd|/vmax / max |qdd|/amax over all joints; targets: duration ratio '
           '<= 1.00, planning ratio <= 0.1, our peaks <= 1 + 1e-9')
     for label, q, reps, grid in cases:

@@ -57,7 +57,7 @@ def test_straight_line_is_the_synchronized_trapezoid(qf, interior):
     # min amax_j/|u_j|: the duration is that trapezoid's
     V, A = np.min(VMAX / np.abs(u)), np.min(AMAX / np.abs(u))
     T = trapezoid_time(L, V, A)
-    assert traj.duration == pytest.approx(T, rel=2e-3)
+    assert traj.duration == pytest.approx(T, rel=1e-5)
     assert traj.duration >= T * (1 - 1e-12)
     t, q, qd, qdd = traj.sample(2000.0)
     # every joint moves along the line: q - q0 and qd parallel to d
@@ -198,7 +198,8 @@ def test_cartesian_path_under_joint_limits_is_exact_and_faster_than_a_uniform_sl
     traj, vlim, alim = plan.trajectory, robot.limits.velocity, robot.limits.acceleration
     rep = check_limits(traj, vlim, alim)
     assert rep.ok
-    assert rep.ratio == pytest.approx(1.0, abs=1e-9)          # some limit is reached
+    # some limit is reached (to within what the per-interval bounds exceed the exact peaks by)
+    assert rep.ratio == pytest.approx(1.0, abs=1e-6)
     # on the circle, once around, ending where it started
     t = np.linspace(traj.t0, traj.tf, 4001)
     p = robot.fk_batch(traj.position(t))[:, :3, 3]
@@ -230,3 +231,101 @@ def test_a_path_that_turns_back_stops_at_the_turn():
     assert check_limits(traj, [1.0], [2.0]).ok
     np.testing.assert_allclose(traj.position(traj.waypoint_times), Q, atol=1e-12)
     assert traj.position(np.linspace(traj.t0, traj.tf, 2001)).max() <= 1.0 + 1e-12
+
+
+def test_start_velocity_along_a_straight_line_is_the_trapezoid_from_that_speed():
+    # leaving along the line at s0 = V/2: accelerate to V, cruise, brake (closed form)
+    q0, qf = np.array([0.3, 0.2, -0.1]), np.array([2.0, -1.0, 3.0])
+    d = qf - q0
+    L = np.linalg.norm(d)
+    u = d / L
+    V, A = np.min(VMAX / np.abs(u)), np.min(AMAX / np.abs(u))
+    s0 = 0.5 * V
+    T = (V - s0) / A + V / A + (L - (V * V - s0 * s0) / (2 * A) - V * V / (2 * A)) / V
+    traj = multipoint.plan_via(np.array([q0, qf]), method='time_optimal', vmax=VMAX, amax=AMAX,
+                               v0=s0 * u)
+    assert traj.duration == pytest.approx(T, rel=1e-5)
+    assert traj.duration >= T * (1 - 1e-12)
+    np.testing.assert_allclose(traj.velocity(traj.t0), s0 * u, atol=1e-12)
+    assert check_limits(traj, VMAX, AMAX).ok
+
+
+def test_smooth_path_is_no_slower_than_a_finer_exact_first_order_law():
+    # the first-order law (sdd constant per interval, limits on whole intervals) is an exact
+    # motion within the limits, so its duration bounds the optimum from above and shrinks as
+    # its grid gets finer (its loss is first order in the step); the default law must beat
+    # it on a 10x finer grid, keep its limits exactly and at 20 kHz, and keep its duration
+    # when the same curve is sampled 20x more densely
+    Q = smooth_curve(50)
+    fine = time_optimal_via(Q, VMAX, AMAX, order=1, resolution=1e-4, turn=0.008)
+    assert check_limits(fine, VMAX, AMAX).ok
+    durations = []
+    for n in (50, 1000):
+        traj = multipoint.plan_via(smooth_curve(n), method='time_optimal', vmax=VMAX,
+                                   amax=AMAX)
+        rep = check_limits(traj, VMAX, AMAX)
+        assert rep.ok, rep.worst
+        rv, ra = dense_ratios(traj, VMAX, AMAX)
+        assert rv <= 1 + 1e-9 and ra <= 1 + 1e-9
+        np.testing.assert_allclose(traj.velocity([traj.t0, traj.tf]), 0.0, atol=1e-12)
+        durations.append(traj.duration)
+    assert durations[0] < fine.duration
+    assert durations[1] == pytest.approx(durations[0], rel=1e-3)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_random_smooth_curves_stay_within_the_limits_everywhere(seed):
+    # the second-order law on smooth curves (random joints, frequencies, limits; every other
+    # one without a velocity limit): exact peaks and 20 kHz samples within the limits, through
+    # every waypoint, rest to rest
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 7))
+    tau = np.linspace(0.0, 1.0, int(rng.integers(10, 60)))[:, None]
+    Q = rng.uniform(0.3, 2, n) * np.sin(rng.uniform(1, 12, n) * tau + rng.uniform(0, 6, n))
+    vmax = None if seed % 2 else rng.uniform(0.5, 3, n)
+    amax = rng.uniform(1, 10, n)
+    traj = time_optimal_via(Q, vmax, amax)
+    rep = check_limits(traj, vmax, amax)
+    assert rep.ok, rep.worst
+    _, _, qd, qdd = traj.sample(20000.0)
+    assert np.max(np.abs(qdd) / amax) <= 1 + 1e-9
+    if vmax is not None:
+        assert np.max(np.abs(qd) / vmax) <= 1 + 1e-9
+    np.testing.assert_allclose(traj.position(traj.waypoint_times), Q, atol=1e-9)
+    np.testing.assert_allclose(traj.velocity([traj.t0, traj.tf]), 0.0, atol=1e-12)
+
+
+def test_two_point_chains_joined_at_restarts_solve_each_chain_alone():
+    # two independent grids solved as one sweep, joined by a restart interval, give the same
+    # x as each solved alone (with its own end values)
+    from trajectory_planner.phase_plane import integrate_two_point, node_rows
+    rng = np.random.default_rng(3)
+
+    def chain(G):
+        a = rng.uniform(0.5, 1.5, (G, 3)) * rng.choice([-1, 1], 3)
+        b = rng.uniform(-1, 1, (G, 3))
+        w, r = node_rows(a, b, np.broadcast_to(AMAX, a.shape))
+        return np.full(G, 4.0), w, r, rng.uniform(0.01, 0.03, G - 1)
+    (c1, w1, r1, h1), (c2, w2, r2, h2) = chain(40), chain(30)
+    alone = [integrate_two_point(c1, w1, r1, h1, 0.5, 1.0)[0],
+             integrate_two_point(c2, w2, r2, h2, 2.0, 0.0)[0]]
+    restart = np.concatenate([np.zeros(39, bool), [True], np.zeros(29, bool)])
+    pin = np.concatenate([np.zeros(39), [1.0, 2.0], np.zeros(29)])
+    x, _ = integrate_two_point(np.concatenate([c1, c2]), np.vstack([w1, w2]),
+                               np.vstack([r1, r2]), np.concatenate([h1, [1.0], h2]), 0.5, 0.0,
+                               restart, pin)
+    np.testing.assert_allclose(x, np.concatenate(alone), rtol=1e-12, atol=1e-15)
+
+
+def test_refining_in_windows_matches_refining_the_whole_grid(monkeypatch):
+    # the refinement re-solves only windows around the split intervals; solving the whole
+    # refined grid instead (no windows) gives the same duration, and both keep the limits
+    from trajectory_planner.multipoint import topp
+    Q = smooth_curve(50)
+    windowed = time_optimal_via(Q, VMAX, AMAX)
+    monkeypatch.setattr(topp, 'WINDOW', ())
+    whole = time_optimal_via(Q, VMAX, AMAX)
+    for traj in (windowed, whole):
+        assert traj.curve.c.shape[0] == 10          # the second-order law (degree 9)
+        assert check_limits(traj, VMAX, AMAX).ok
+    assert windowed.duration == pytest.approx(whole.duration, rel=1e-5)

@@ -25,8 +25,8 @@ import numpy as np
 from .errors import InfeasibleError
 from .trajectory import Trajectory
 
-__all__ = ['box_max_velocity', 'box_rows', 'integrate', 'integrate_box', 'interval_durations',
-           'law_from_grid', 'time_optimal_grid']
+__all__ = ['box_max_velocity', 'box_rows', 'integrate', 'integrate_box', 'integrate_two_point',
+           'interval_durations', 'law_from_grid', 'node_rows', 'step_rows', 'time_optimal_grid']
 
 
 def integrate(xcap, brake, accelerate, x_start=0.0, x_end=0.0):
@@ -370,3 +370,80 @@ def law_from_grid(s, x, t0=0.0):
     tb = t0 + np.concatenate([[0.0], np.cumsum(dt)])
     coeffs = np.stack([s[:-1], v[:-1], 0.5 * u], axis=1)[:, :, None]
     return Trajectory.from_power_coeffs(tb, coeffs, ['s'])
+
+
+# -- two-point (trapezoidal) steps: u at both ends of every interval --------------------------
+def node_rows(a, b, c, eps=1e-12):
+    """Node constraints |a u + b x| <= c (G, n) as u <= w - r x (upper) and u >= -w - r x
+    (lower): (w, r) each (G, n); a row with a ~ 0 bounds no u (w = inf; its |b x| <= c is the
+    maximum velocity curve's)."""
+    big = np.abs(a) > eps
+    aw = np.where(big, a, 1.0)
+    return np.where(big, c / np.abs(aw), np.inf), np.where(big, b / aw, 0.0)
+
+
+def step_rows(h, w, r):
+    """Rows (alpha, beta) of y = min_j (p + h w_j) / (1 + h r_j) over rows with 1 + h r_j > 0
+    (the others bound y from below only): the largest y with y <= p + h (w_j - r_j y)."""
+    den = 1.0 + h[:, None] * r
+    ok = (den > 0) & np.isfinite(w)
+    dw = np.where(ok, den, 1.0)
+    return np.where(ok, h[:, None] * w / dw, np.inf), np.where(ok, 1.0 / dw, 0.0)
+
+
+def integrate_two_point(cap, w, r, h, x_start=0.0, x_end=0.0, restart=None, pin=None):
+    """:func:`integrate_box` for the two-point rule: on interval k, x_{k+1} = x_k + h_k (u_k+ +
+    u_{k+1}-) with the start's sdd u_k+ admissible at node k and the end's u_{k+1}- at node k+1
+    (node rows (w, r) (G, n) from :func:`node_rows`, ``h`` (M,) interval lengths). This is the
+    trapezoidal rule for dx/ds = 2 sdd: second order, where sdd constant on the interval is
+    first order. Forward: z = x_k + h U_k(x_k), then x_{k+1} the largest y <= z + h U_{k+1}(y);
+    backward alike with the lower bounds. Both are min-of-affine steps, interleaved and solved
+    by the same vectorized sweeps. ``restart`` (M,) bool and ``pin`` (G,): the grid is several
+    chains joined at the marked intervals, each with its own end values: across a marked
+    interval k the forward pass restarts at pin[k+1] and the backward pass at pin[k] (both
+    still under their node's cap). Returns (x (G,), x0_max).
+    """
+    cap = np.minimum(np.asarray(cap, dtype=float), 1e300)     # finite: 0 * cap is 0
+    M = h.size
+    inf = np.full(M, 1e300)                 # no cap on the intermediate steps
+
+    def interleave(a1, b1, c1, a2, b2, c2):
+        R = max(a1.shape[1], a2.shape[1])
+        A = np.full((2 * M, R), np.inf)
+        B = np.zeros((2 * M, R))
+        A[0::2, :a1.shape[1]], B[0::2, :b1.shape[1]] = a1, b1
+        A[1::2, :a2.shape[1]], B[1::2, :b2.shape[1]] = a2, b2
+        C = np.empty(2 * M)
+        C[0::2], C[1::2] = c1, c2
+        # no bound as a huge finite intercept, so that 0 * A is 0 in the compositions
+        return np.minimum(A, 1e300), B, C
+
+    hw = h[:, None]
+    # backward, from node k+1 to k: y = x_{k+1} - h L_{k+1}(x_{k+1}), then x_k = y - h L_k(x_k)
+    wb, rb = w[1:][::-1], r[1:][::-1]
+    hb = h[::-1]
+    a1, b1 = np.where(np.isfinite(wb), hb[:, None] * wb, np.inf), 1.0 + hb[:, None] * rb
+    a1, b1 = _monotone(a1, b1)
+    a2, b2 = step_rows(hb, w[:-1][::-1], -r[:-1][::-1])
+    A, B, C = interleave(a1, b1, inf, a2, b2, cap[:-1][::-1])
+    if restart is not None:
+        _restart(A, B, restart[::-1], pin[:-1][::-1])
+    back = _sweep(A, B, C, float(x_end))[0::2][::-1]
+    # forward, from node k to k+1: z = x_k + h U_k(x_k), then x_{k+1} <= z + h U_{k+1}(x_{k+1})
+    a1, b1 = np.where(np.isfinite(w[:-1]), hw * w[:-1], np.inf), 1.0 - hw * r[:-1]
+    a2, b2 = step_rows(h, w[1:], r[1:])
+    A, B, C = interleave(a1, b1, inf, a2, b2, back[1:])
+    if restart is not None:
+        _restart(A, B, restart, pin[1:])
+    x = _sweep(A, B, C, float(x_start))[0::2]
+    return np.maximum(x, 0.0), float(back[0])
+
+
+def _restart(A, B, mark, value):
+    """In interleaved two-point steps (2M, R): the marked intervals' first step the constant
+    ``value`` and their second step the identity (its cap still applies)."""
+    k = 2 * np.nonzero(mark)[0]
+    A[k], B[k] = 1e300, 0.0
+    A[k, 0] = value[mark]
+    A[k + 1], B[k + 1] = 1e300, 0.0
+    A[k + 1, 0], B[k + 1, 0] = 0.0, 1.0

@@ -13,7 +13,7 @@ Methods (the lecture's "via points" part and the lab report's Task B):
 
 - :func:`polynomial` -- one polynomial of degree N+3 through all points (lecture: 3 points and
   4 end conditions give the 6th-order example). Ill-conditioned for many points: warns, then
-  refuses (see :data:`POLY_COND_WARN`, :data:`POLY_COND_MAX`).
+  refuses (see :data:`POLY_COND_WARN`, :data:`POLY_COND_MAX`, :data:`POLY_MAX_POINTS`).
 - :func:`piecewise_cubic` -- cubic segments with via velocities ('heuristic', 'zero' or given); C1.
 - :func:`cubic_spline` -- C2 cubic spline with clamped end velocities.
 - :func:`piecewise_quintic` -- quintic segments, continuous velocity and acceleration (C2) or the
@@ -31,6 +31,7 @@ from .lspb import lspb_via
 from .methods import (
     POLY_COND_MAX,
     POLY_COND_WARN,
+    POLY_MAX_POINTS,
     cubic_spline,
     heuristic_velocities,
     piecewise_cubic,
@@ -41,7 +42,8 @@ from .methods import (
 from .peaks import segment_peaks
 from .timing import METHODS, limit_ratio_function, plan_via, repeated_waypoint
 
-__all__ = ['METHODS', 'POLY_COND_MAX', 'POLY_COND_WARN', 'cubic_spline', 'heuristic_velocities',
+__all__ = ['METHODS', 'POLY_COND_MAX', 'POLY_COND_WARN', 'POLY_MAX_POINTS', 'cubic_spline',
+           'heuristic_velocities',
            'limit_ratio_function', 'lspb_via', 'piecewise_cubic', 'piecewise_quintic',
            'plan_via', 'polynomial', 'quintic_hermite_coeffs', 'repeated_waypoint',
            'segment_peaks']

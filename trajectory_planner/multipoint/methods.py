@@ -20,6 +20,11 @@ from ..trajectory import Trajectory
 POLY_COND_WARN = 1e8
 #: Condition number above which :func:`polynomial` refuses (PlanningError).
 POLY_COND_MAX = 1e12
+#: Most waypoints :func:`polynomial` takes: beyond them its system is past POLY_COND_MAX for any
+#: spacing (measured: 15 points are at 1e13-2e14 spaced evenly, at Chebyshev nodes and at
+#: random times, 20 points at 2e17, the limit of double precision), so more are refused before
+#: the O(N^3) condition estimate (3,000 points took 27 s to be refused).
+POLY_MAX_POINTS = 20
 #: Largest position error of :func:`polynomial` at its waypoints (rad or m); its end velocities
 #: and accelerations may err by this times (2 deg^2 / T)^r (r = 1, 2: Markov's bound on the
 #: derivatives of a degree-deg polynomial on [t0, t0 + T]). Above: refused.
@@ -71,6 +76,11 @@ def polynomial(times, q, v0=0.0, vf=0.0, a0=0.0, af=0.0, joint_names=None):
     """
     t, q = _as_waypoints(times, q, who='polynomial')
     N, n = q.shape
+    if N > POLY_MAX_POINTS:
+        raise PlanningError(f'polynomial: {N} points need a degree-{N + 3} polynomial, whose '
+                            f'system is too ill-conditioned beyond {POLY_MAX_POINTS} points '
+                            f'(condition number over {POLY_COND_MAX:.0e}); use a piecewise '
+                            'method (spline, quintic)')
     v0, vf, a0, af = (as_vector(v, n, name, who='polynomial')
                       for v, name in ((v0, 'v0'), (vf, 'vf'), (a0, 'a0'), (af, 'af')))
     T = t[-1] - t[0]

@@ -24,9 +24,10 @@ from .methods import (
     polynomial,
 )
 from .peaks import _hermite_ratios, segment_peaks
+from .scurve import scurve_via
 from .topp import time_optimal_via
 
-METHODS = ('polynomial', 'cubic', 'spline', 'quintic', 'lspb', 'time_optimal')
+METHODS = ('polynomial', 'cubic', 'spline', 'quintic', 'lspb', 'time_optimal', 'scurve')
 
 
 def _builder(method, q, v0, vf, a0, af, names, kwargs, amax):
@@ -137,8 +138,8 @@ def _limit_violation(traj, times, vmax, amax, tol=1e-9):
             f'(ratio {peak / lim:.6g}) in segment {s} [{times[s]:g}, {times[s + 1]:g}] s')
 
 
-def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.0, a0=0.0,
-             af=0.0, t0=0.0, joint_names=None, max_iter=30, rtol=1e-3, **method_kwargs):
+def plan_via(q, times=None, method='spline', vmax=None, amax=None, jmax=None, v0=0.0, vf=0.0,
+             a0=0.0, af=0.0, t0=0.0, joint_names=None, max_iter=30, rtol=1e-3, **method_kwargs):
     """Plan through waypoints ``q`` (N, n) with ``method``; choose the times from limits if omitted.
 
     ``method``: 'polynomial' (:func:`polynomial`), 'cubic' (:func:`piecewise_cubic`, kwarg
@@ -147,9 +148,15 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     default ``amax``, and ``through``; from (q0, v0) to rest), 'time_optimal'
     (:func:`~trajectory_planner.multipoint.topp.time_optimal_via`: the fastest motion along the
     C2 path through the waypoints, times never given, from rest or ``v0`` to rest; kwargs
-    ``resolution``, ``turn``). ``a0``/``af`` are imposed by 'polynomial' and 'quintic' only; the
-    cubic methods ('cubic', 'spline') cannot impose end accelerations, so a non-zero ``a0``/``af``
-    with them is refused rather than dropped.
+    ``resolution``, ``turn``, ``order``),
+    'scurve' (:func:`~trajectory_planner.multipoint.scurve.scurve_via`:
+    jerk-limited, needs ``vmax``, ``amax`` and ``jmax``; time-optimal S-curve segments through
+    via states the planner chooses, C2, from (q0, v0, a0) to (qf, vf, af); kwarg
+    ``max_sweeps``). ``jmax`` (units/s^3) with another method is a check: a result over it is
+    refused with a :class:`LimitError` (their pieces are not jerk-limited by construction; a
+    trapezoid-like corner is infinite jerk). ``a0``/``af`` are imposed by 'polynomial',
+    'quintic' and 'scurve' only; the cubic methods ('cubic', 'spline') cannot impose end
+    accelerations, so a non-zero ``a0``/``af`` with them is refused rather than dropped.
 
     With ``times`` given, the trajectory is built on them; when limits are given too it is checked
     and a :class:`LimitError` names joint, segment, peak and limit of the worst violation (nothing
@@ -165,6 +172,23 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     ``max_iter`` iterations; the result approximates a local optimum of the segment durations
     (a smaller ``rtol``, e.g. 1e-6, iterates closer to it).
     """
+    who = 'plan_via'
+    if method == 'scurve':
+        return _plan_scurve(q, times, vmax, amax, jmax, v0, vf, a0, af, t0, joint_names,
+                            method_kwargs)
+    traj = _plan_via(q, times, method, vmax, amax, v0, vf, a0, af, t0, joint_names, max_iter,
+                     rtol, method_kwargs)
+    if jmax is not None:
+        rep = check_limits(traj, jmax=as_limit(jmax, traj.n_joints, 'jmax'))
+        if not rep.ok:
+            raise LimitError(f"{who}: method {method!r} exceeds the jerk limit ({rep.worst}); "
+                             f"method 'scurve' plans within jmax")
+    return traj
+
+
+def _plan_via(q, times, method, vmax, amax, v0, vf, a0, af, t0, joint_names, max_iter, rtol,
+              method_kwargs):
+    """plan_via for every method but 'scurve', without the jerk check."""
     who = 'plan_via'
     if method == 'time_optimal':
         return _plan_time_optimal(q, times, vmax, amax, v0, vf, a0, af, t0, joint_names,
@@ -195,11 +219,7 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
         raise LimitError(f'{who}: times omitted: give vmax and/or amax to choose them')
     if not np.isfinite(t0):
         raise PlanningError(f'{who}: t0 is not finite: {t0}')
-    k = repeated_waypoint(qq, v0, vf)
-    if k is not None:
-        raise PlanningError(f'{who}: waypoint {k} repeats waypoint {k - 1} (q[{k}] == q[{k - 1}]): '
-                            f'with times omitted a segment with no motion has no duration for '
-                            f'the limits to set; give the times (a dwell) or remove the repeat')
+    _refuse_repeat(who, qq, v0, vf)
     # end conditions must themselves be within the limits
     uses_acc = method in ('polynomial', 'quintic')
     ends = [('v0', v0, vmax), ('vf', vf, vmax)]
@@ -284,6 +304,38 @@ def plan_via(q, times=None, method='spline', vmax=None, amax=None, v0=0.0, vf=0.
     return traj
 
 
+def _plan_scurve(q, times, vmax, amax, jmax, v0, vf, a0, af, t0, joint_names, kwargs):
+    """plan_via(method='scurve'): validation, then :func:`scurve_via`."""
+    who = "plan_via(method='scurve')"
+    given, qq = _as_waypoints(times, q, who=who)
+    N, n = qq.shape
+    v0, vf, a0, af = (as_vector(v, n, name, who=who)
+                      for v, name in ((v0, 'v0'), (vf, 'vf'), (a0, 'a0'), (af, 'af')))
+    if given is None:
+        if not np.isfinite(t0):
+            raise PlanningError(f'{who}: t0 is not finite: {t0}')
+        _refuse_repeat(who, qq, v0, vf)
+    if vmax is None or amax is None or jmax is None:
+        raise LimitError(f'{who}: needs vmax, amax and jmax')
+    vmax, amax, jmax = (as_limit(x, n, name) for x, name in
+                        ((vmax, 'vmax'), (amax, 'amax'), (jmax, 'jmax')))
+    for name, v, a in (('start', v0, a0), ('end', vf, af)):
+        over = (np.abs(a) > amax) | (np.abs(v) + a * a / (2.0 * jmax) > vmax)
+        if over.any():
+            j = int(np.argmax(over))
+            raise LimitError(f'{who}: the {name} state of joint {j} (qd = {v[j]:g}, qdd = '
+                             f'{a[j]:g}) is outside the limits: |qdd| <= amax = {amax[j]:g} and '
+                             f'|qd| + qdd^2/(2 jmax) <= vmax = {vmax[j]:g} are needed')
+    unknown = sorted(set(kwargs) - {'max_sweeps'})
+    if unknown:
+        raise PlanningError(f'{who}: unexpected arguments: {", ".join(unknown)}')
+    traj = scurve_via(qq, given, vmax, amax, jmax, v0, vf, a0, af, t0, joint_names, **kwargs)
+    rep = check_limits(traj, vmax, amax, jmax)
+    if not rep.ok:
+        raise InfeasibleError(f'{who}: could not meet the limits: {rep.worst}')
+    return traj
+
+
 def _plan_time_optimal(q, times, vmax, amax, v0, vf, a0, af, t0, joint_names, kwargs):
     """plan_via(method='time_optimal'): refuses what the method cannot honour."""
     who = "plan_via(method='time_optimal')"
@@ -294,7 +346,7 @@ def _plan_time_optimal(q, times, vmax, amax, v0, vf, a0, af, t0, joint_names, kw
         if np.any(val):
             raise PlanningError(f'{who}: {name} must be zero: the motion ends at rest and its '
                                 f'start acceleration follows from the path; got {name}={val}')
-    unknown = sorted(set(kwargs) - {'resolution', 'turn'})
+    unknown = sorted(set(kwargs) - {'resolution', 'turn', 'order'})
     if unknown:
         raise PlanningError(f'{who}: unexpected arguments: {", ".join(unknown)}')
     return time_optimal_via(q, vmax, amax, v0=v0, t0=t0, joint_names=joint_names, **kwargs)
@@ -366,6 +418,15 @@ def repeated_waypoint(q, v0=0.0, vf=0.0):
     if same.size and np.any(vf):
         same[-1] = False
     return int(np.argmax(same)) + 1 if same.any() else None
+
+
+def _refuse_repeat(who, q, v0, vf):
+    """PlanningError naming the first :func:`repeated_waypoint` of untimed via points."""
+    k = repeated_waypoint(q, v0, vf)
+    if k is not None:
+        raise PlanningError(f'{who}: waypoint {k} repeats waypoint {k - 1} (q[{k}] == q[{k - 1}]): '
+                            f'with times omitted a segment with no motion has no duration for '
+                            f'the limits to set; give the times (a dwell) or remove the repeat')
 
 
 def _initial_durations(q, vmax, amax):
