@@ -408,6 +408,27 @@ def test_ill_conditioned_polynomial_warns_and_refuses(capsys, tmp_path):
     wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(20)]
     rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps})
     assert rc == 2 and err.count('\n') == 1 and 'ill-conditioned' in err
+    # 3,000 points: refused by their count, before a 3004 x 3004 condition estimate (27 s)
+    wps = [{'time': i, 'positions': [math.sin(i)]} for i in range(3000)]
+    rc, out, err = run(capsys, tmp_path, {'profile': 'polynomial', 'waypoints': wps})
+    assert rc == 2 and err.count('\n') == 1 and 'beyond 20 points' in err
+
+
+def test_the_polynomial_point_cap_refuses_only_what_the_condition_limit_would():
+    # just past the cap, at the best-conditioned spacing tried (Chebyshev nodes), the
+    # equilibrated system is already far past POLY_COND_MAX: the cap refuses nothing plannable
+    from trajectory_planner.multipoint import POLY_COND_MAX, POLY_MAX_POINTS
+    N = POLY_MAX_POINTS
+    for nodes in (0.5 - 0.5 * np.cos(np.pi * np.arange(N) / (N - 1)), np.linspace(0, 1, N)):
+        deg = N + 3
+        k = np.arange(deg + 1)
+        A = np.zeros((N + 4, deg + 1))
+        A[:N] = nodes[:, None] ** k
+        A[N, 1], A[N + 1, 2] = 1.0, 2.0
+        A[N + 2, 1:], A[N + 3, 2:] = k[1:], k[2:] * (k[2:] - 1)
+        A /= np.linalg.norm(A, axis=1)[:, None]
+        A /= np.linalg.norm(A, axis=0)[None, :]
+        assert np.linalg.cond(A) > 1e3 * POLY_COND_MAX
 
 
 def test_quintic_via_accelerations_and_end_conditions():
@@ -483,6 +504,7 @@ def _profile_examples(tmp_path):
         'trapezoidal': {'waypoints': two, 'limits': lim},
         'spline': {'waypoints': three},
         'polynomial': {'waypoints': three},
+        'scurve': {'waypoints': three, 'limits': dict(lim, jerk=40.0)},
         'line': dict(lab, goal={'positions': [0.2, 1.0, 0.4]}),
         'circle': dict(lab, center=[0.55, -0.48, 0.0], turns=0.25),
         'sinusoid_path': dict(lab, amplitude=[-0.05, 0.05, 0]),
@@ -580,7 +602,11 @@ BAD = [
     (with_(limits={'velocity': [1, 1], 'acceleration': 2}), 'limits.velocity',
      'expected 3 values, got 2'),
     (with_(limits={'velocity': 'nan', 'acceleration': 2}), 'limits.velocity', 'must be finite'),
-    (with_(limits={'velocity': 1, 'jerk': 2}), 'limits.jerk', 'unknown field'),
+    (with_(limits={'velocity': 1, 'jerks': 2}), 'limits.jerks',
+     "unknown field (did you mean 'jerk'?)"),
+    # the heuristic cubic's acceleration steps by 4 pi / 25 at the via point: infinite jerk
+    (with_(limits={'jerk': 2}), 'limits.jerk',
+     'joint1 jerk is infinite: its acceleration steps by 0.502655 at t = 2.5 s (limit 2)'),
     (with_(limits=[1, 2]), 'limits', 'expected a mapping'),
     (with_(profle='cubic'), 'profle', "unknown field (did you mean 'profile'?)"),
     (with_(waypoints__0__velocity=[0, 0, 0]), 'waypoints[0].velocity',
@@ -660,6 +686,7 @@ def test_missing_file(capsys, tmp_path):
     (['--rate', '-5'], '--rate', 'must be a positive number'),
     (['--rate', 'inf'], '--rate', 'must be a positive number'),
     (['--rate', '1e7'], '--rate', 'would give 5e+07 samples'),
+    (['--rate', '2.1e5'], '--rate', 'would give 1.05e+06 samples (at most 1e+06)'),
 ])
 def test_bad_sampling_options(capsys, tmp_path, args, field, text):
     rc, out, err = run(capsys, tmp_path, TASK_B, *args)

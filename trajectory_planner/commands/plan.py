@@ -10,13 +10,15 @@ import json
 import sys
 
 EPILOG = """\
-profiles: cubic, quintic, sinusoidal, lspb, trapezoidal, spline, polynomial (joint space;
+profiles: cubic, quintic, sinusoidal, lspb, trapezoidal, spline, polynomial, scurve (joint space;
 2 waypoints = point-to-point, more = via points) and the task-space profiles (line, circle, ...).
-Omit every waypoint time to have the limits choose the shortest times.
+Omit every waypoint time to have the limits choose the shortest times. limits.jerk is checked
+for every profile; scurve keeps it (and a robot's jerk limits).
 
 example:
   trajectory-planner plan config/task_b.yaml --at 0,1.25,2.5,5
   trajectory-planner plan config/limits_goal.yaml --rate 50 --format csv
+  trajectory-planner plan config/scurve_goal.yaml --at 0,0.5,1   (jerk-limited)
   trajectory-planner plan config/task_b.yaml --at -1,0,2.5   (negative times work as is)
 """
 

@@ -20,6 +20,7 @@ from .joint import (
 )
 from .output import (
     MAX_SAMPLES,
+    finite_samples,
     parse_times,
     result_to_csv,
     result_to_dict,
@@ -43,6 +44,7 @@ __all__ = [
     'PROFILES', 'COMMON_FIELDS', 'MAX_SAMPLES', 'PlanResult', 'ProfileEntry', 'SpecContext',
     'Waypoints', 'JointRequest', 'known_profiles', 'load_spec', 'parse_spec_text', 'plan_spec',
     'parse_joint_request', 'plan_joint_request', 'enforce_limits', 'check_finite',
-    'sample_times', 'parse_times', 'result_to_dict', 'trajectory_to_dict', 'result_to_csv',
+    'sample_times', 'finite_samples', 'parse_times', 'result_to_dict', 'trajectory_to_dict',
+    'result_to_csv',
     'number', 'vector', 'mapping', 'choice', 'check_fields', 'parse_waypoints',
 ]

@@ -14,6 +14,7 @@ from ..errors import LimitError, PlanningError, SpecError
 from ..fourier import fit_fourier, load_joint_samples
 from ..limits import number
 from ..trajectory import Trajectory
+from .joint import enforce_limits
 from .parse import PlanResult, choice
 
 __all__ = ['FOURIER_FIELDS', 'plan_fourier']
@@ -85,7 +86,10 @@ def plan_fourier(spec, ctx):
         extra['ee_position'] = lambda tt: robot.fk_batch(traj.position(tt))[:, :3, 3]
     info = {'period': fit.period, 'period_source': fit.period_source, 'harmonics': H,
             'rms_error': fit.rms_error.tolist(), 'max_error': fit.max_error.tolist()}
-    return PlanResult(traj, extra=extra, vmax=vmax, amax=amax, info=info)
+    jmax = ctx.jerk_limit(n) if spec.get('limits') is not None else None
+    if jmax is not None:                     # the fit is not jerk-limited: checked
+        enforce_limits(ctx, PlanResult(traj, jmax=jmax))
+    return PlanResult(traj, extra=extra, vmax=vmax, amax=amax, info=info, jmax=jmax)
 
 
 def _map_to_robot(q, names, robot, source):

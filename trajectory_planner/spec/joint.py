@@ -14,6 +14,10 @@ Profile mapping (2 waypoints = point-to-point law, more = via-point method):
 - ``trapezoidal``: ``profiles.trapezoidal`` (needs limits); via points as ``lspb``.
 - ``spline``: ``multipoint.cubic_spline`` (C2, clamped end velocities).
 - ``polynomial``: ``multipoint.polynomial`` (one polynomial through all waypoints).
+- ``scurve``: the time-optimal jerk-limited S-curve, ``profiles.scurve_from_state`` (any end
+  velocities and accelerations) or with times ``profiles.scurve`` (rest to rest, stretched to
+  tf); via points: ``multipoint.plan_via(method='scurve')``. Needs velocity, acceleration and
+  jerk limits (``limits.jerk`` or the robot's).
 
 ``via_velocities`` applies to cubic and quintic with via points only; given anywhere else it is
 refused (SpecError on the field). ``cruise_velocity`` beside another profile than lspb is reported
@@ -21,16 +25,26 @@ as a warning, never silently used or dropped.
 
 Times omitted (all of them): ``multipoint.plan_via`` / the profiles' limit-driven timing pick
 the shortest synchronized times (velocity and acceleration limits both required). Times given
-with limits in force: the result is checked (:func:`enforce_limits`), never clamped.
+with limits in force: the result is checked (:func:`enforce_limits`), never clamped. Jerk is
+checked against ``limits.jerk`` whatever the profile (a law whose acceleration steps is then
+refused), and against the robot's jerk limits for ``scurve``, the law that keeps them.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import multipoint, profiles, timing
 from ..errors import InfeasibleError, LimitError, PlanningError, SpecError
-from ..limits import number, position_violation, trajectory_position_violation, vector
+from ..limits import (
+    number,
+    position_violation,
+    trajectory_position_violation,
+    vector,
+    within_by_construction,
+)
+from ..peaks import derivative_jumps, peak_abs
 from .parse import PlanResult, Waypoints, check_fields, choice, mapping, parse_waypoints, robot_name
 
 __all__ = [
@@ -52,6 +66,7 @@ _JOINT_RULES = {
     'trapezoidal': (False, False, True),
     'spline': (True, False, True),
     'polynomial': (True, True, True),
+    'scurve': (True, True, True),
 }
 # spec via_velocities -> multipoint's `velocities` argument
 _VIA_MODE_ARG = {'heuristic': 'heuristic', 'zero': 'zero', 'continuous': 'spline'}
@@ -74,6 +89,7 @@ class JointRequest:
     method_kwargs: dict
     cruise: object = None        # lspb V (n,) or None
     guarded: object = None       # dict of profiles.guarded keyword arguments, or None
+    jmax: object = None          # jerk limits (n,) in force, or None
 
 
 def _check_ends(profile, wp, rules):
@@ -157,16 +173,16 @@ def _via_method(profile, spec, wp, v0, vf, a0, af, ctx):
     if profile == 'quintic':
         return 'quintic', kw
     return {'spline': 'spline', 'polynomial': 'polynomial', 'lspb': 'lspb',
-            'trapezoidal': 'lspb', 'sinusoidal': None}[profile], kw
+            'trapezoidal': 'lspb', 'sinusoidal': None, 'scurve': 'scurve'}[profile], kw
 
 
-def _need_limits(vmax, amax, why, need=('velocity', 'acceleration')):
-    missing = [k for k, v in (('velocity', vmax), ('acceleration', amax))
+def _need_limits(vmax, amax, why, need=('velocity', 'acceleration'), jmax=None):
+    missing = [k for k, v in (('velocity', vmax), ('acceleration', amax), ('jerk', jmax))
                if v is None and k in need]
     if missing:
+        keys = ', '.join(f'{k}: ...' for k in need)
         raise SpecError('limits', f'{why} needs {" and ".join(missing)} limits for every joint '
-                                  f'(give limits: {{velocity: ..., acceleration: ...}} or a robot '
-                                  f'that has them)')
+                                  f'(give limits: {{{keys}}} or a robot that has them)')
 
 
 def _parse_guarded(value, profile, wp, n, vmax, amax):
@@ -216,6 +232,7 @@ def parse_joint_request(spec, ctx):
     n = wp.q.shape[1]
     names = ctx.joint_names(n)
     vmax, amax = ctx.limits(n)
+    jmax = ctx.jerk_limit(n, robot=profile == 'scurve')
     _check_position_limits(ctx, wp)
     _check_ends(profile, wp, rules)
     if wp.m > 2 and not rules[2]:
@@ -266,8 +283,19 @@ def parse_joint_request(spec, ctx):
     if method == 'lspb' and wp.m > 2:
         _need_limits(vmax, amax, f'the {profile} profile through via points (blend '
                                  f'acceleration)', need=('acceleration',))
+    if profile == 'scurve':
+        _need_limits(vmax, amax, 'the scurve profile', ('velocity', 'acceleration', 'jerk'),
+                     jmax)
+        if wp.times is not None and wp.m == 2:
+            for i, key, value in ((0, 'velocities', v0), (1, 'velocities', vf),
+                                  (0, 'accelerations', a0), (1, 'accelerations', af)):
+                if np.any(value):
+                    raise SpecError(f'waypoints[{i}].{key}', 'with waypoint times the scurve '
+                                    'profile is rest to rest; omit the times to start or end '
+                                    'moving (the limits then set the time)')
+        kw['jmax'] = jmax
     return JointRequest(profile, names, wp, vmax, amax, v0, vf, a0, af, method, kw, cruise,
-                        guarded)
+                        guarded, jmax)
 
 
 def _common_length(waypoints, ctx):
@@ -297,6 +325,12 @@ def plan_joint_request(req):
     rest = not (req.v0.any() or req.vf.any() or req.a0.any() or req.af.any())
     if req.guarded is not None:
         return profiles.guarded(q0, qf, vmax, amax, joint_names=names, **req.guarded)
+    if wp.m == 2 and req.profile == 'scurve':
+        if wp.times is None:
+            return _field_errors('waypoints', profiles.scurve_from_state, q0, req.v0, req.a0, qf,
+                                 vmax, amax, req.jmax, req.vf, req.af, joint_names=names)
+        return _field_errors('waypoints[1].time', profiles.scurve, q0, qf, vmax, amax, req.jmax,
+                             *wp.times, joint_names=names)
     if wp.m == 2 and req.profile in ('cubic', 'quintic', 'sinusoidal', 'lspb', 'trapezoidal'):
         if wp.times is None:
             if req.profile in ('lspb', 'trapezoidal'):
@@ -326,8 +360,10 @@ def plan_joint_request(req):
     method = req.method
     if wp.m == 2 and method in ('cubic', 'quintic'):
         kw.pop('velocities', None)
-    if method in ('quintic', 'polynomial'):
+    if method in ('quintic', 'polynomial', 'scurve'):
         kw.update(a0=req.a0, af=req.af)
+    if method == 'scurve' and wp.times is not None:
+        kw.update(vmax=vmax, amax=amax)        # it plans within them on the given times too
     field_name = 'waypoints'
     if method == 'lspb':
         kw['acceleration'] = amax
@@ -362,7 +398,7 @@ def _plan_joint(spec, ctx):
             'method': req.method if req.wp.m > 2 else req.profile,
             'guarded': req.guarded is not None}
     check_finite(traj)
-    result = PlanResult(traj, vmax=req.vmax, amax=req.amax, info=info)
+    result = PlanResult(traj, vmax=req.vmax, amax=req.amax, info=info, jmax=req.jmax)
     enforce_limits(ctx, result, hint=_min_time_hint(req))
     return result
 
@@ -438,20 +474,25 @@ def _check_position_limits(ctx, wp):
 def enforce_limits(ctx, result, hint=''):
     """Check ``result.trajectory`` against the limits in force; a violation raises SpecError.
 
-    Velocity/acceleration peaks are exact for polynomial trajectories (timing.check_limits);
-    the robot's position limits at the exact extremes of every segment. With
+    Velocity/acceleration/jerk peaks are exact for polynomial trajectories
+    (timing.check_limits; an acceleration step is an infinite jerk, named with its time); the
+    robot's position limits at the exact extremes of every segment. With
     ``ctx.allow_violations`` the violation becomes a warning instead.
     """
     traj = result.trajectory
     problems = []
-    if result.vmax is not None or result.amax is not None:
-        rep = timing.check_limits(traj, result.vmax, result.amax)
+    jmax = getattr(result, 'jmax', None)
+    if ((result.vmax is not None or result.amax is not None or jmax is not None)
+            and not within_by_construction(traj, result.vmax, result.amax, jmax)):
+        rep = timing.check_limits(traj, result.vmax, result.amax, jmax)
         if not rep.ok:
             worst = None
             for key, lim, peak in (('velocity', result.vmax, rep.peak_velocity),
-                                   ('acceleration', result.amax, rep.peak_acceleration)):
+                                   ('acceleration', result.amax, rep.peak_acceleration),
+                                   ('jerk', jmax, None)):
                 if lim is None:
                     continue
+                peak = peak_abs(traj, 3) if peak is None else peak
                 r = np.asarray(peak) / lim
                 j = int(np.argmax(r))
                 if worst is None or r[j] > worst[0]:
@@ -460,8 +501,15 @@ def enforce_limits(ctx, result, hint=''):
             src = getattr(ctx, 'limit_source', {}).get(key, f'limits.{key}')
             field_name = src if src.startswith('limits') else 'robot'
             where = '' if field_name.startswith('limits') else f' ({src})'
-            problems.append((field_name, f'{traj.joint_names[j]} {key} peaks at {peak:.6g}, '
-                                         f'over its limit {lim:.6g}{where} ({ratio:.4g}x)'))
+            if math.isinf(peak):         # an acceleration step: say where
+                step, t = derivative_jumps(traj, 2)
+                text = (f'{traj.joint_names[j]} jerk is infinite: its acceleration steps by '
+                        f'{step[j]:.6g} at t = {t[j]:.6g} s (limit {lim:.6g}{where})')
+                hint = ''                # no timing removes a step: another law does
+            else:
+                text = (f'{traj.joint_names[j]} {key} peaks at {peak:.6g}, over its limit '
+                        f'{lim:.6g}{where} ({ratio:.4g}x)')
+            problems.append((field_name, text))
     pos = _position_limits(ctx)
     if pos is not None and pos.shape[0] == traj.n_joints:
         bad = trajectory_position_violation(traj, pos, tol=1e-9)    # exact, the earliest
@@ -478,5 +526,6 @@ def enforce_limits(ctx, result, hint=''):
             result.warnings.append(f'{field_name}: {text} (allowed by --allow-violations)')
         return
     field_name, text = problems[0]
-    raise SpecError(field_name, f'{text}{hint}; give later waypoint times, omit the times so '
-                                f'that the limits set them, or pass --allow-violations')
+    fix = ('use the scurve profile (jerk-limited)' if 'jerk is infinite' in text else
+           'give later waypoint times, omit the times so that the limits set them')
+    raise SpecError(field_name, f'{text}{hint}; {fix}, or pass --allow-violations')

@@ -12,8 +12,8 @@ import numpy as np
 from ..errors import SpecError
 from ..limits import number
 
-__all__ = ['MAX_SAMPLES', 'parse_times', 'sample_times', 'trajectory_to_dict', 'result_to_dict',
-           'result_to_csv']
+__all__ = ['MAX_SAMPLES', 'parse_times', 'sample_times', 'finite_samples', 'trajectory_to_dict',
+           'result_to_dict', 'result_to_csv']
 
 
 def parse_times(text, field_name='--at'):
@@ -24,23 +24,28 @@ def parse_times(text, field_name='--at'):
     return np.array([number(p, f'{field_name}[{i}]') for i, p in enumerate(parts)])
 
 
-MAX_SAMPLES = 1e7
-"""Largest number of uniform samples :func:`sample_times` produces (a guard against typos)."""
+MAX_SAMPLES = 1e6
+"""Largest number of uniform samples :func:`sample_times` produces (a guard against typos: 1e7
+samples of three joints were 1.8 GB of CSV and 130 s; 1e6 is 10,000 s at 100 Hz)."""
 
 
-def sample_times(traj, at=None, rate=100.0):
-    """Output times: exactly ``at`` when given, else uniform at ``rate`` Hz incl. both ends."""
+def sample_times(traj, at=None, rate=100.0, field='--rate', max_samples=MAX_SAMPLES):
+    """Output times: exactly ``at`` when given, else uniform at ``rate`` Hz incl. both ends.
+
+    More than ``max_samples`` uniform samples are refused; ``field`` names the rate in
+    messages (the planner's ``plan`` service passes its own field and bound).
+    """
     if at is not None:
         t = np.asarray(at, dtype=float).ravel()
         if t.size == 0 or not np.all(np.isfinite(t)):
             raise SpecError('--at', 'times must be finite numbers')
         return t
     if rate is None or not (math.isfinite(rate) and rate > 0):
-        raise SpecError('--rate', f'must be a positive number of Hz, got {rate}')
+        raise SpecError(field, f'must be a positive number of Hz, got {rate}')
     count = traj.duration * rate
-    if count > MAX_SAMPLES:
-        raise SpecError('--rate', f'{rate:g} Hz over {traj.duration:g} s would give '
-                                  f'{count:.3g} samples (at most {MAX_SAMPLES:g}); lower the rate')
+    if count > max_samples:
+        raise SpecError(field, f'{rate:g} Hz over {traj.duration:g} s would give '
+                               f'{count:.3g} samples (at most {max_samples:g}); lower the rate')
     return traj.times(rate)
 
 
@@ -52,7 +57,8 @@ def _extra_values(extra, t):
     return out
 
 
-def _finite_samples(traj, t):
+def finite_samples(traj, t):
+    """``traj.sample_at(t)`` (t, q, qd, qdd), refused (SpecError) where a value is not finite."""
     s = traj.sample_at(t)
     for name, v in (('positions', s.q), ('velocities', s.qd), ('accelerations', s.qdd)):
         bad = ~np.isfinite(v)
@@ -72,7 +78,7 @@ def trajectory_to_dict(traj, times, extra=None):
     ``duration`` is tf - t0. ``extra`` (name -> f(t) -> (N, k)) adds a field to every point.
     """
     t = np.asarray(times, dtype=float).ravel()
-    s = _finite_samples(traj, t)
+    s = finite_samples(traj, t)
     ex = {k: v.tolist() for k, v in _extra_values(extra, t).items()}
     q, qd, qdd, tl = s.q.tolist(), s.qd.tolist(), s.qdd.tolist(), (t - traj.t0).tolist()
     points = []
@@ -103,7 +109,7 @@ def result_to_csv(result, times):
     """
     traj = result.trajectory
     t = np.asarray(times, dtype=float).ravel()
-    s = _finite_samples(traj, t)
+    s = finite_samples(traj, t)
     n = traj.n_joints
     cols = [t[:, None]]
     header = ['t']

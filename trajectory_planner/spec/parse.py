@@ -33,7 +33,7 @@ class PlanResult:
 
     ``extra`` maps an output field name (e.g. ``ee_position``) to a function of an array of times
     (N,) returning an (N, k) array; each output point then carries that field. ``warnings`` are
-    printed by the CLI on stderr. ``vmax``/``amax`` are the limits in force (or None).
+    printed by the CLI on stderr. ``vmax``/``amax``/``jmax`` are the limits in force (or None).
     """
 
     trajectory: object
@@ -42,6 +42,7 @@ class PlanResult:
     vmax: object = None
     amax: object = None
     info: dict = field(default_factory=dict)
+    jmax: object = None
 
 
 # ------------------------------------------------------------------------------------------------
@@ -193,7 +194,7 @@ class SpecContext:
         lim = self.spec.get('limits')
         if lim is not None:
             mapping(lim, 'limits')
-            check_fields(lim, ('velocity', 'acceleration'), 'limits')
+            check_fields(lim, ('velocity', 'acceleration', 'jerk'), 'limits')
             if lim.get('velocity') is not None:
                 vmax = vector(lim['velocity'], 'limits.velocity', n, positive=True,
                               broadcast=True)
@@ -229,6 +230,23 @@ class SpecContext:
                     amax = arr
                 self.limit_source[key] = f'{robot_name(robot)} {key} limits'
         return vmax, amax
+
+    def jerk_limit(self, n, robot=False):
+        """The jerk limits (n,) in force, or None: the spec's ``limits.jerk`` (one value or one
+        per joint, rad/s^3 or m/s^3), else with ``robot`` the robot's jerk limits (None when it
+        has none). Only the jerk-limited profile takes the robot's: the other laws step their
+        acceleration, and a robot's jerk limit is not a reason to refuse them; an explicit
+        ``limits.jerk`` is checked whatever the profile."""
+        lim = self.spec.get('limits')
+        if isinstance(lim, dict) and lim.get('jerk') is not None:
+            self.limit_source['jerk'] = 'limits.jerk'
+            return vector(lim['jerk'], 'limits.jerk', n, positive=True, broadcast=True)
+        rl = getattr(self.robot, 'limits', None) if robot and self.robot is not None else None
+        jerk = getattr(rl, 'jerk', None)
+        if jerk is None or np.shape(jerk) != (n,):
+            return None
+        self.limit_source['jerk'] = f'{robot_name(self.robot)} jerk limits'
+        return np.asarray(jerk, dtype=float)
 
 
 def robot_name(robot):

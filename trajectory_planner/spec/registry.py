@@ -53,6 +53,9 @@ PROFILES = {
                            'C2 cubic spline with clamped end velocities'),
     'polynomial': ProfileEntry(plan_joint, JOINT_PROFILE_FIELDS,
                                'one polynomial through all waypoints'),
+    'scurve': ProfileEntry(plan_joint, JOINT_PROFILE_FIELDS,
+                           'time-optimal jerk-limited S-curve (velocity, acceleration and jerk '
+                           'limits); via points: jerk-limited, C2'),
     # task space: an end-effector path from FK(start), mapped to joint space
     'line': ProfileEntry(plan_line, TIMING_FIELDS + ('goal',),
                          'straight EE line from FK(start) to goal'),

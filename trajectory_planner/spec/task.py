@@ -15,6 +15,7 @@ from ..limits import number, vector
 from ..task_space import TIME_LAWS, CirclePath, CubicPath, LinePath, SinusoidPath, plan_path
 from ..task_space.values import _fmt, _vec3
 from ..trajectory import Trajectory
+from .joint import enforce_limits
 from .parse import PlanResult, check_fields, choice, mapping
 
 __all__ = ['TIMING_FIELDS', 'plan_line', 'plan_circle', 'plan_sinusoid_path', 'plan_cubic_path']
@@ -83,8 +84,11 @@ def _result(ctx, robot, q0, path, kw, field_):
     info = dict(plan.info, slowdown=plan.slowdown, path_length=path.length, path_unit=path.unit)
     traj = plan.trajectory if names == list(robot.joint_names) else \
         Trajectory(plan.trajectory.curve, names)
+    jmax = ctx.jerk_limit(robot.n)           # the time laws are not jerk-limited: checked
+    if jmax is not None:
+        enforce_limits(ctx, PlanResult(traj, jmax=jmax))
     return PlanResult(traj, extra={'ee_position': plan.ee_position}, vmax=vmax, amax=amax,
-                      info=info)
+                      info=info, jmax=jmax)
 
 
 def plan_line(spec, ctx):

@@ -17,7 +17,9 @@ from .paths import (
     LinePath,
     SinusoidPath,
     SplinePath,
+    circle_angle,
     cubic_path_coefficients,
+    fit_circle,
 )
 from .plan import TaskPlan, plan_path
 from .time_laws import LAB_CIRCLE, TIME_LAWS, lab_circle_law, lspb_switch_times, make_time_law
@@ -26,6 +28,7 @@ from .values import _fmt
 
 __all__ = [
     'LinePath', 'CirclePath', 'SinusoidPath', 'CubicPath', 'SplinePath', 'cubic_path_coefficients',
+    'fit_circle', 'circle_angle',
     'TIME_LAWS', 'make_time_law', 'time_optimal_law', 'lspb_switch_times', 'lab_circle_law',
     'LAB_CIRCLE', 'lab_circle_plan', 'quintic_hermite',
     'TaskPlan', 'plan_path', 'plan_ee_goal', 'plan_ee_path', 'controlled_rows', 'ORIENTATIONS',

@@ -13,7 +13,7 @@ from ..errors import SpecError
 from .values import _fmt, _s_array, _vec3
 
 __all__ = ['LinePath', 'CirclePath', 'SinusoidPath', 'SplinePath', 'CubicPath',
-           'cubic_path_coefficients']
+           'cubic_path_coefficients', 'fit_circle', 'circle_angle']
 
 
 class _Path:
@@ -320,3 +320,54 @@ class _Prefix(_Path):
     def evaluate(self, s):
         """The base path's p, dp/ds, d2p/ds2."""
         return self.base.evaluate(np.clip(_s_array(s), 0.0, self.length))
+
+
+def fit_circle(points):
+    """The circle through 3-D points (N, 3) (m), least squares: the plane of the points' two
+    principal directions, then the algebraic (Kasa) circle in that plane.
+
+    Returns (center (3,), normal (3,) unit, radius, off) with ``off`` the largest distance of a
+    point from the circle (m), or None for fewer than 3 points or collinear ones. The normal's
+    sign makes the angle swept from the first point to the next ones positive (right-hand rule).
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(P) < 3:
+        return None
+    mean = P.mean(axis=0)
+    _, sv, vt = np.linalg.svd(P - mean, full_matrices=False)
+    if not sv[1] > 1e-9 * max(sv[0], 1e-300):
+        return None
+    e1, e2 = vt[0], vt[1]
+    n = np.cross(e1, e2)                                   # (e1, e2, n) right-handed
+    xy = np.stack(((P - mean) @ e1, (P - mean) @ e2), axis=1)
+    A = np.column_stack((2 * xy, np.ones(len(P))))
+    (cx, cy, c), *_ = np.linalg.lstsq(A, (xy ** 2).sum(axis=1), rcond=None)
+    r = float(np.sqrt(max(c + cx * cx + cy * cy, 0.0)))
+    center = mean + cx * e1 + cy * e2
+    d = P - center
+    off = float(np.sqrt((np.linalg.norm(d - np.outer(d @ n, n), axis=1) - r) ** 2
+                        + (d @ n) ** 2).max())
+    ang = np.unwrap(np.arctan2(xy[:, 1] - cy, xy[:, 0] - cx))
+    if ang[-1] - ang[0] < 0 or (ang[-1] == ang[0] and ang[1] < ang[0]):
+        n = -n
+    return center, n, r, off
+
+
+def circle_angle(points, center, normal, velocities=None):
+    """Angle theta (rad) of points (N, 3) about ``center`` counter-clockwise about ``normal``
+    (right-hand rule), unwrapped, from the first point (theta[0] = 0), and with ``velocities``
+    (N, 3) (m/s) of those points its rate (n . (u x v)) / |u|^2 (rad/s), u the in-plane offset
+    from the center. Returns theta, or (theta, theta_dot)."""
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    u = P - np.asarray(center, dtype=float)
+    u = u - np.outer(u @ n, n)
+    e1 = u[0] / np.linalg.norm(u[0])
+    e2 = np.cross(n, e1)
+    theta = np.unwrap(np.arctan2(u @ e2, u @ e1))
+    theta = theta - theta[0]
+    if velocities is None:
+        return theta
+    v = np.asarray(velocities, dtype=float).reshape(-1, 3)
+    return theta, np.cross(u, v) @ n / (u * u).sum(axis=1)
