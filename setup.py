@@ -17,7 +17,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap>=1.1'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'mcap>=1.1', 'ruckig'],
     extras_require={
         'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-common-interfaces'],
         # what interfaces/build.py needs to build interfaces/ into a pip venv (`make` installs
@@ -32,8 +32,10 @@ setup(
             'cmake', 'ninja',
         ],
         'test': ['pytest', 'hypothesis', 'ruff', 'rosbags', 'matplotlib', 'ruckig', 'pin',
-                 'example-robot-data', 'yourdfpy'],
+                 'example-robot-data', 'yourdfpy', 'foxglove-sdk', 'websockets'],
         'plot': ['matplotlib'],
+        # `trajectory-planner view` (and `demo --live`): the graph live in Foxglove
+        'view': ['foxglove-sdk'],
         'bench': ['ruckig', 'toppra', 'roboticstoolbox-python', 'scipy'],
     },
     zip_safe=True,

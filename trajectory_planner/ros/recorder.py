@@ -42,7 +42,8 @@ from trajectory_planner.ros.params import Param, declare
 from trajectory_planner.ros.qos import profile_to_dict, request_for_offers
 
 DEFAULT_TOPICS = ['joint_states', 'joint_command', 'planned_trajectory', 'goal', 'waypoints',
-                  'ee_pose', 'jacobian', 'robot_markers', 'robot_description', '/diagnostics']
+                  'ee_pose', 'jacobian', 'robot_markers', 'robot_description', '/tf',
+                  '/tf_static', '/diagnostics']
 _SKIP_ALL = {'/rosout', '/parameter_events'}
 PARAMETERS = (
     Param('topics', DEFAULT_TOPICS, 'Topics to record (relative names resolve in the node '
