@@ -24,7 +24,8 @@ _HOMES = {
                    'polynomial'),
     'online': ('brake_from_state', 'plan_goal', 'via_from_state'),
     'peaks': ('peak_abs', 'position_extremes'),
-    'profiles': ('TrapezoidBatch', 'brake', 'cubic', 'guarded', 'lspb', 'quintic', 'sinusoidal',
+    'profiles': ('ScurveBatch', 'TrapezoidBatch', 'brake', 'cubic', 'guarded', 'lspb', 'quintic',
+                 'scurve', 'scurve_batch', 'scurve_from_state', 'scurve_min_times', 'sinusoidal',
                  'trapezoid_batch', 'trapezoid_from_state', 'trapezoid_min_times', 'trapezoidal'),
     'spec': ('load_spec', 'plan_spec'),
     'task_space': ('CirclePath', 'LinePath', 'TaskPlan', 'plan_ee_goal', 'plan_ee_path',
@@ -38,12 +39,14 @@ __version__ = '0.1.0'
 
 __all__ = [
     # results and errors
-    'Trajectory', 'concatenate', 'JointLimits', 'LimitReport', 'TrapezoidBatch', 'TaskPlan',
+    'Trajectory', 'concatenate', 'JointLimits', 'LimitReport', 'TrapezoidBatch', 'ScurveBatch',
+    'TaskPlan',
     'IKResult', 'Singularity', 'PlanningError', 'InfeasibleError', 'LimitError', 'SpecError',
     'KinematicsError', 'BagError',
     # point to point
     'cubic', 'quintic', 'sinusoidal', 'lspb', 'trapezoidal', 'trapezoid_from_state',
-    'trapezoid_batch', 'trapezoid_min_times', 'brake', 'guarded',
+    'trapezoid_batch', 'trapezoid_min_times', 'brake', 'guarded', 'scurve', 'scurve_from_state',
+    'scurve_batch', 'scurve_min_times',
     # via points
     'polynomial', 'piecewise_cubic', 'cubic_spline', 'piecewise_quintic', 'lspb_via', 'plan_via',
     # limits, peaks, timing

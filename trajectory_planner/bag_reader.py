@@ -105,6 +105,11 @@ class _Scan:
             except Exception as exc:  # noqa: BLE001 - decompressors raise their own types
                 self.truncated = True
                 self.error = f'{type(exc).__name__}: {exc}'
+        if self.profile is None:
+            # no MCAP header record: random bytes, an empty file, another format (info, plot
+            # and replay refuse it here alike; replay played such a file as 0 messages)
+            why = self.error.split(':')[0] if self.error else 'no records'
+            raise BagError(f'{self.path}: not an MCAP file ({why})')
 
     def messages(self, topics=None):
         wanted = None if topics is None else set(topics)

@@ -2,7 +2,8 @@
 
 Each subcommand lives in ``trajectory_planner/commands/<name>.py`` with ``add_arguments(parser)``
 and ``run(args) -> int``. Command modules import rclpy inside ``run`` only, so that the offline
-commands (``plan``, ``fk``, ``info``, ``plot``) work without ROS. A command module that fails to
+commands (``plan``, ``fk``, ``info``, ``plot``) work without ROS (``view`` imports it, and
+foxglove-sdk, only when it runs). A command module that fails to
 import is a bug and fails loudly.
 """
 
@@ -17,10 +18,11 @@ COMMANDS = {
     'plan': 'Plan a trajectory offline from a YAML/JSON spec (no ROS needed).',
     'fk': 'Forward kinematics, Jacobian and singularity measures of a robot at q.',
     'demo': 'Run the whole graph (planner, sim_arm, kinematics, recorder) on the lab motions.',
-    'send': 'Send a goal or waypoints to the running graph and summarise the result.',
+    'send': 'Send a goal, or execute a plan spec, on the running graph and summarise it.',
     'info': 'Summarise an MCAP bag: topics, types, counts, rates, duration, loss.',
     'plot': 'Plot a bag: q, qd, qdd per joint, commanded vs actual, tracking error, EE path.',
     'replay': 'Publish a bag\'s messages with their recorded timing.',
+    'view': 'Serve the running graph to Foxglove over its WebSocket protocol (127.0.0.1).',
 }
 
 

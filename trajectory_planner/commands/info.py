@@ -27,9 +27,6 @@ def run(args):
     except (BagError, OSError) as exc:
         print(f'trajectory-planner info: error: {exc}', file=sys.stderr)
         return 2
-    if info['profile'] is None:
-        print(f'trajectory-planner info: error: {args.bag}: not an MCAP file', file=sys.stderr)
-        return 2
     if args.recover:
         try:
             fixed = recover(args.bag, args.recover)
