@@ -166,7 +166,9 @@ def test_a_plan_builds_its_ppoly_on_first_use_and_samples_as_the_eager_one():
     for a, b in zip(tr.sample(50.0), want):
         assert np.array_equal(a, b)
     # a plan whose phases are not finite is refused when planned, not when first evaluated
-    with pytest.raises(PlanningError, match='breakpoints must be finite'):
+    # (the hot path trusts its inputs: the inf runs through the phase arithmetic first)
+    with pytest.raises(PlanningError, match='breakpoints must be finite'), \
+            np.errstate(invalid='ignore'):
         profiles.trapezoid_from_state([0.0, 0.0], [0.0, math.inf], [1.0, 1.0], [1.0, 1.0],
                                       [1.0, 1.0])
 
