@@ -2,6 +2,7 @@
 graph with a client."""
 import contextlib
 import os
+import threading
 import time
 
 
@@ -44,6 +45,75 @@ def spin_until_shutdown(executor, context):
             raise
 
 
+class InProcess:
+    """Nodes of this process in an rclpy context of their own, spun by one executor in a
+    background thread: the test's client node ``cli`` (named ``client_name``) and the nodes
+    under test, added with :meth:`add` (made with ``context=self.ctx``) before :meth:`start`.
+
+    :meth:`subscribe` keeps the messages of a topic in ``got[key]`` (under ``lock``; read them
+    with :meth:`count` and :meth:`last`); :meth:`close` shuts the executor, the nodes and the
+    context down and joins the thread.
+    """
+
+    def __init__(self, client_name):
+        import rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.cli = rclpy.create_node(client_name, context=self.ctx)
+        self.lock = threading.Lock()
+        self.got = {}
+        self._nodes = []
+        self.executor = self.thread = None
+
+    def add(self, node):
+        """Spin ``node`` (a node under test) with the client; returns it."""
+        self._nodes.append(node)
+        return node
+
+    def keep(self, key):
+        """A subscription callback appending each message to ``got[key]``."""
+        self.got.setdefault(key, [])
+
+        def cb(msg):
+            with self.lock:
+                self.got[key].append(msg)
+        return cb
+
+    def subscribe(self, key, msg_type, topic, qos):
+        """Keep the client's messages on ``topic`` in ``got[key]``."""
+        return self.cli.create_subscription(msg_type, topic, self.keep(key), qos)
+
+    def count(self, key):
+        with self.lock:
+            return len(self.got[key])
+
+    def last(self, key):
+        with self.lock:
+            return self.got[key][-1]
+
+    def start(self):
+        """Start spinning the nodes under test and the client in the background thread."""
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        for node in self._nodes + [self.cli]:
+            self.executor.add_node(node)
+        self.thread = threading.Thread(target=spin_until_shutdown, args=(self.executor, self.ctx),
+                                       daemon=True)
+        self.thread.start()
+
+    def close(self):
+        import rclpy
+        try:
+            if self.executor is not None:
+                self.executor.shutdown(timeout_sec=1.0)
+            for node in self._nodes + [self.cli]:
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=self.ctx)
+            if self.thread is not None:
+                self.thread.join(timeout=2.0)
+
+
 def locked_action_client(node, action_type, name):
     """An rclpy ActionClient safe to call from one thread while another spins it.
 
@@ -53,8 +123,6 @@ def locked_action_client(node, action_type, name):
     response': the client waits for a result that never comes. One lock around sending and
     handling closes that window.
     """
-    import threading
-
     from rclpy.action import ActionClient
 
     class LockedActionClient(ActionClient):

@@ -1,6 +1,5 @@
 """kinematics node over real DDS (in-process): stamps, FK/Jacobian values, markers, diagnostics."""
 import math
-import threading
 import time
 
 import numpy as np
@@ -10,8 +9,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
-from helpers import spin_until_shutdown, wait_until  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from helpers import InProcess, wait_until  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -49,46 +47,23 @@ def wait_for(pred, timeout=10.0, what=None):
     return True
 
 
-class Harness:
+class Harness(InProcess):
     def __init__(self):
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = KinematicsNode(context=self.ctx, parameter_overrides=[
+        super().__init__('kinematics_test_client')
+        self.node = self.add(KinematicsNode(context=self.ctx, parameter_overrides=[
             Parameter('trail_length', value=TRAIL), Parameter('base_frame', value='world'),
-            Parameter('marker_rate', value=0.0)])
+            Parameter('marker_rate', value=0.0)]))
         self.node.diag.min_interval = 0.05
-        self.cli = rclpy.create_node('kinematics_test_client', context=self.ctx)
         self.pub = self.cli.create_publisher(JointState, 'joint_states', 10)
-        self.lock = threading.Lock()
-        self.got = {'pose': [], 'jac': [], 'markers': [], 'diag': []}
         for key, typ, topic in (('pose', PoseStamped, 'ee_pose'),
                                 ('jac', Float64MultiArray, 'jacobian'),
                                 ('markers', MarkerArray, 'robot_markers'),
                                 ('diag', DiagnosticArray, '/diagnostics')):
-            self.cli.create_subscription(typ, topic, self._cb(key), 50)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.cli)
-        self.thread = threading.Thread(target=spin_until_shutdown,
-                                       args=(self.executor, self.ctx), daemon=True)
-        self.thread.start()
+            self.subscribe(key, typ, topic, 50)
+        self.start()
         assert wait_for(lambda: self.pub.get_subscription_count() > 0
                         and self.node.marker_pub.get_subscription_count() > 0, 20.0,
                         'the node and the client to match')
-
-    def _cb(self, key):
-        def cb(msg):
-            with self.lock:
-                self.got[key].append(msg)
-        return cb
-
-    def count(self, key):
-        with self.lock:
-            return len(self.got[key])
-
-    def last(self, key):
-        with self.lock:
-            return self.got[key][-1]
 
     def statuses(self, what, text=''):
         with self.lock:
@@ -99,15 +74,6 @@ class Harness:
         n = {k: self.count(k) for k in ('pose', 'jac', 'markers')}
         self.pub.publish(joint_state_msg(names, q, stamp=stamp))
         return n
-
-    def close(self):
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-            self.cli.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=self.ctx)
-            self.thread.join(timeout=2.0)
 
 
 @pytest.fixture(scope='module')

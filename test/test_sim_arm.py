@@ -4,7 +4,6 @@ The node and a client run in one executor thread; the tests wait (bounded) for t
 assert on: a joint_states stamped after the event (states are stamped with the simulated time
 of their step, on the ROS clock), a diagnostic, a counter.
 """
-import threading
 import time
 
 import numpy as np
@@ -13,8 +12,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from helpers import spin_until_shutdown, wait_until  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from helpers import InProcess, wait_until  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -28,29 +26,21 @@ AMAX = 4.0   # lab_3dof limits: 2 rad/s, 4 rad/s^2, +-pi
 Q0 = [0.1, 0.2, -0.1]
 
 
-class Harness:
+class Harness(InProcess):
     def __init__(self):
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.arm = SimArmNode(context=self.ctx, parameter_overrides=[
+        super().__init__('sim_arm_test_client')
+        self.arm = self.add(SimArmNode(context=self.ctx, parameter_overrides=[
             Parameter('publish_rate', value=200.0),
             Parameter('command_timeout', value=0.3),
             Parameter('stats_period', value=0.3),
-            Parameter('initial_positions', value=Q0)])
+            Parameter('initial_positions', value=Q0)]))
         self.arm.diag.min_interval = 0.05   # short throttle so that tests see repeated reports
-        self.cli = rclpy.create_node('sim_arm_test_client', context=self.ctx)
         self.pub = self.cli.create_publisher(JointTrajectory, 'joint_command', 10)
         self.states, self.diags = [], []
-        self.lock = threading.Lock()
         self.cli.create_subscription(JointState, 'joint_states', self._on_state, 50)
         self.cli.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
         self.reset_client = self.cli.create_client(Trigger, 'sim_arm/reset')
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.arm)
-        self.executor.add_node(self.cli)
-        self.thread = threading.Thread(target=spin_until_shutdown,
-                                       args=(self.executor, self.ctx), daemon=True)
-        self.thread.start()
+        self.start()
         wait_until(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5, 20.0,
                    what='sim_arm to subscribe to joint_command and publish joint_states')
 
@@ -88,15 +78,6 @@ class Harness:
         with self.lock:
             self.states.clear()
             self.diags.clear()
-
-    def close(self):
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.arm.destroy_node()
-            self.cli.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=self.ctx)
-            self.thread.join(timeout=2.0)
 
 
 @pytest.fixture(scope='module')

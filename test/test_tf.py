@@ -2,7 +2,6 @@
 composed from the root along the chain, are the FK of the joint_states they are stamped with;
 a short graph run's bag holds /tf, /tf_static and robot_description and rosbags reads them;
 the node can take its robot from a robot_description topic."""
-import threading
 
 import numpy as np
 import pytest
@@ -12,8 +11,7 @@ pytest.importorskip('tf2_msgs')
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
-from helpers import spin_until_shutdown, wait_until  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from helpers import InProcess, wait_until  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -88,30 +86,20 @@ def graph_run(tmp_path_factory):
     g = Graph(['planner', 'sim_arm', 'kinematics', 'recorder'], env=env, log_dir=tmp / 'logs',
               params={'sim_arm': {'initial_positions': [0.4, -0.7, 1.1]},
                       'recorder': {'output': str(bag)}})
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    got = {'js': {}, 'tf': [], 'static': []}
-    lock = threading.Lock()
-    node = rclpy.create_node('tf_test_client', context=ctx)
+    client = InProcess('tf_test_client')
+    node, got, lock = client.cli, client.got, client.lock
+    got['js'] = {}
 
-    def keep(key):
-        def cb(msg):
-            with lock:
-                if key == 'js':
-                    got['js'][stamp_ns(msg.header.stamp)] = (list(msg.name), list(msg.position))
-                else:
-                    got[key].append(msg)
-        return cb
-    node.create_subscription(JointState, 'joint_states', keep('js'), 1000)
-    node.create_subscription(TFMessage, '/tf', keep('tf'), 1000)
-    node.create_subscription(TFMessage, '/tf_static', keep('static'), LATCHED)
+    def keep_js(msg):
+        with lock:
+            got['js'][stamp_ns(msg.header.stamp)] = (list(msg.name), list(msg.position))
+    node.create_subscription(JointState, 'joint_states', keep_js, 1000)
+    client.subscribe('tf', TFMessage, '/tf', 1000)
+    client.subscribe('static', TFMessage, '/tf_static', LATCHED)
     goal_pub = node.create_publisher(JointState, 'goal', 10)
-    executor = SingleThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    thread = threading.Thread(target=spin_until_shutdown, args=(executor, ctx), daemon=True)
     try:
         g.start()
-        thread.start()
+        client.start()
 
         def recorder_subscribed():
             # the recorder, besides this client (and kinematics, planner), subscribes each topic
@@ -133,8 +121,7 @@ def graph_run(tmp_path_factory):
                 return len(got['tf']) >= n0 + 100 and got['static'] and len(moving) >= 50
         wait_until(enough, 30.0, what='100 /tf messages, /tf_static and the arm moving')
     finally:
-        rclpy.try_shutdown(context=ctx)
-        thread.join(timeout=2.0)
+        client.close()
         codes = g.stop(timeout=5.0, order=['planner', 'sim_arm', 'kinematics', 'recorder'])
     with lock:
         yield {'bag': bag, 'codes': codes, **got}
@@ -193,56 +180,25 @@ def test_bag_holds_tf_and_robot_description_readable_by_rosbags(graph_run):
 
 # -- in process: the robot from a robot_description topic --------------------------------------
 
-class TopicHarness:
+class TopicHarness(InProcess):
     def __init__(self):
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = __import__('trajectory_planner.ros.kinematics', fromlist=['x']) \
-            .KinematicsNode(context=self.ctx, parameter_overrides=[
-                Parameter('robot_source', value='topic'), Parameter('marker_rate', value=0.0)])
+        super().__init__('tf_topic_client')
+        self.node = self.add(__import__('trajectory_planner.ros.kinematics', fromlist=['x'])
+                             .KinematicsNode(context=self.ctx, parameter_overrides=[
+                                 Parameter('robot_source', value='topic'),
+                                 Parameter('marker_rate', value=0.0)]))
         self.node.diag.min_interval = 0.0
-        self.cli = rclpy.create_node('tf_topic_client', context=self.ctx)
         self.desc_pub = self.cli.create_publisher(String, 'robot_description', LATCHED)
         self.js_pub = self.cli.create_publisher(JointState, 'joint_states', 10)
-        self.lock = threading.Lock()
-        self.got = {'tf': [], 'static': [], 'pose': [], 'diag': []}
         for key, typ, topic, qos in (('tf', TFMessage, '/tf', 100),
                                      ('static', TFMessage, '/tf_static', LATCHED),
                                      ('pose', PoseStamped, 'ee_pose', 100),
                                      ('diag', DiagnosticArray, '/diagnostics', 100)):
-            self.cli.create_subscription(typ, topic, self._keep(key), qos)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.cli)
-        self.thread = threading.Thread(target=spin_until_shutdown,
-                                       args=(self.executor, self.ctx), daemon=True)
-        self.thread.start()
+            self.subscribe(key, typ, topic, qos)
+        self.start()
         wait_until(lambda: self.js_pub.get_subscription_count() > 0
                    and self.desc_pub.get_subscription_count() > 0, 20.0,
                    what='the node and the client to match')
-
-    def _keep(self, key):
-        def cb(msg):
-            with self.lock:
-                self.got[key].append(msg)
-        return cb
-
-    def count(self, key):
-        with self.lock:
-            return len(self.got[key])
-
-    def last(self, key):
-        with self.lock:
-            return self.got[key][-1]
-
-    def close(self):
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-            self.node.destroy_node()
-            self.cli.destroy_node()
-        finally:
-            rclpy.try_shutdown(context=self.ctx)
-            self.thread.join(timeout=2.0)
 
 
 @pytest.fixture(scope='module')

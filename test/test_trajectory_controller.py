@@ -9,7 +9,6 @@ import json
 import pathlib
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
@@ -20,8 +19,7 @@ pytest.importorskip('control_msgs')
 from action_msgs.msg import GoalStatus  # noqa: E402
 from control_msgs.action import FollowJointTrajectory  # noqa: E402
 from control_msgs.msg import JointTolerance, JointTrajectoryControllerState  # noqa: E402
-from helpers import locked_action_client, spin_until_shutdown, wait_until  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from helpers import InProcess, locked_action_client, wait_until  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import JointTrajectoryPoint  # noqa: E402
 
@@ -33,26 +31,20 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 Q_C = [-np.pi / 2, np.pi / 4, 0.0]       # Task B's end, q_c
 
 
-class Client:
+class Client(InProcess):
     """An ActionClient on /sim_arm/follow_joint_trajectory plus joint_states and
     controller_state subscriptions, spun in a background thread."""
 
     def __init__(self):
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx)
-        self.node = rclpy.create_node('fjt_test_client', context=self.ctx)
+        super().__init__('fjt_test_client')
+        self.node = self.cli
         self.action = locked_action_client(self.node, FollowJointTrajectory,
                                            '/sim_arm/follow_joint_trajectory')
-        self.lock = threading.Lock()
         self.states, self.ctrl, self.state_stamps = [], [], []
         self.node.create_subscription(JointState, '/joint_states', self._on_state, 100)
         self.node.create_subscription(JointTrajectoryControllerState,
                                       '/sim_arm/controller_state', self._on_ctrl, 100)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=spin_until_shutdown,
-                                       args=(self.executor, self.ctx), daemon=True)
-        self.thread.start()
+        self.start()
 
     def _on_state(self, msg):
         with self.lock:
@@ -85,11 +77,6 @@ class Client:
         res = handle.get_result_async()
         wait_until(res.done, timeout, what='the action result')
         return True, res.result().status, res.result().result
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
 
 
 @pytest.fixture(scope='module')
