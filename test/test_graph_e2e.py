@@ -93,11 +93,15 @@ def _command_after(client, t, timeout=WAIT):
 
 
 def _go(client, q, timeout=WAIT):
-    """Move the arm to q with a goal and wait until it rests there."""
+    """Move the arm to q with a goal and wait until it rests there and the plan has ended on the
+    planner's clock (a joint_command stamped at or after its end: the arm can be within the
+    tolerance a few ms earlier, while the planner still runs the plan and refuses a
+    task-space goal, which starts at rest)."""
     plan, reason, _ = client.send_goal(NAMES, q, timeout=WAIT)
     assert plan is not None, reason
     assert client.wait_settled(q, NAMES, _sec(plan.points[-1].time_from_start) + timeout,
                                tol=1e-3, vel_tol=1e-2)
+    _command_after(client, _end(plan), timeout)
     return plan
 
 
