@@ -62,7 +62,8 @@ PARAMETERS = (
           read_only=True, range=(0.01, 10.0)),
     Param('queue_depth', 1000, 'Subscription history depth (absorbs stalls while a chunk is '
           'written).', read_only=True, range=(1, 100000)),
-    Param('exit_on_stop', True, 'Exit the process once ~/stop has finished the bag.',
+    Param('exit_on_stop', True, 'Exit the process once ~/stop has finished the bag (1 s '
+          'later, so that the response reaches the caller).',
           read_only=True),
     Param('min_free_mb', 16.0, 'Refuse to start with less free space than this on the bag\'s '
           'file system [MB].', read_only=True, range=(0.0, 1e6)),
@@ -164,6 +165,7 @@ class Recorder(Node):
         self._me = (self.get_name(), self.get_namespace())
         self.topics = {}
         self.stopped = False
+        self.stopped_at = None          # time.monotonic() of the first ~/stop
         self.failed = None          # why the disk refused a write, once it has
         self.exit_status = 0
         self._last_report = None
@@ -332,12 +334,19 @@ class Recorder(Node):
 
     def _on_stop(self, request, response):
         report = self.finish()
-        self.stopped = True
+        if not self.stopped:
+            self.stopped, self.stopped_at = True, time.monotonic()
         response.success = report is not None
         response.message = (json.dumps({'bag': self.output, 'written': report['written'],
                                         'lost': report['lost']})
                             if report else 'already stopped')
         return response
+
+
+#: Seconds the node stays up after ~/stop (exit_on_stop): Fast DDS sends the response from its
+#: own thread after the callback returns, and a process that exits at once can take the
+#: response with it (seen on a loaded machine: the bag finished, the caller got no answer).
+STOP_GRACE = 1.0
 
 
 def main(args=None):
@@ -347,8 +356,9 @@ def main(args=None):
     # message callback between counting a message received and counting it written, and the
     # bag's final stats would then report a message lost that was not.
     return runtime.run_node(Recorder, 'recorder', args, executor=SingleThreadedExecutor,
-                            until=lambda node: (node.stopped and node.exit_on_stop) or
-                            node.failed is not None,
+                            until=lambda node: node.failed is not None or (
+                                node.stopped and node.exit_on_stop and
+                                time.monotonic() - node.stopped_at >= STOP_GRACE),
                             flag_signals=True, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':
