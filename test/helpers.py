@@ -1,5 +1,5 @@
-"""Helpers shared by the ROS tests: bounded waits that say what they waited for, and a live
-graph with a client."""
+"""Helpers shared by the ROS tests: bounded waits that say what they waited for, nodes spun in
+this process (:class:`InProcess`), and a live graph with a client (:func:`live_graph`)."""
 import contextlib
 import os
 import threading
