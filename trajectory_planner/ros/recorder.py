@@ -167,6 +167,7 @@ class Recorder(Node):
         self.stopped = False
         self.stopped_at = None          # time.monotonic() of the first ~/stop
         self.failed = None          # why the disk refused a write, once it has
+        self.failed_at = None       # time.monotonic() then
         self.exit_status = 0
         self._last_report = None
         self._discovery = self.create_timer(float(gp('discovery_period').value), self._discover)
@@ -284,7 +285,7 @@ class Recorder(Node):
         """The file system refused a write: report it, finish what can be finished, exit 3."""
         if self.failed is not None:
             return
-        self.failed = str(exc)
+        self.failed, self.failed_at = str(exc), time.monotonic()
         self.exit_status = EXIT_DISK
         self.diag.error('bag', self.failed, throttle=False, bag=self.output)
         # written = what the file holds: the messages of the chunk that failed count as lost
@@ -343,10 +344,18 @@ class Recorder(Node):
         return response
 
 
-#: Seconds the node stays up after ~/stop (exit_on_stop): Fast DDS sends the response from its
-#: own thread after the callback returns, and a process that exits at once can take the
-#: response with it (seen on a loaded machine: the bag finished, the caller got no answer).
+#: Seconds the node stays up after ~/stop (exit_on_stop) or a disk failure: Fast DDS sends the
+#: response (or the ERROR on /diagnostics) from its own thread after the callback returns, and a
+#: process that exits at once can take it along (seen on a loaded machine: the bag finished,
+#: the caller got no answer).
 STOP_GRACE = 1.0
+
+
+def _finished(node):
+    """True STOP_GRACE s after the bag was finished by ~/stop (exit_on_stop) or a disk failure."""
+    ends = [t for t in (node.stopped_at if node.exit_on_stop else None, node.failed_at)
+            if t is not None]
+    return bool(ends) and time.monotonic() - min(ends) >= STOP_GRACE
 
 
 def main(args=None):
@@ -356,9 +365,7 @@ def main(args=None):
     # message callback between counting a message received and counting it written, and the
     # bag's final stats would then report a message lost that was not.
     return runtime.run_node(Recorder, 'recorder', args, executor=SingleThreadedExecutor,
-                            until=lambda node: node.failed is not None or (
-                                node.stopped and node.exit_on_stop and
-                                time.monotonic() - node.stopped_at >= STOP_GRACE),
+                            until=_finished,
                             flag_signals=True, errors=(BagError,), freeze_gc=False)
 
 if __name__ == '__main__':
