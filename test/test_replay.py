@@ -137,7 +137,9 @@ def test_record_info_replay_round_trip(ros, procs, tmp_path):
     recorded = {t: [m.data for m in bag.read_messages(out, [t])] for t in counts}
     js_times = [m.log_time for m in bag.read_messages(out, ['/joint_states'])]
 
-    got_js = raw_collector(node, 'joint_states', JointState)
+    # a history for every message: the replay's 60 arrive faster than a loaded machine may
+    # spin this process
+    got_js = raw_collector(node, 'joint_states', JointState, qos=1000)
     got_plan = raw_collector(node, 'planned_trajectory', JointTrajectory, latched())
     rate = 2.0
     play = subprocess.Popen(CLI + ['replay', str(out), '--rate', str(rate),

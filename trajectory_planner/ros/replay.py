@@ -231,6 +231,13 @@ class Replay(Node):
                        f'publish under /NS, or --force')
 
     # -- playback ------------------------------------------------------------------------
+    def _wait_acked(self):
+        from rclpy.duration import Duration
+        for topic, pub in self.bag_publishers.items():
+            if not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT)):
+                self.get_logger().warning(f'{topic}: not every subscriber acknowledged the '
+                                          f'replayed messages within {ACK_TIMEOUT:g} s')
+
     def play(self, progress=None):
         """Play the bag (blocking); ``progress(done, total, bag_elapsed_s, bag_duration_s)``.
 
@@ -239,13 +246,13 @@ class Replay(Node):
         """
         self.check_live()
         self.wait_for_matches()
-        if self.delay > 0:
-            self._wait_until(time.perf_counter() + self.delay, lambda _: 0)
         start_ns = self.info['start_ns']
+        first_ns = None if start_ns is None else start_ns + int(self.start_offset * 1e9)
+        if self.delay > 0:              # /clock holds the replay's first time meanwhile
+            self._wait_until(time.perf_counter() + self.delay, lambda _: first_ns or 0)
         if start_ns is None:
             self.done = True
             return dict(self.published)
-        first_ns = start_ns + int(self.start_offset * 1e9)
         duration = max(self.info['duration_s'] - self.start_offset, 0.0)
         selected = set(self.bag_publishers)
         while self.context.ok():
@@ -270,14 +277,22 @@ class Replay(Node):
                     progress(done, self.total, (msg.log_time - first_ns) / 1e9, duration)
             if not self.loop:
                 break
-        self.done = True
         sent = sum(self.published.values())
+        if self.context.ok():
+            self._wait_acked()
+        self.done = True
         if not self.context.ok():
             self.interrupted = True             # the caller says so: the logger is down
             self.exit_status = 130
         else:
             self.get_logger().info(f'replay finished: {sent} messages')
         return dict(self.published)
+
+
+#: Seconds the replay waits at its end for reliable subscribers to acknowledge what it sent
+#: (Fast DDS acknowledges at its writer's heartbeat, up to 3 s later), so that exiting does not
+#: take the last messages along.
+ACK_TIMEOUT = 5.0
 
 
 def main(args=None):
