@@ -324,8 +324,19 @@ class Client:
         self.PoseStamped, self.Path = PoseStamped, Path
         self.ee_goal_pub = self.node.create_publisher(PoseStamped, 'ee_goal', 10)
         self.ee_path_pub = self.node.create_publisher(Path, 'ee_path', 10)
+        # Trigger clients made now, not at the first call: a server drops the response to a
+        # client whose reply reader it has not matched yet (rmw_fastrtps waits 100 ms for it)
+        self._triggers = {}
+        for service in (f'/{planner}/cancel', 'sim_arm/reset'):
+            self._trigger_client(service)
         self._executor = rclpy.executors.SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
+
+    def _trigger_client(self, service):
+        from std_srvs.srv import Trigger
+        if service not in self._triggers:
+            self._triggers[service] = self.node.create_client(Trigger, service)
+        return self._triggers[service]
 
     def _keeper(self, key):
         store, times = self.msgs[key], self.recv[key]
@@ -514,15 +525,12 @@ class Client:
     def call_trigger(self, service, timeout=5.0):
         """Call a std_srvs/Trigger service; returns the response or None on timeout."""
         from std_srvs.srv import Trigger
-        cli = self.node.create_client(Trigger, service)
-        try:
-            if not self.wait(cli.service_is_ready, timeout):
-                return None
-            future = cli.call_async(Trigger.Request())
-            self.wait(future.done, timeout)
-            return future.result() if future.done() else None
-        finally:
-            self.node.destroy_client(cli)
+        cli = self._trigger_client(service)
+        if not self.wait(cli.service_is_ready, timeout):
+            return None
+        future = cli.call_async(Trigger.Request())
+        self.wait(future.done, timeout)
+        return future.result() if future.done() else None
 
     def close(self):
         """Destroy the node and the executor."""
