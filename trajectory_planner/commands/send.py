@@ -184,7 +184,6 @@ def run(args):
         if args.no_wait:
             _acknowledged(pub, topic, args.timeout)
             return 0
-        t0 = time.monotonic()
         ok = _wait_motion(client, req, plan, duration, args)
         state = client.last_state()
         if state is None:
@@ -194,7 +193,9 @@ def run(args):
         if not ok:
             return _fail(f'the arm did not settle within {duration + args.settle_timeout:.1f} s '
                          f'(max |q - goal| {err:.4g})')
-        print(f'settled after {time.monotonic() - t0:.2f} s: max |q - goal| {err:.2e}')
+        start = plan.header.stamp.sec + plan.header.stamp.nanosec * 1e-9
+        print(f'settled after {client.now() - start:.2f} s (from the plan\'s start): '
+              f'max |q - goal| {err:.2e}')
         _acknowledged(pub, topic, args.timeout)
         for line in summary(client, plan, req):
             print(line)
