@@ -226,9 +226,12 @@ def feed(client, publishers, cases, timeout=10.0, lossy_timeout=2.0, spacing=0.5
     /diagnostics (or a plan when it may be planned); returns the :data:`Outcome` of each, in
     the order sent.
 
-    Each topic gets a case at most every ``spacing`` s, the topics interleaved (the next case is
-    that of the topic free first): the planner's diagnostics drop a report identical to one of
-    the last 0.5 s, and two malformed messages can have the same reason."""
+    Each topic gets its next case ``spacing`` s after the previous one was answered, the topics
+    interleaved (the next case is that of the topic free first): the planner's diagnostics drop
+    a report identical to one of the last 0.5 s, and two malformed messages can have the same
+    reason. A smaller case on a best-effort input is published again every ``spacing`` s until
+    answered: the planner keeps only the last few samples of such a topic, and one among
+    sim_arm's can be lost or overwritten on a loaded machine."""
     queues = {}
     for case in cases:
         queues.setdefault(case.what, []).append(case)
@@ -241,12 +244,16 @@ def feed(client, publishers, cases, timeout=10.0, lossy_timeout=2.0, spacing=0.5
         if wait > 0:
             client.spin(wait)
         n_diag, n_plan = len(client.msgs['diagnostics']), len(client.msgs['planned_trajectory'])
-        publishers[what].publish(case.data)
-        sent = client.now()
-        free[what] = sent + spacing
         lossy = what in LOSSY and len(case.data) > LOSSY_BYTES
-        answer = client.wait(lambda c=case, a=n_diag, b=n_plan: _answer(client, c.what, a, b,
-                                                                        c.expect),
-                             lossy_timeout if lossy else timeout)
+        resend = what in LOSSY and not lossy
+        sent = client.now()
+        deadline = sent + (lossy_timeout if lossy else timeout)
+        answer = None
+        while answer is None and client.now() < deadline:
+            publishers[what].publish(case.data)
+            answer = client.wait(lambda c=case, a=n_diag, b=n_plan: _answer(
+                client, c.what, a, b, c.expect),
+                min(spacing, deadline - client.now()) if resend else deadline - client.now())
+        free[what] = client.now() + spacing
         out.append(Outcome(case, sent, answer or None))
     return out
