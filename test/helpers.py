@@ -101,6 +101,15 @@ class InProcess:
                                        daemon=True)
         self.thread.start()
 
+    def ready(self, predicate, timeout, what):
+        """Wait (bounded) until ``predicate()`` holds once started; on a timeout close everything
+        first (a harness that failed in ``__init__`` is never closed by its fixture)."""
+        try:
+            return wait_until(predicate, timeout, what=what)
+        except BaseException:
+            self.close()
+            raise
+
     def close(self):
         import rclpy
         try:
@@ -176,8 +185,10 @@ def live_graph(nodes, log_dir, name, params=None, startup=120.0, ready=None, **c
                         f'{g.log_tail("planner")}')
         yield client
     finally:
-        if client is not None:
-            client.close()
-        rclpy.try_shutdown(context=ctx)
-        codes = g.stop(timeout=5.0)
+        try:
+            if client is not None:
+                client.close()
+            rclpy.try_shutdown(context=ctx)
+        finally:
+            codes = g.stop(timeout=5.0)
         assert all(c is not None for c in codes.values()), codes

@@ -12,6 +12,8 @@ rclpy = pytest.importorskip('rclpy')
 
 from helpers import live_graph  # noqa: E402
 
+from trajectory_planner.ros.convert import to_time_msg  # noqa: E402
+
 NAMES = ['joint1', 'joint2', 'joint3']
 WAIT = 20.0
 STARTUP = 120.0
@@ -53,10 +55,28 @@ def _planner_says(client, since, what, text):
 
 
 def _spoof(client, q, qd=None):
+    """Publish one spoofed joint_states sample, stamped after the newest real one (so that its
+    refusal is for its values, not for going back in time)."""
     msg = client.JointState(name=NAMES, position=[float(x) for x in q],
                             velocity=[float(x) for x in (qd if qd is not None else [0.0] * 3)])
-    msg.header.stamp = client.node.get_clock().now().to_msg()
+    last = client.stamp('joint_states', -1) if client.msgs['joint_states'] else 0.0
+    msg.header.stamp = to_time_msg(max(client.now(), last + 1e-3))
     client.spoof.publish(msg)
+
+
+def _spoof_until_refused(client, since, q, qd, reason):
+    """Publish the spoofed sample every 0.2 s until the planner's rejection containing
+    ``reason`` comes (at most WAIT s): joint_states is best effort and the planner keeps the
+    last 5 samples, so one sample among sim_arm's 100 Hz can be lost or overwritten. Between two
+    copies the real samples clear the planner's memory of the jump."""
+    deadline = client.now() + WAIT
+    while client.now() < deadline:
+        _spoof(client, q, qd)
+        st = client.wait(lambda: next((st for _, st in client.statuses(since, 'joint_states')
+                                       if reason in st.message), None), 0.2)
+        if st is not None:
+            return st
+    return None
 
 
 @pytest.mark.parametrize('offset, qd, reason', [
@@ -69,8 +89,7 @@ def test_a_spoofed_joint_states_sample_is_refused_and_not_planned_from(graph, of
     home = np.array([0.3, -0.2, 0.4])
     _go(graph, home)
     n_diag = len(graph.msgs['diagnostics'])
-    _spoof(graph, home + offset, qd)
-    st = _planner_says(graph, n_diag, 'joint_states', reason)
+    st = _spoof_until_refused(graph, n_diag, home + offset, qd, reason)
     assert st is not None and st.message.startswith('rejected'), \
         [s.message for _, s in graph.statuses(n_diag)]
     # the next goal starts where the arm is, not where the spoofed sample put it

@@ -61,9 +61,9 @@ class Harness(InProcess):
                                 ('diag', DiagnosticArray, '/diagnostics')):
             self.subscribe(key, typ, topic, 50)
         self.start()
-        assert wait_for(lambda: self.pub.get_subscription_count() > 0
-                        and self.node.marker_pub.get_subscription_count() > 0, 20.0,
-                        'the node and the client to match')
+        self.ready(lambda: self.pub.get_subscription_count() > 0
+                   and self.node.marker_pub.get_subscription_count() > 0, 20.0,
+                   'the node and the client to match')
 
     def statuses(self, what, text=''):
         with self.lock:
@@ -180,10 +180,13 @@ def test_marker_rate_decimates_by_input_stamps(h):
     assert h.node.set_parameters([Parameter('marker_rate', value=10)])[0].successful
     try:
         n_pose, n_markers = h.count('pose'), h.count('markers')
-        for k in range(30):      # 0.3 s of 100 Hz stamps
+        # 0.3 s of 100 Hz stamps; each waits for its ee_pose (the history is 10 deep: a burst
+        # could overwrite samples while the executor thread is held up); decimation goes by the
+        # stamps, so the pacing does not matter
+        for k in range(30):
             h.pub.publish(joint_state_msg(NAMES, [0.2, 0.3, 0.001 * k], stamp=500.0 + 0.01 * k))
-            time.sleep(0.005)
-        assert wait_for(lambda: h.count('pose') >= n_pose + 30, 10.0, '30 ee_poses')
+            assert wait_for(lambda k=k: h.count('pose') >= n_pose + k + 1, 10.0,
+                            f'the ee_pose of sample {k}')
         assert h.count('pose') == n_pose + 30
         # one more message, stamped 500.40 (due): its markers come after any of the 30 before,
         # so once they are here every marker of the 30 has arrived

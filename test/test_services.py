@@ -44,7 +44,7 @@ from trajectory_planner.ros.graph import node_command, private_env  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = ('lab_3dof', 'puma560', 'ur5e')
 SPECS = sorted(p.name for p in (ROOT / 'config').glob('*.yaml') if p.name != 'params.yaml')
-STARTUP = 60.0
+STARTUP = 120.0      # s: four processes importing numpy/scipy/rclpy on a loaded machine
 CALL = 60.0          # s: one service call, bounded (an IK request on a loaded machine)
 
 
@@ -85,9 +85,13 @@ class Services:
                                                               f'/{r}/kinematics/compute_fk')
             self.clients[f'{r}/ik'] = self.node.create_client(ComputeIK,
                                                               f'/{r}/kinematics/compute_ik')
-        for cli in self.clients.values():
-            wait_until(cli.service_is_ready, STARTUP, self.executor,
-                       f'service {cli.srv_name} ({self.dead() or "all alive"})')
+        try:
+            for cli in self.clients.values():
+                wait_until(cli.service_is_ready, STARTUP, self.executor,
+                           f'service {cli.srv_name} ({self.dead() or "all alive"})')
+        except BaseException:
+            self.close()         # the fixture never gets this object to close
+            raise
 
     def dead(self):
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}

@@ -41,8 +41,8 @@ class Harness(InProcess):
         self.cli.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
         self.reset_client = self.cli.create_client(Trigger, 'sim_arm/reset')
         self.start()
-        wait_until(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5, 20.0,
-                   what='sim_arm to subscribe to joint_command and publish joint_states')
+        self.ready(lambda: self.pub.get_subscription_count() > 0 and len(self.states) > 5, 20.0,
+                   'sim_arm to subscribe to joint_command and publish joint_states')
 
     def _on_state(self, msg):
         with self.lock:

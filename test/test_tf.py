@@ -111,9 +111,22 @@ def graph_run(tmp_path_factory):
                    what=f'the recorder to subscribe /tf, /tf_static, robot_description '
                         f'(dead: {g.dead()}; recorder log: {g.log_tail("recorder", 5)})')
 
-        goal_pub.publish(joint_state_msg(['joint1', 'joint2', 'joint3'], [-0.2, 0.5, 0.3]))
         with lock:
             n0 = len(got['tf'])
+
+        def moved():
+            with lock:
+                return len({tuple(q) for _, q in got['js'].values()}) >= 5
+        # the planner may not be ready for it yet (no joint_states taken, controller not
+        # matched): the goal again every second until the arm moves
+        goal = joint_state_msg(['joint1', 'joint2', 'joint3'], [-0.2, 0.5, 0.3])
+        for _ in range(30):
+            goal_pub.publish(goal)
+            try:
+                wait_until(moved, 1.0, what='the arm to move')
+                break
+            except AssertionError:
+                continue
 
         def enough():         # 100 /tf since the recorder subscribed, while the arm moves
             with lock:
@@ -196,9 +209,9 @@ class TopicHarness(InProcess):
                                      ('diag', DiagnosticArray, '/diagnostics', 100)):
             self.subscribe(key, typ, topic, qos)
         self.start()
-        wait_until(lambda: self.js_pub.get_subscription_count() > 0
+        self.ready(lambda: self.js_pub.get_subscription_count() > 0
                    and self.desc_pub.get_subscription_count() > 0, 20.0,
-                   what='the node and the client to match')
+                   'the node and the client to match')
 
 
 @pytest.fixture(scope='module')

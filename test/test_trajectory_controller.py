@@ -141,6 +141,8 @@ def test_task_b_succeeds_within_the_goal_tolerance(arm):
 
 
 def test_unknown_joint_is_invalid_joints_and_the_arm_holds(arm):
+    # at rest first: SUCCEEDED came once the arm was within the goal tolerance, still settling
+    wait_until(lambda: np.all(np.abs(arm.states[-1][1]) < 1e-6), 5.0, what='rest')
     with arm.lock:
         q_before = arm.states[-1][0]
     goal = goal_from_points(['joint1', 'elbow', 'joint3'],
