@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from trajectory_planner import multipoint as mp
@@ -455,11 +455,15 @@ def test_prop_time_shift_invariance(wp, dt):
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(waypoints(min_points=2, max_points=6), st.sampled_from(['spline', 'cubic', 'quintic']),
        st.floats(0.2, 3.0), st.floats(0.2, 5.0))
+@example(wp=(np.arange(4.0), np.array([[0.0], [1.0], [1.0], [1.0]])), method='spline',
+         vmax=1.0, amax=1.0)                 # three equal points in a row (a fresh clone's run)
 def test_prop_plan_via_respects_limits(wp, method, vmax, amax):
     _, q = wp
     if np.ptp(q, axis=0).max() < 1e-3:
         q = q + np.arange(q.shape[0])[:, None]
-    q[1:, 0] += np.where(np.all(q[1:] == q[:-1], axis=1), 0.5, 0.0)   # no repeated waypoint
+    # no repeated waypoint (plan_via refuses them without times): each repeat moves joint 0 of
+    # it and of every later point by 0.5, so a run of repeats is spread out too
+    q[1:, 0] += 0.5 * np.cumsum(np.all(q[1:] == q[:-1], axis=1))
     tr = mp.plan_via(q, method=method, vmax=vmax, amax=amax)
     pv, pa = dense_peaks(tr, 100_001)
     assert pv.max() <= vmax * (1 + 1e-9)
