@@ -1,9 +1,18 @@
-"""Test-wide setup: an isolated, localhost-only ROS domain for this run; the procs fixture."""
+"""Test-wide setup: repeatable property tests, an isolated, localhost-only ROS domain for this
+run; the procs fixture."""
 import os
 
 import pytest
+from hypothesis import settings
 
 from trajectory_planner.ros.graph import reserve_domain_id
+
+# Property tests draw the same examples on every run (a fresh clone has no example database to
+# replay a failure from, and CI must not go red on a draw nobody can reproduce); set
+# HYPOTHESIS_PROFILE=explore to draw new ones.
+settings.register_profile('repeatable', derandomize=True)
+settings.register_profile('explore', derandomize=False)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'repeatable'))
 
 # Set before any rclpy import so that every node of this run (and every child process, which
 # inherits the environment) talks only to its peers on this machine in this domain. The id is
