@@ -31,7 +31,9 @@ def check_duration(T, what):
 
     ``T``: a number or an array of durations; returns the largest (at least 0) as a float.
     """
-    if isinstance(T, np.ndarray) and T.size <= 64:      # a few joints: no numpy reduction
+    if isinstance(T, float):
+        T = T if T > 0.0 or T != T else 0.0            # NaN kept
+    elif isinstance(T, np.ndarray) and T.size <= 64:    # a few joints: no numpy reduction
         vals = T.ravel().tolist()
         vals.append(0.0)
         T = max(vals)

@@ -13,6 +13,7 @@ merged: every switch time is a breakpoint of the resulting PPoly, so velocity is
 
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -27,72 +28,68 @@ __all__ = ['TrapezoidBatch', 'trapezoid_batch', 'trapezoid_min_times', 'trapezoi
            'trapezoidal', 'lspb', 'brake', 'brake_time']
 
 
-# -- the per-joint closed forms (arrays of any common shape) -----------------------------------
+# -- the per-joint closed forms, written once for floats and for arrays -------------------------
+#
+# One plan has a few joints: numpy costs about a microsecond per call whatever the size, and a
+# plan is ~50 such calls, so one plan runs the closed forms on the floats of each joint. Batches
+# (N plans) run the same functions on arrays. The two agree bit for bit: the same operations in
+# the same order, through the element-wise functions of `_FLOATS` or `_ARRAYS`.
 
 _TINY = 1e-300      # guards divisions whose numerator is then zero too (no motion, no phase)
-# constants as 0-d arrays: a ufunc converts a Python float operand on every call
-_ZERO, _HALF, _ONE, _TWO, _FOUR, _TINY_A = (np.array(v) for v in (0.0, 0.5, 1.0, 2.0, 4.0, _TINY))
 
 
-def _any(mask):
-    """mask.any(), without the cost of a reduction for a few joints."""
-    return True in mask.tolist() if mask.ndim == 1 else bool(mask.any())
+class _Elementwise(NamedTuple):
+    copysign: object
+    sqrt: object
+    maximum: object
+    minimum: object
+    where: object
 
 
-def _min_times(D, v0, vmax, amax, inv=None):
-    """Shortest time Tj to move D from velocity v0 and stop, per joint, and the mirrored frame.
+# on floats: conditional expressions (the builtins max and min take ~4 times as long); a NaN in
+# the first argument is kept, as numpy keeps it (the closed forms pass the computed value first)
+_FLOATS = _Elementwise(math.copysign, math.sqrt, lambda x, y: y if y > x else x,
+                       lambda x, y: y if y < x else x, lambda c, a, b: a if c else b)
+_ARRAYS = _Elementwise(np.copysign, np.sqrt, np.maximum, np.minimum, np.where)
+
+
+def _min_time(D, v0, vmax, amax, ia, hia, f):
+    """Shortest time Tj to move D from velocity v0 and stop, and the mirrored frame.
 
     The joint moves in direction s = sign(D - d_stop) after a possible stop, d_stop =
     v0 |v0| / (2 amax). Mirrored by s (Dm = s D >= the mirrored stopping distance, vm = s v0) it
     reaches vpeak = min(vmax, sqrt(amax Dm + vm^2 / 2)) >= vm when vm <= vmax, then cruises and
-    stops. Returns (Tj, frame) with frame = (s, Dm, vm, vm^2/2, 1/amax, vpeak, amax Dm + vm^2/2)
-    for :func:`_cruise` (``inv``: (1/amax, 1/(2 amax) or None) when the caller has them). ``v0``
-    None is rest: the terms in v0 vanish exactly (vm, vm^2/2 are None), the results are bit for
-    bit those of v0 = 0. In-place ufuncs on the arrays just made: a 6-joint plan costs the calls.
+    stops. ``ia``, ``hia``: 1/amax, 1/(2 amax). Returns (Tj, frame), frame = (s, Dm, vm, vm^2/2,
+    1/amax, vpeak, amax Dm + vm^2/2, t1, t3) for :func:`_cruise` (t1, t3: the accelerating and
+    stopping phases of this profile). Element-wise (``f``: `_FLOATS` or `_ARRAYS`). ``v0`` None
+    is rest: the terms in v0 are left out, the results are bit for bit those of v0 = 0 (vm and
+    vm^2/2 are None).
     """
-    ia, hia = (_ONE / amax, None) if inv is None else inv
+    copysign, sqrt, maximum, minimum, _ = f
     if v0 is None:
-        s = np.copysign(_ONE, D)
+        s = copysign(1.0, D)
         Dm = s * D
         vm = hv2 = None
-        c = amax * Dm                    # >= 0
-        vpeak = np.sqrt(c)
-        np.minimum(vmax, vpeak, out=vpeak)
+        c = amax * Dm                                   # >= 0
+        vpeak = minimum(sqrt(c), vmax)
         t1 = t3 = vpeak * ia
-        t2 = vpeak * t3                  # ((vm + vpeak) t1 + vpeak t3) / 2 at vm = 0
-        t2 += t2
-        t2 *= _HALF
+        t2 = Dm - vpeak * t3                            # the general form's terms at vm = 0
     else:
-        w = (_HALF * ia if hia is None else hia) * v0
-        w *= np.abs(v0)
-        s = D - w
-        np.copysign(_ONE, s, out=s)
+        s = copysign(1.0, D - hia * v0 * abs(v0))
         Dm = s * D
         vm = s * v0
-        hv2 = _HALF * vm
-        hv2 *= vm
-        c = amax * Dm
-        c += hv2
-        vpeak = np.maximum(c, _ZERO)
-        np.sqrt(vpeak, out=vpeak)
-        np.minimum(vmax, vpeak, out=vpeak)
-        t1 = vpeak - vm
-        np.abs(t1, out=t1)
-        t1 *= ia
+        hv2 = 0.5 * vm * vm
+        c = amax * Dm + hv2
+        vpeak = minimum(sqrt(maximum(c, 0.0)), vmax)
+        t1 = abs(vpeak - vm) * ia
         t3 = vpeak * ia
-        t2 = vm + vpeak
-        t2 *= t1
-        t2 += vpeak * t3
-        t2 *= _HALF
-    np.subtract(Dm, t2, out=t2)          # t2 = max(Dm - ((vm + vpeak) t1 + vpeak t3)/2, 0)/vpeak
-    np.maximum(t2, _ZERO, out=t2)
-    t2 /= np.maximum(vpeak, _TINY_A)
-    Tj = t1 + t2
-    Tj += t3
-    return Tj, (s, Dm, vm, hv2, ia, vpeak, c)
+        # the cruise: what is left of Dm after accelerating (vm -> vpeak) and stopping
+        t2 = Dm - 0.5 * ((vm + vpeak) * t1 + vpeak * t3)
+    t2 = maximum(t2, 0.0) / maximum(vpeak, _TINY)
+    return t1 + t2 + t3, (s, Dm, vm, hv2, ia, vpeak, c, t1, t3)
 
 
-def _cruise(T, frame, vmax, amax, own_time=None):
+def _cruise(T, frame, vmax, amax, own, f):
     """Cruise velocity vc (mirrored: >= 0) and phase lengths t1, t3 that cover D in exactly T.
 
     In the mirrored frame vc >= 0 and the displacement of accelerate (vm -> vc) / cruise /
@@ -100,62 +97,76 @@ def _cruise(T, frame, vmax, amax, own_time=None):
     quadratic above (vc^2 - (aT + vm) vc + vm^2/2 + a Dm = 0, smaller root in the
     cancellation-free form 2c / (b + sqrt(b^2 - 4c))). vc is kept within [0, min(vmax,
     (vm + aT)/2)]: near the double root rounding could otherwise put it a few parts in 1e9 over
-    vmax, where the displacement is flat (the cruise lasts ~0 s). The joints of ``own_time`` (a
-    mask: those that set T) keep their own profile's vpeak, and so its t1 and t3: at T = Tj the
-    quadratic has a double root, whose square root would cost half the digits of vc. At rest
-    (vm None) t1 is t3.
+    vmax, where the displacement is flat (the cruise lasts ~0 s). A joint that sets T (``own``
+    true) keeps its own profile's vpeak, and so its t1 and t3: at T = Tj the quadratic has a
+    double root, whose square root would cost half the digits of vc.
     """
-    s, Dm, vm, hv2, ia, vpeak, c = frame
+    s, Dm, vm, hv2, ia, vpeak, c, _, _ = frame
+    _, sqrt, maximum, minimum, where = f
     b = amax * T if vm is None else amax * T + vm
-    vc = b * b - _FOUR * c                       # vc = 2c / max(b + sqrt(max(b^2 - 4c, 0)))
-    np.maximum(vc, _ZERO, out=vc)
-    np.sqrt(vc, out=vc)
-    vc += b
-    np.maximum(vc, _TINY_A, out=vc)
-    np.divide(_TWO * c, vc, out=vc)
-    if vm is not None:                               # (at rest c >= 0: so is vc)
+    vc = 2.0 * c / maximum(b + sqrt(maximum(b * b - 4.0 * c, 0.0)), _TINY)
+    if vm is not None:                                  # (at rest c >= 0: so is vc)
         stop = hv2 * ia
-        linear = Dm < vm * T - stop                  # only when vm > 0: below cruising at vm
-        if _any(linear):
-            np.divide(Dm - stop, np.maximum(T - vm * ia, _TINY_A), out=vc, where=linear)
-        np.maximum(vc, _ZERO, out=vc)
-    np.minimum(vc, np.minimum(vmax, _HALF * b), out=vc)
-    if own_time is not None:
-        np.copyto(vc, vpeak, where=own_time)
+        # below cruising at vm (only when vm > 0): the linear case
+        vc = maximum(where(Dm < vm * T - stop, (Dm - stop) / maximum(T - vm * ia, _TINY), vc),
+                     0.0)
+    vc = where(own, vpeak, minimum(minimum(vc, vmax), 0.5 * b))
     t3 = vc * ia
-    if vm is None:
-        return vc, t3, t3
-    t1 = vc - vm
-    np.abs(t1, out=t1)
-    t1 *= ia
-    return vc, t1, t3
+    return vc, (t3 if vm is None else abs(vc - vm) * ia), t3
 
 
-def _phases(D, v0, vmax, amax, T=None, min_duration=0.0, own=None):
-    """Synchronized phases of moves D ((n,) or (N, n)) from v0 (None: rest): T, Tmin, vc, s, t1,
-    t3, with vc mirrored (>= 0; the signed cruise velocity is s vc).
+def _joint_min_times(D, v0, lim):
+    """:func:`_min_time` of each joint of one move: [(Tj, frame)] (D and v0 lists of floats, v0
+    None for rest; ``lim`` a :class:`_Limits`)."""
+    if v0 is None:
+        return [_min_time(d, None, v, a, ia, None, _FLOATS)
+                for d, v, a, ia in zip(D, lim.v, lim.a, lim.ia)]
+    return [_min_time(*args, _FLOATS) for args in zip(D, v0, lim.v, lim.a, lim.ia, lim.hia)]
 
-    T (scalar or (N,)) is the slowest joint's minimum time (at least ``min_duration``) unless
-    given; ``own``: the :func:`_min_times` result when the caller has it already.
-    """
-    Tj, frame = _min_times(D, v0, vmax, amax) if own is None else own
-    if Tj.ndim == 1:
-        vals = Tj.tolist()
-        Tmin = max(vals) if vals else 0.0
-        if T is None:                                   # max(Tmin, min_duration), NaN kept
-            T = min_duration if min_duration > Tmin else Tmin
-        Tc = np.array(T)                                # 0-d: cheaper ufunc operand
-        own_time = Tj == Tc if T == Tmin else None      # T > Tmin: no joint sets it
-    else:
-        Tmin = Tj.max(axis=-1, initial=0.0)
-        if T is None:
-            T = np.maximum(Tmin, min_duration)
-        Tc = T[:, None]
-        own_time = Tj == Tc
-        if not own_time.any():
-            own_time = None
-    vc, t1, t3 = _cruise(Tc, frame, vmax, amax, own_time)     # a joint that sets T: its own
-    return T, Tmin, vc, frame[0], t1, t3
+
+def _slowest(own):
+    """The largest minimum time of :func:`_joint_min_times` (0.0 for no joint), NaN if any is."""
+    Tj = [o[0] for o in own]
+    if math.isnan(sum(Tj)):                         # max() may pass over a NaN, sum() not
+        return math.nan
+    return max(Tj, default=0.0)
+
+
+def _joint_phases(T, own, lim):
+    """Lists (vc mirrored >= 0, s, t1, t3) of one move's joints finishing together at T. A joint
+    whose minimum time is T keeps its own profile (:func:`_cruise`: vpeak, t1, t3 as they are)."""
+    phases = [_cruise(T, frame, v, a, False, _FLOATS) if tj != T else
+              (frame[5], frame[7], frame[8]) for (tj, frame), v, a in zip(own, lim.v, lim.a)]
+    if not phases:
+        return [], [], [], []
+    vc, t1, t3 = (list(p) for p in zip(*phases))
+    return vc, [frame[0] for _, frame in own], t1, t3
+
+
+_BLOCK = 8192       # elements per block of a batch (64 KiB arrays: its temporaries stay in cache)
+
+
+def _batch_phases(D, v0, vmax, amax):
+    """The phases of N moves at once ((N, n) arrays, v0 None for rest; limits (n,) or (N, n)):
+    T (N,), the slowest joint's minimum time of each move, and (N, n) arrays vc (mirrored), s,
+    t1, t3. Computed in blocks of plans: a temporary of the whole batch would be a fresh
+    allocation, and a pass over memory, for each of the ~50 operations."""
+    N, n = D.shape
+    vmax, amax = np.broadcast_to(vmax, D.shape), np.broadcast_to(amax, D.shape)
+    ia = 1.0 / amax
+    hia = None if v0 is None else 0.5 * ia
+    T = np.empty(N)
+    vc, s, t1, t3 = (np.empty(D.shape) for _ in range(4))
+    step = max(1, _BLOCK // max(n, 1))
+    for i in range(0, N, step):
+        b = slice(i, i + step)
+        Tj, frame = _min_time(D[b], None if v0 is None else v0[b], vmax[b], amax[b], ia[b],
+                              None if hia is None else hia[b], _ARRAYS)
+        T[b] = Tj.max(axis=-1, initial=0.0)
+        Tb = T[b, None]
+        vc[b], t1[b], t3[b] = _cruise(Tb, frame, vmax[b], amax[b], Tj == Tb, _ARRAYS)
+        s[b] = frame[0]
+    return T, vc, s, t1, t3
 
 
 def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax):
@@ -201,18 +212,19 @@ def _ppoly(t0, T, q0, v0, qf, vc, t1, t3, amax):
 
 
 def _signed_ppoly(t0, T, q0, v0, qf, vc, s, t1, t3, amax):
-    """:func:`_ppoly` from the mirrored cruise velocity vc and the directions s."""
-    return _ppoly(t0, T, q0, v0, qf, s * vc, t1, t3, amax)
+    """:func:`_ppoly` from the mirrored cruise velocities vc and the directions s (lists or
+    arrays)."""
+    return _ppoly(t0, T, q0, v0, qf, np.multiply(s, vc), np.asarray(t1), np.asarray(t3), amax)
 
 
 def _trajectory(t0, T, q0, v0, qf, vc, s, t1, t3, amax, joint_names):
-    """The Trajectory of one synchronized move on [t0, t0 + T] (vc mirrored, s its directions);
-    its PPoly (:func:`_ppoly`) is built when first used (so q0, v0, qf and amax must be arrays
-    the caller will not change: copies). Phases that are not all finite (trusted inputs that
-    were not) build it at once, so that the breakpoints' check refuses it here as it always
-    did."""
+    """The Trajectory of one synchronized move on [t0, t0 + T] (vc mirrored, s its directions:
+    lists of the joints' floats); its PPoly (:func:`_ppoly`) is built when first used (so q0,
+    v0, qf and amax must be arrays the caller will not change: copies). Phases that are not all
+    finite (trusted inputs that were not) build it at once, so that the breakpoints' check
+    refuses it here as it always did."""
     args = (t0, T, q0, v0, qf, vc, s, t1, t3, amax)
-    if math.isfinite(t1.dot(t3)):       # inf or NaN anywhere makes the sum inf or NaN
+    if math.isfinite(sum(t1) + sum(t3)):     # inf or NaN anywhere makes the sum inf or NaN
         return Trajectory.deferred(functools.partial(_signed_ppoly, *args), t0, t0 + T,
                                    q0.size, joint_names)
     return Trajectory(_signed_ppoly(*args), joint_names)
@@ -292,50 +304,51 @@ def _batch_limits(value, shape, name):
     return arr
 
 
+class _Limits(NamedTuple):
+    """One move's limits: read-only (n,) arrays ``vmax``, ``amax`` and the lists of floats the
+    closed forms run on (``v``, ``a``, ``ia`` = 1/amax, ``hia`` = 1/(2 amax))."""
+    vmax: np.ndarray
+    amax: np.ndarray
+    v: list
+    a: list
+    ia: list
+    hia: list
+
+
+def _make_limits(vmax, amax):
+    """:class:`_Limits` of (n,) float arrays the caller gives away (made read-only)."""
+    vmax.flags.writeable = amax.flags.writeable = False
+    ia = (1.0 / amax).tolist()
+    return _Limits(vmax, amax, vmax.tolist(), amax.tolist(), ia, [0.5 * x for x in ia])
+
+
 @functools.lru_cache(maxsize=32)
 def _cached_limits(vraw, araw):
-    """Validated read-only (vmax, amax, 1/amax) from their bytes (see :func:`_robot_limits`)."""
+    """Validated :class:`_Limits` from the bytes of (n,) float arrays: a robot's constants."""
     n = len(vraw) // 8
-    vmax = as_limit(np.frombuffer(vraw), n, 'vmax')
-    return (vmax,) + _cached_amax(araw)[:2]
+    return _make_limits(as_limit(np.frombuffer(vraw), n, 'vmax').copy(),
+                        as_limit(np.frombuffer(araw), n, 'amax').copy())
 
 
-@functools.lru_cache(maxsize=32)
-def _cached_amax(araw):
-    """Read-only (amax, 1/amax, 1/(2 amax)) from amax's bytes, validated: a robot's constants."""
-    amax = as_limit(np.frombuffer(araw), len(araw) // 8, 'amax')
-    ia = _ONE / amax
-    hia = _HALF * ia
-    ia.flags.writeable = hia.flags.writeable = False
-    return amax, ia, hia
+def _limits(vmax, amax, n, validate=True):
+    """:class:`_Limits` of n joints that nothing can change afterwards.
 
-
-def _amax_constants(amax):
-    """(amax, 1/amax, 1/(2 amax)) that nothing can change afterwards, not validated (the
-    from-state path trusts its inputs): (n,) float arrays of valid limits are kept by value
-    (read-only, :func:`_cached_amax`), anything else is copied and computed per call."""
-    if type(amax) is np.ndarray and amax.dtype == np.float64 and amax.ndim == 1:
-        try:
-            return _cached_amax(amax.tobytes())
-        except LimitError:
-            pass
-    amax = np.array(amax, dtype=float)
-    ia = _ONE / amax
-    return amax, ia, _HALF * ia
-
-
-def _robot_limits(vmax, amax, n):
-    """(vmax, amax, 1/amax): validated (n,) limits that nothing can change afterwards.
-
-    A robot plans with the same limits every time: (n,) float arrays are validated once and
-    kept by value (read-only, so a plan may keep them without a copy); other values (numbers,
-    lists) are validated and copied on every call.
+    A robot plans with the same limits every time: (n,) float arrays of valid limits are
+    validated once and kept by value. Other values (numbers, lists) are validated and copied on
+    every call; with ``validate`` false (the from-state path trusts its inputs) invalid ones are
+    taken as they are.
     """
     if (type(vmax) is np.ndarray and type(amax) is np.ndarray and vmax.shape == amax.shape == (n,)
             and vmax.dtype == amax.dtype == np.float64):
-        return _cached_limits(vmax.tobytes(), amax.tobytes())
-    vmax, amax = as_limit(vmax, n, 'vmax').copy(), as_limit(amax, n, 'amax').copy()
-    return vmax, amax, _ONE / amax
+        try:
+            return _cached_limits(vmax.tobytes(), amax.tobytes())
+        except LimitError:
+            if validate:
+                raise
+    if validate:
+        return _make_limits(as_limit(vmax, n, 'vmax').copy(), as_limit(amax, n, 'amax').copy())
+    return _make_limits(*(np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
+                          for x in (vmax, amax)))
 
 
 def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
@@ -358,11 +371,9 @@ def trapezoid_batch(q0, qf, vmax, amax, v0=None, t0=0.0):
         raise PlanningError(f'plan {i}, joint {j}: q0/qf/v0 must be finite')
     vmax = _batch_limits(vmax, q0.shape, 'vmax')
     amax = _batch_limits(amax, q0.shape, 'amax')
-    T, Tmin, vc, s, t1, t3 = _phases(qf - q0, None if rest else v0, vmax, amax)
+    T, vc, s, t1, t3 = _batch_phases(qf - q0, None if rest else v0, vmax, amax)
     vc *= s
-    check_duration(Tmin, 'trapezoid_batch')
-    if t1 is t3:
-        t1 = t3.copy()
+    check_duration(T, 'trapezoid_batch')
     a1 = np.copysign(amax, vc - v0) * (t1 > 0.0)
     a3 = np.copysign(amax, -vc) * (t3 > 0.0)
     return TrapezoidBatch(q0, v0, qf, T, vc, t1, t3, a1, a3, t0,
@@ -377,8 +388,9 @@ def trapezoid_min_times(q0, qf, vmax, amax, v0=0.0):
     """
     q0, qf = points(q0, qf)
     n = q0.size
-    v0 = as_vector(v0, n, 'v0')
-    return _min_times(qf - q0, v0, as_limit(vmax, n, 'vmax'), as_limit(amax, n, 'amax'))[0]
+    lim = _limits(vmax, amax, n)
+    own = _joint_min_times((qf - q0).tolist(), as_vector(v0, n, 'v0').tolist(), lim)
+    return np.array([tj for tj, _ in own])
 
 
 def trapezoid_from_state(q0, v0, qf, vmax, amax, t0=0.0, joint_names=None, min_duration=0.0):
@@ -391,14 +403,16 @@ def trapezoid_from_state(q0, v0, qf, vmax, amax, t0=0.0, joint_names=None, min_d
     """
     q0, v0 = np.array(q0, dtype=float), np.array(v0, dtype=float)         # copies: see _trajectory
     qf = np.array(qf, dtype=float)
-    amax, ia, hia = _amax_constants(amax)
-    vmax = np.asarray(vmax, dtype=float)
-    own = _min_times(qf - q0, v0, vmax, amax, (ia, hia))
-    T, _, vc, s, t1, t3 = _phases(None, v0, vmax, amax, min_duration=min_duration, own=own)
+    lim = _limits(vmax, amax, q0.size, validate=False)
+    own = _joint_min_times((qf - q0).tolist(), v0.tolist(), lim)
+    T = _slowest(own)
+    if min_duration > T:                            # max(T, min_duration), NaN kept
+        T = min_duration
     if not T > 0:
         raise PlanningError('trapezoid_from_state: q0 equals qf at rest, there is no motion '
                             '(give min_duration > 0 to hold the position that long)')
-    return _trajectory(float(t0), T, q0, v0, qf, vc, s, t1, t3, amax, joint_names)
+    return _trajectory(float(t0), T, q0, v0, qf, *_joint_phases(T, own, lim), lim.amax,
+                       joint_names)
 
 
 def trapezoidal(q0, qf, vmax, amax, t0=0.0, tf=None, joint_names=None):
@@ -412,14 +426,14 @@ def trapezoidal(q0, qf, vmax, amax, t0=0.0, tf=None, joint_names=None):
     """
     q0, qf = points(q0, qf)
     n = q0.size
-    vmax, amax, ia = _robot_limits(vmax, amax, n)
-    D = qf - q0
-    own = _min_times(D, None, vmax, amax, (ia, None))
-    t0, T = rest_duration(t0, tf, check_duration(own[0], 'trapezoidal'), 'trapezoidal')
-    T, _, vc, s, t1, t3 = _phases(D, None, vmax, amax, T, own=own)
-    traj = _trajectory(t0, T, q0.copy(), np.zeros(n), qf.copy(), vc, s, t1, t3, amax,
-                       joint_names)
-    traj.within_limits = (vmax, amax)
+    lim = _limits(vmax, amax, n)
+    own = _joint_min_times((qf - q0).tolist(), None, lim)
+    Tmin = check_duration(_slowest(own), 'trapezoidal')
+    t0, T = rest_duration(t0, tf, Tmin, 'trapezoidal')
+    T = Tmin if T is None else T
+    traj = _trajectory(t0, T, q0.copy(), np.zeros(n), qf.copy(), *_joint_phases(T, own, lim),
+                       lim.amax, joint_names)
+    traj.within_limits = (lim.vmax, lim.amax)
     return traj
 
 
