@@ -1,7 +1,8 @@
 """The nodes' ``main()``: :func:`run_node`, and the executor and spinning helpers under it.
 
 :func:`run_node` is every node's ``main()`` (init, build, spin, clean shutdown, exit code);
-:func:`make_executor` picks the executor (rclpy's EventsExecutor where available),
+:func:`make_executor` picks the executor (rclpy's SingleThreadedExecutor, or on request its
+EventsExecutor),
 :func:`spin` runs a node until shutdown and :class:`BackgroundSpin` spins one in a thread.
 When SIGINT/SIGTERM shut the context down while the executor is taking a message, rclpy can
 raise a ``RuntimeError`` from the message conversion instead of ``ExternalShutdownException``;
@@ -27,20 +28,22 @@ try:
 except ImportError:                     # an rclpy without it: SingleThreadedExecutor only
     EventsExecutor = None
 
-#: Environment variable choosing the nodes' executor: ``events`` (default where this rclpy has
-#: it) or ``single`` (rclpy's SingleThreadedExecutor).
+#: Environment variable choosing the nodes' executor: ``single`` (default: rclpy's
+#: SingleThreadedExecutor) or ``events`` (rclpy's experimental EventsExecutor where this rclpy
+#: has it).
 EXECUTOR_ENV = 'TRAJECTORY_PLANNER_EXECUTOR'
 
 
 def make_executor(context=None):
-    """The executor the nodes spin in: rclpy's EventsExecutor where available, else
-    SingleThreadedExecutor (or that one when ``$TRAJECTORY_PLANNER_EXECUTOR`` is ``single``).
+    """The executor the nodes spin in: rclpy's SingleThreadedExecutor, or its EventsExecutor
+    when ``$TRAJECTORY_PLANNER_EXECUTOR`` is ``events`` (and this rclpy has it).
 
     The EventsExecutor (``rclpy.experimental``, C++) dispatches a callback for a fraction of
-    the CPU time of the Python SingleThreadedExecutor, which matters for the planner's setpoint
-    stream and sim_arm's joint_states.
+    the CPU time, but in the Jazzy wheels a node that spun in it hung at exit in
+    ``rcl_node_fini`` (kinematics, a test's demo) and aborted at exit with heap corruption
+    (the planner, a demo), which no node in the SingleThreadedExecutor did.
     """
-    choice = os.environ.get(EXECUTOR_ENV, 'events')
+    choice = os.environ.get(EXECUTOR_ENV, 'single')
     if choice not in ('events', 'single'):
         raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
     if choice == 'events' and EventsExecutor is not None:
