@@ -98,6 +98,43 @@ def test_a_node_that_cannot_start_says_why_and_exits_2(node):
     assert f"{node}: cannot start: unknown robot 'no_such'" in r.stderr
 
 
+_STUCK_NODE = """
+import sys, time
+from rclpy.node import Node
+from trajectory_planner.ros import runtime
+runtime.TEARDOWN_TIMEOUT = 0.5
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        self.exit_status = int(sys.argv[1])
+    def destroy_node(self):
+        time.sleep(60)          # as rcl_node_fini was seen to hang: without the GIL
+sys.exit(runtime.run_node(Stuck, 'stuck', until=lambda node: True))
+"""
+
+
+@pytest.mark.parametrize('status', [0, 3])
+def test_a_teardown_that_hangs_ends_with_the_nodes_status_and_says_where(status):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, '-c', _STUCK_NODE, str(status)], capture_output=True,
+                       text=True, timeout=50)        # the sleep would hold it 60 s
+    assert r.returncode == status, r.stderr
+    assert f'stuck: the teardown did not finish in 0.5 s; exiting without it (status {status})' \
+        in r.stderr
+    assert 'in destroy_node' in r.stderr               # the stack of where it was
+
+
+def test_a_teardown_watchdog_that_is_cancelled_does_not_fire():
+    import time
+    fired = []
+    timer = runtime.exit_if_stuck('x', lambda: fired.append(1) or 0, timeout=0.2)
+    timer.cancel()
+    timer.join(2.0)
+    time.sleep(0.3)             # past its timeout: nothing ran
+    assert not fired and not timer.is_alive()
+
+
 class _FakeNode:
     def __init__(self, context):
         self.context = context

@@ -1,8 +1,7 @@
 """The nodes' ``main()``: :func:`run_node`, and the executor and spinning helpers under it.
 
 :func:`run_node` is every node's ``main()`` (init, build, spin, clean shutdown, exit code);
-:func:`make_executor` picks the executor (rclpy's SingleThreadedExecutor, or on request its
-EventsExecutor),
+:func:`make_executor` picks the executor (rclpy's EventsExecutor where available),
 :func:`spin` runs a node until shutdown and :class:`BackgroundSpin` spins one in a thread.
 When SIGINT/SIGTERM shut the context down while the executor is taking a message, rclpy can
 raise a ``RuntimeError`` from the message conversion instead of ``ExternalShutdownException``;
@@ -28,22 +27,21 @@ try:
 except ImportError:                     # an rclpy without it: SingleThreadedExecutor only
     EventsExecutor = None
 
-#: Environment variable choosing the nodes' executor: ``single`` (default: rclpy's
-#: SingleThreadedExecutor) or ``events`` (rclpy's experimental EventsExecutor where this rclpy
-#: has it).
+#: Environment variable choosing the nodes' executor: ``events`` (default where this rclpy has
+#: it) or ``single`` (rclpy's SingleThreadedExecutor).
 EXECUTOR_ENV = 'TRAJECTORY_PLANNER_EXECUTOR'
 
 
 def make_executor(context=None):
-    """The executor the nodes spin in: rclpy's SingleThreadedExecutor, or its EventsExecutor
-    when ``$TRAJECTORY_PLANNER_EXECUTOR`` is ``events`` (and this rclpy has it).
+    """The executor the nodes spin in: rclpy's EventsExecutor where available, else
+    SingleThreadedExecutor (or that one when ``$TRAJECTORY_PLANNER_EXECUTOR`` is ``single``).
 
     The EventsExecutor (``rclpy.experimental``, C++) dispatches a callback for a fraction of
-    the CPU time, but in the Jazzy wheels a node that spun in it hung at exit in
-    ``rcl_node_fini`` (kinematics, a test's demo) and aborted at exit with heap corruption
-    (the planner, a demo), which no node in the SingleThreadedExecutor did.
+    the CPU time of the Python SingleThreadedExecutor. The latter's wait loop holds the GIL long
+    enough to stall the planner's setpoint stream thread and doubles the planner's goal latency
+    (benchmarks/graph.py).
     """
-    choice = os.environ.get(EXECUTOR_ENV, 'single')
+    choice = os.environ.get(EXECUTOR_ENV, 'events')
     if choice not in ('events', 'single'):
         raise ValueError(f'{EXECUTOR_ENV}={choice!r}: expected events or single')
     if choice == 'events' and EventsExecutor is not None:
@@ -143,7 +141,8 @@ def run_node(make_node, name, args=None, *, executor=make_executor, until=None, 
             node = make_node()
         except START_ERRORS as exc:
             print(f'{name}: cannot start: {exc}', file=sys.stderr, flush=True)
-            return 2
+            status = 2
+            return status
         if freeze_gc:
             quiet_gc()
         if work is not None:
@@ -159,13 +158,47 @@ def run_node(make_node, name, args=None, *, executor=make_executor, until=None, 
     finally:
         if background is not None:
             background.stop()
+        code = status          # (the recorder may set its exit_status while it finishes the bag)
+        watchdog = exit_if_stuck(name, lambda: code or int(getattr(node, 'exit_status', 0) or 0))
         if node is not None:
             node.destroy_node()
             status = status or int(getattr(node, 'exit_status', 0) or 0)
         rclpy.try_shutdown()
+        watchdog.cancel()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return status
+
+
+#: Seconds the teardown (destroy_node: the node's own part, e.g. the recorder finishing its bag,
+#: then the middleware's; rclpy shutdown) may take before the process exits without it. It takes
+#: milliseconds; Graph.stop gives a node 10 s before SIGKILL.
+TEARDOWN_TIMEOUT = 3.0
+
+
+def exit_if_stuck(name, status, timeout=None):
+    """A started daemon timer that, unless cancelled within ``timeout`` s (default
+    :data:`TEARDOWN_TIMEOUT`), writes one line and every thread's stack to stderr and ends the
+    process with ``status()``.
+
+    For the teardown after a node has stopped: in the Jazzy wheels a node was seen to hang in
+    ``rcl_node_fini`` at exit. That call releases the GIL, so this timer runs. The node's work
+    is done by then, so its exit status stays what it was, and the line says what did not finish.
+    """
+    timeout = TEARDOWN_TIMEOUT if timeout is None else timeout
+
+    def fire():
+        code = status()
+        print(f'{name}: the teardown did not finish in {timeout:g} s; exiting without it '
+              f'(status {code}). Where it was:', file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        sys.stdout.flush()
+        os._exit(code)
+
+    timer = threading.Timer(timeout, fire)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 class BackgroundSpin:
