@@ -33,14 +33,15 @@ def wait_until(predicate, timeout, spin=None, what=None, period=0.01):
             time.sleep(period)
 
 
-def spin_until_shutdown(executor, context):
-    """Spin ``executor`` until ``context`` shuts down: the body of a test's background spin
-    thread (an error while shutting down ends it; any other error is raised)."""
-    while context.ok():
+def spin_until_shutdown(executor, context, stop=None):
+    """Spin ``executor`` until ``context`` shuts down or the event ``stop`` is set: the body of
+    a test's background spin thread (an error while shutting down ends it; any other error is
+    raised)."""
+    while context.ok() and not (stop is not None and stop.is_set()):
         try:
             executor.spin_once(timeout_sec=0.02)
         except Exception:   # noqa: BLE001 - shutting down
-            if not context.ok():
+            if not context.ok() or (stop is not None and stop.is_set()):
                 return
             raise
 
@@ -64,6 +65,7 @@ class InProcess:
         self.got = {}
         self._nodes = []
         self.executor = self.thread = None
+        self._stop = threading.Event()
 
     def add(self, node):
         """Spin ``node`` (a node under test) with the client; returns it."""
@@ -97,8 +99,8 @@ class InProcess:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         for node in self._nodes + [self.cli]:
             self.executor.add_node(node)
-        self.thread = threading.Thread(target=spin_until_shutdown, args=(self.executor, self.ctx),
-                                       daemon=True)
+        self.thread = threading.Thread(target=spin_until_shutdown,
+                                       args=(self.executor, self.ctx, self._stop), daemon=True)
         self.thread.start()
 
     def ready(self, predicate, timeout, what):
@@ -111,8 +113,14 @@ class InProcess:
             raise
 
     def close(self):
+        """Stop the spin thread (it must not be waiting on the nodes' entities while they are
+        destroyed: rclpy's executor then fails on a guard condition that is gone), shut the
+        executor down, destroy the nodes, shut the context down."""
         import rclpy
         try:
+            self._stop.set()
+            if self.thread is not None:
+                self.thread.join(timeout=2.0)
             if self.executor is not None:
                 self.executor.shutdown(timeout_sec=1.0)
             for node in self._nodes + [self.cli]:
