@@ -126,13 +126,11 @@ def test_a_teardown_that_hangs_ends_with_the_nodes_status_and_says_where(status)
 
 
 def test_a_teardown_watchdog_that_is_cancelled_does_not_fire():
-    import time
     fired = []
     timer = runtime.exit_if_stuck('x', lambda: fired.append(1) or 0, timeout=0.2)
     timer.cancel()
-    timer.join(2.0)
-    time.sleep(0.3)             # past its timeout: nothing ran
-    assert not fired and not timer.is_alive()
+    timer.join(2.0)             # the timer's thread has ended: it can no longer fire
+    assert not timer.is_alive() and not fired
 
 
 class _FakeNode:
