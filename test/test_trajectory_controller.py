@@ -180,3 +180,65 @@ def test_tight_path_tolerance_aborts_naming_the_joint(arm):
     goal = goal_from_points(NAMES, [{'time_from_start': 1.0, 'positions': Q_C}])
     accepted, status, result = arm.execute(goal, 10.0)
     assert status == GoalStatus.STATUS_SUCCEEDED, result.error_string
+
+
+def test_planner_gets_every_goal_response_while_its_executor_lags(arm):
+    """A loaded planner can fall behind its executor's events, and sim_arm behind its own. A
+    burst of goals must all reach the server, and their responses must wait for the planner:
+    every goal's result is reported once it spins again, none is left pending. (With rclpy's
+    default service history, keep last 10, the server dropped the requests past the 10th and
+    the planner the responses: those goals were never reported, and their requests stayed in
+    rclpy's client for good.)"""
+    from action_msgs.msg import GoalStatusArray
+    from rclpy.qos import QoSProfile
+
+    from trajectory_planner.ros import runtime
+    from trajectory_planner.ros.planner import PlannerNode
+    n_goals = 40
+    accepted_after = set()         # goal ids the server accepted after t_start
+    t_start = arm.now()
+
+    def on_status(msg):
+        with arm.lock:
+            accepted_after.update(bytes(s.goal_info.goal_id.uuid) for s in msg.status_list
+                                  if s.goal_info.stamp.sec + 1e-9 * s.goal_info.stamp.nanosec
+                                  > t_start)
+    sub = arm.node.create_subscription(GoalStatusArray,
+                                       '/sim_arm/follow_joint_trajectory/_action/status',
+                                       on_status, QoSProfile(depth=10))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    planner = executor = None
+    try:
+        planner = PlannerNode(context=ctx)
+        assert planner._action.wait_for_server(timeout_sec=20.0)
+        with arm.lock:
+            q0 = arm.states[-1][0]
+        t = np.array([0.0, 0.5])
+        q = np.tile(q0, (2, 1))
+        # the executor is not spinning: every response waits in the planner's client
+        for _ in range(n_goals):
+            planner.plans += 1
+            planner._execute(t, q, np.zeros_like(q), np.zeros_like(q), (0, 0))
+
+        def answered():
+            with arm.lock:
+                return len(accepted_after) >= n_goals
+        wait_until(answered, 20.0, what=f'the server accepting {n_goals} goals')
+        executor = runtime.make_executor(ctx)
+        executor.add_node(planner)
+        wait_until(lambda: len(planner.results) >= n_goals, 30.0,
+                   spin=lambda dt: executor.spin_once(timeout_sec=dt),
+                   what=f'the results of all {n_goals} goals')
+        plans = [r[0] for r in planner.results]
+        assert sorted(plans) == list(range(1, n_goals + 1))
+        last = next(r for r in planner.results if r[0] == n_goals)
+        assert last[1] == 'SUCCEEDED', last
+        assert not planner._action._pending_goal_requests
+    finally:
+        arm.node.destroy_subscription(sub)
+        if executor is not None:
+            executor.shutdown()
+        if planner is not None:
+            planner.destroy_node()
+        rclpy.try_shutdown(context=ctx)

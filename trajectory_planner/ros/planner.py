@@ -108,6 +108,7 @@ from .params import declare, value
 from .planner_execution import ControllerExecution
 from .planner_params import EXECUTION_MODES, PARAMETERS
 from .planner_stream import StreamTiming, releasing
+from .qos import ACTION_SERVICES
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -165,7 +166,10 @@ class PlannerNode(StreamTiming, ControllerExecution, Node):
                                                    10)
         else:
             self._action = ActionClient(self, FollowJointTrajectory,
-                                        f'{ctrl}/follow_joint_trajectory')
+                                        f'{ctrl}/follow_joint_trajectory',
+                                        goal_service_qos_profile=ACTION_SERVICES,
+                                        result_service_qos_profile=ACTION_SERVICES,
+                                        cancel_service_qos_profile=ACTION_SERVICES)
         # every input is taken serialized and checked for its size before it is deserialized
         self._inbound = inbound.Inbound(lambda: self._cfg['max_points'])
         subs = [('goal', 'goal', self._on_goal, 10),

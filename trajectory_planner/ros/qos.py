@@ -2,7 +2,8 @@
 
 Also the two adaptations rosbag2 makes: the subscription a recorder requests from the
 publishers' offers (reliable / transient local only when every publisher offers it), and the
-profile a player offers from the recorded ones.
+profile a player offers from the recorded ones; and :data:`ACTION_SERVICES`, the history of the
+FollowJointTrajectory services at both ends.
 """
 
 from rclpy.duration import Duration
@@ -15,6 +16,16 @@ from rclpy.qos import (
 )
 
 from trajectory_planner.bag import default_qos
+
+#: The FollowJointTrajectory goal, result and cancel services' history, at the planner's client
+#: and sim_arm's server: a request or response waits there until its executor takes it. rclpy's
+#: service default (keep last 10) drops the oldest once a node lags 10 behind (a loaded
+#: machine, goals at 20 Hz): a goal whose request or response is dropped is never answered,
+#: never reported, and stays in the client's pending requests for good (make soak: the
+#: planner's memory grew with every goal). Reliable and volatile, as rclpy's default.
+ACTION_SERVICES = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
 
 _POLICIES = {
     'history': HistoryPolicy,

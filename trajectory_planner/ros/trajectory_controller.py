@@ -28,6 +28,7 @@ from trajectory_msgs.msg import JointTrajectory
 from .. import execution
 from ..errors import PlanningError, TrajectoryRejectedError
 from .convert import duration_to_sec, tolerance_tuples, trajectory_fields, trajectory_point
+from .qos import ACTION_SERVICES
 
 LATE_WARNING = 0.005     # s: a trajectory arriving this long after its start time is reported
 # s a finished goal's result stays available to get_result (rclpy: 900). Every goal the server
@@ -63,7 +64,9 @@ class TrajectoryInterface:
             handle_accepted_callback=self._on_accepted, cancel_callback=self._on_cancel,
             # rclpy keeps every finished goal (its whole trajectory) this long: 900 s by
             # default, which at 20 goals/s grew sim_arm's memory for a quarter of an hour
-            result_timeout=RESULT_TIMEOUT)
+            result_timeout=RESULT_TIMEOUT, goal_service_qos_profile=ACTION_SERVICES,
+            result_service_qos_profile=ACTION_SERVICES,
+            cancel_service_qos_profile=ACTION_SERVICES)
         node.create_subscription(JointTrajectory, '~/joint_trajectory', self._on_topic, 10)
         self.state_pub = node.create_publisher(JointTrajectoryControllerState,
                                                '~/controller_state', 10)
