@@ -185,12 +185,13 @@ def test_tight_path_tolerance_aborts_naming_the_joint(arm):
 def test_planner_gets_every_goal_response_while_its_executor_lags(arm):
     """A loaded planner can fall behind its executor's events, and sim_arm behind its own. A
     burst of goals must all reach the server, and their responses must wait for the planner:
-    every goal's result is reported once it spins again, none is left pending. (With rclpy's
-    default service history, keep last 10, the server dropped the requests past the 10th and
-    the planner the responses: those goals were never reported, and their requests stayed in
-    rclpy's client for good.)"""
+    every goal's result is reported once it spins again, none is left pending, and no event
+    walks the pending goals. (With rclpy's default service history, keep last 10, the server
+    dropped the requests past the 10th and the planner the responses: those goals were never
+    reported, and their requests stayed in rclpy's client for good.)"""
     from action_msgs.msg import GoalStatusArray
     from rclpy.qos import QoSProfile
+    from rclpy.task import Future
 
     from trajectory_planner.ros import runtime
     from trajectory_planner.ros.planner import PlannerNode
@@ -227,9 +228,24 @@ def test_planner_gets_every_goal_response_while_its_executor_lags(arm):
         wait_until(answered, 20.0, what=f'the server accepting {n_goals} goals')
         executor = runtime.make_executor(ctx)
         executor.add_node(planner)
-        wait_until(lambda: len(planner.results) >= n_goals, 30.0,
-                   spin=lambda dt: executor.spin_once(timeout_sec=dt),
-                   what=f'the results of all {n_goals} goals')
+        # rclpy's executors set the executor of every future a client holds on each of its
+        # events; the planner's client holds none, so the cost of an event does not grow with
+        # the goals still pending (count the executors set on plain futures, not on Tasks)
+        walked = []
+        set_executor = Future._set_executor
+
+        def counting(future, ex):
+            if type(future) is Future and ex is not None:
+                walked.append(future)
+            set_executor(future, ex)
+        Future._set_executor = counting
+        try:
+            wait_until(lambda: len(planner.results) >= n_goals, 30.0,
+                       spin=lambda dt: executor.spin_once(timeout_sec=dt),
+                       what=f'the results of all {n_goals} goals')
+        finally:
+            Future._set_executor = set_executor
+        assert not walked
         plans = [r[0] for r in planner.results]
         assert sorted(plans) == list(range(1, n_goals + 1))
         last = next(r for r in planner.results if r[0] == n_goals)

@@ -64,10 +64,8 @@ import sys
 import time
 
 import numpy as np
-from control_msgs.action import FollowJointTrajectory
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -105,10 +103,9 @@ from . import convert, inbound, runtime, services
 from .command_stream import SWITCH_INTERVAL, CommandStream
 from .diagnostics import Diagnostics
 from .params import declare, value
-from .planner_execution import ControllerExecution
+from .planner_execution import ControllerClient, ControllerExecution
 from .planner_params import EXECUTION_MODES, PARAMETERS
 from .planner_stream import StreamTiming, releasing
-from .qos import ACTION_SERVICES
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
@@ -165,11 +162,7 @@ class PlannerNode(StreamTiming, ControllerExecution, Node):
             self._pub_traj = self.create_publisher(JointTrajectory, f'{ctrl}/joint_trajectory',
                                                    10)
         else:
-            self._action = ActionClient(self, FollowJointTrajectory,
-                                        f'{ctrl}/follow_joint_trajectory',
-                                        goal_service_qos_profile=ACTION_SERVICES,
-                                        result_service_qos_profile=ACTION_SERVICES,
-                                        cancel_service_qos_profile=ACTION_SERVICES)
+            self._action = ControllerClient(self, f'{ctrl}/follow_joint_trajectory')
         # every input is taken serialized and checked for its size before it is deserialized
         self._inbound = inbound.Inbound(lambda: self._cfg['max_points'])
         subs = [('goal', 'goal', self._on_goal, 10),

@@ -2,16 +2,47 @@
 control_msgs/action/FollowJointTrajectory goal (or on ``<controller>/joint_trajectory``), and
 the goals' results logged and reported on ``/diagnostics`` (``planner: execution``).
 
+:class:`ControllerClient` is the action client it sends the goals with.
 :class:`ControllerExecution` is a mixin of :class:`~trajectory_planner.ros.planner.PlannerNode`;
 it uses the node's ``joint_names``, ``plans``, ``results``, ``diag``, ``_own``, ``_goal``,
-``_action``, ``_pub_traj`` and ``_controller_ns``.
+``_action`` (a :class:`ControllerClient`), ``_pub_traj`` and ``_controller_ns``.
 """
 
 from action_msgs.msg import GoalStatus
 from control_msgs.action import FollowJointTrajectory
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.action import ActionClient
 
 from . import convert
+from .qos import ACTION_SERVICES
+
+
+class ControllerClient(ActionClient):
+    """rclpy's FollowJointTrajectory ActionClient on ``name``, with the deep service history of
+    :data:`~trajectory_planner.ros.qos.ACTION_SERVICES` and without the walk over its pending
+    futures on every event.
+
+    rclpy's executors (both the SingleThreadedExecutor and the Jazzy wheels' EventsExecutor)
+    set the executor of each future a client holds, goals and results still pending, on every
+    event of that client: each status array, feedback and response. At 20 goals/s on a loaded
+    machine a backlog of pending goals made every event slower, and the backlog grew (py-spy:
+    29% of the planner in ``Future._set_executor``; `make soak`: the planner's memory +22% in 6
+    minutes). This client keeps no futures for the executor: a goal's or result's future is
+    completed in the executor's thread as its response is taken, and its done callbacks run
+    there and then.
+    """
+
+    def __init__(self, node, name):
+        super().__init__(node, FollowJointTrajectory, name,
+                         goal_service_qos_profile=ACTION_SERVICES,
+                         result_service_qos_profile=ACTION_SERVICES,
+                         cancel_service_qos_profile=ACTION_SERVICES)
+
+    def add_future(self, future):
+        """Keep nothing: the future's done callbacks run when its response is taken."""
+
+    def remove_future(self, future):
+        """Nothing was kept (:meth:`add_future`)."""
 
 
 class ControllerExecution:
