@@ -82,6 +82,7 @@ class Case:
         self.codes = {}
         self.notes = []
         self.ok = True
+        self.reported = False
         self.client = None
         self.ctx = None
         self.own_stamps = set()          # joint_states this client published (spoofs)
@@ -103,6 +104,8 @@ class Case:
         if not cond:
             self.ok = False
             self.notes.append(f'FAILED: {text}')
+            if self.reported:   # a check after the report's lines: say so there
+                print(f'[FAIL] {self.name}: {text}', flush=True)
         return cond
 
     def go(self, q, wait=True):
@@ -220,6 +223,7 @@ class Case:
         print(f'    exit codes: {codes}', flush=True)
         for note in self.notes:
             print(f'    {note}', flush=True)
+        self.reported = True
         return self.ok
 
 
@@ -308,14 +312,31 @@ def kinematics_kill(tmp, args):
                     expect_codes={'kinematics': -signal.SIGKILL})
 
 
+def _flushed(bag_dir, topic):
+    """Messages of ``topic`` the bag's ``metadata.yaml`` counts: what the file held at the
+    recorder's last flush (it rewrites the file at every flush), 0 before the first."""
+    import yaml
+    try:
+        meta = yaml.safe_load((pathlib.Path(bag_dir) / 'metadata.yaml').read_text())
+        topics = meta['rosbag2_bagfile_information']['topics_with_message_count']
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return 0
+    return sum(t['message_count'] for t in topics if t['topic_metadata']['name'] == topic)
+
+
 def recorder_kill(tmp, args):
     from trajectory_planner.bag import recover
     c = Case(tmp, 'recorder_kill').start()
+    # the case is about what a flush wrote: kill once one has written joint_states (on a
+    # loaded machine the first flush can come after the motion's 40 % point, and the
+    # killed bag then held nothing to keep)
+    flushed = c.client.wait(lambda: _flushed(c.bag, '/joint_states') > 0, WAIT)
     t_f = c.far_motion()
     c.graph.signal('recorder', signal.SIGKILL)
     c.go(HOME)
     ok = c.report('kill -9 of the recorder mid-motion: the bag keeps what was written', t_f,
                   expect_codes={'recorder': -signal.SIGKILL}, gaps_ok=True)
+    ok = c.check(flushed, f'no flush wrote joint_states within {WAIT:g} s') and ok
     # metadata.yaml is written at the start and at every flush: the killed bag's directory
     # still has one, so rosbag2 tools and rosbags find its storage file
     meta = c.bag / 'metadata.yaml'
@@ -338,7 +359,6 @@ def recorder_kill(tmp, args):
                      'the recovered bag is empty or incomplete') and ok
     except Exception as exc:  # noqa: BLE001 - a failed recovery is the case's failure
         ok = c.check(False, f'recover failed: {exc}')
-        print(f'    {c.notes[-1]}', flush=True)
     return ok
 
 
