@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 
+from trajectory_planner.bag_reader import rosbag2_metadata
 from trajectory_planner.kinematics import load_robot
 from trajectory_planner.ros.graph import Client, Graph, private_env
 
@@ -315,13 +316,9 @@ def kinematics_kill(tmp, args):
 def _flushed(bag_dir, topic):
     """Messages of ``topic`` the bag's ``metadata.yaml`` counts: what the file held at the
     recorder's last flush (it rewrites the file at every flush), 0 before the first."""
-    import yaml
-    try:
-        meta = yaml.safe_load((pathlib.Path(bag_dir) / 'metadata.yaml').read_text())
-        topics = meta['rosbag2_bagfile_information']['topics_with_message_count']
-    except (OSError, KeyError, TypeError, yaml.YAMLError):
-        return 0
-    return sum(t['message_count'] for t in topics if t['topic_metadata']['name'] == topic)
+    info = rosbag2_metadata(bag_dir) or {}
+    return sum(t['message_count'] for t in info.get('topics_with_message_count', [])
+               if t['topic_metadata']['name'] == topic)
 
 
 def recorder_kill(tmp, args):

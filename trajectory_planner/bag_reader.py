@@ -39,6 +39,16 @@ TopicInfo.__doc__ = ('A recorded topic: name, type (pkg/msg/Type), offered QoS p
 _SQLITE_MAGIC = b'SQLite format 3\x00'
 
 
+def rosbag2_metadata(directory):
+    """The ``rosbag2_bagfile_information`` dict of a rosbag2 directory's ``metadata.yaml``, or
+    None when it has none or it does not parse (our recorder rewrites it at every flush)."""
+    meta = Path(directory) / 'metadata.yaml'
+    try:
+        return yaml.safe_load(meta.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
+
+
 def resolve_bag(path):
     """The bag file (``.mcap`` or sqlite3 ``.db3``) of a bag given as a file or a rosbag2
     directory."""
@@ -46,16 +56,13 @@ def resolve_bag(path):
     if path.is_file():
         return path
     if path.is_dir():
-        meta = path / 'metadata.yaml'
-        if meta.is_file():
-            try:
-                info = yaml.safe_load(meta.read_text(encoding='utf-8'))
-                files = info['rosbag2_bagfile_information']['relative_file_paths']
-                candidate = path / Path(files[0]).name
-                if candidate.is_file():
-                    return candidate
-            except (yaml.YAMLError, KeyError, IndexError, TypeError):
-                pass
+        info = rosbag2_metadata(path)
+        try:
+            candidate = path / Path(info['relative_file_paths'][0]).name
+            if candidate.is_file():
+                return candidate
+        except (KeyError, IndexError, TypeError):
+            pass
         found = sorted(path.glob('*.mcap')) or sorted(path.glob('*.db3'))
         if len(found) == 1:
             return found[0]
